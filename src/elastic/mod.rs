@@ -1,0 +1,186 @@
+//! Elastic half-space: influence coefficients and the FFT convolution.
+//!
+//! This module knows the grid, the contact modulus and the boundary
+//! condition; it knows nothing of contact, caps or loads.
+
+mod kernel;
+mod operator;
+
+pub use kernel::{love_rectangle, periodic_fourier, wrapped};
+pub use operator::{Boundary, ElasticOperator, Grid};
+
+/// Errors in setting up an elastic operator.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ElasticError {
+    /// The grid has no nodes.
+    #[error("the grid has no nodes")]
+    EmptyGrid,
+    /// A length or modulus is zero, negative or not finite.
+    #[error("{name} must be positive and finite, got {value}")]
+    NonPositive {
+        /// Which parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+
+    /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn random_field(ny: usize, nx: usize, seed: u64) -> Array2<f64> {
+        let mut s = seed;
+        Array2::from_shape_fn((ny, nx), |_| lcg(&mut s))
+    }
+
+    fn max_rel_diff(a: &Array2<f64>, b: &Array2<f64>) -> f64 {
+        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    }
+
+    #[test]
+    fn dcfft_equals_direct_linear_convolution_with_love_coefficients() {
+        for &(nx, ny) in &[(5usize, 4usize), (12, 7), (1, 6), (9, 1)] {
+            let grid = Grid {
+                nx,
+                ny,
+                dx: 1.3e-6,
+                dy: 0.7e-6,
+            };
+            let e = 1.7e11;
+            let p = random_field(ny, nx, 7 + nx as u64);
+            let mut op = ElasticOperator::new(grid, e, Boundary::NonPeriodic).unwrap();
+            let mut u = Array2::zeros((ny, nx));
+            op.apply(p.view(), u.view_mut());
+            let direct = Array2::from_shape_fn((ny, nx), |(i, j)| {
+                let mut s = 0.0;
+                for k in 0..ny {
+                    for l in 0..nx {
+                        let x = (j as f64 - l as f64) * grid.dx;
+                        let y = (i as f64 - k as f64) * grid.dy;
+                        s += love_rectangle(x, y, grid.dx, grid.dy, e) * p[[k, l]];
+                    }
+                }
+                s
+            });
+            let err = max_rel_diff(&u, &direct);
+            assert!(err < 1e-13, "{nx}x{ny}: relative error {err}");
+        }
+    }
+
+    #[test]
+    fn dcfft_large_grid_parallel_path_equals_direct_convolution_at_sample_nodes() {
+        // 160 x 130 takes the chunked (parallel) path.
+        let grid = Grid {
+            nx: 160,
+            ny: 130,
+            dx: 1e-6,
+            dy: 1e-6,
+        };
+        let p = random_field(grid.ny, grid.nx, 3);
+        let mut op = ElasticOperator::new(grid, 1e11, Boundary::NonPeriodic).unwrap();
+        let mut u = Array2::zeros((grid.ny, grid.nx));
+        op.apply(p.view(), u.view_mut());
+        for &(i, j) in &[(0usize, 0usize), (129, 159), (64, 3), (7, 100)] {
+            let mut s = 0.0;
+            for k in 0..grid.ny {
+                for l in 0..grid.nx {
+                    let x = (j as f64 - l as f64) * grid.dx;
+                    let y = (i as f64 - k as f64) * grid.dy;
+                    s += love_rectangle(x, y, grid.dx, grid.dy, 1e11) * p[[k, l]];
+                }
+            }
+            assert!((u[[i, j]] / s - 1.0).abs() < 1e-12, "node ({i},{j})");
+        }
+    }
+
+    #[test]
+    fn periodic_operator_reproduces_sinusoid_deflection() {
+        // p = p0 cos(2 pi m x / Lx + 2 pi n y / Ly) gives u = 2 p / (E* q).
+        for &(nx, ny, m, n) in &[(32usize, 16usize, 3i32, 2i32), (15, 9, 1, -4), (150, 140, 5, 7)] {
+            let grid = Grid {
+                nx,
+                ny,
+                dx: 2e-6,
+                dy: 3e-6,
+            };
+            let (lx, ly) = grid.size();
+            let e = 2e11;
+            let qx = 2.0 * std::f64::consts::PI * m as f64 / lx;
+            let qy = 2.0 * std::f64::consts::PI * n as f64 / ly;
+            let q = qx.hypot(qy);
+            let p = Array2::from_shape_fn((ny, nx), |(i, j)| {
+                (qx * j as f64 * grid.dx + qy * i as f64 * grid.dy).cos() + 0.25
+            });
+            let mut op = ElasticOperator::new(grid, e, Boundary::Periodic).unwrap();
+            let mut u = Array2::zeros((ny, nx));
+            op.apply(p.view(), u.view_mut());
+            let expect = p.mapv(|v| 2.0 * (v - 0.25) / (e * q));
+            let err = max_rel_diff(&u, &expect);
+            assert!(err < 1e-12, "{nx}x{ny} mode ({m},{n}): {err}");
+        }
+    }
+
+    #[test]
+    fn operator_is_symmetric_positive() {
+        // <a, K b> = <K a, b> and <a, K a> > 0 for both boundaries.
+        for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+            let grid = Grid {
+                nx: 20,
+                ny: 14,
+                dx: 1e-6,
+                dy: 2e-6,
+            };
+            let a = random_field(14, 20, 1) - 0.5;
+            let b = random_field(14, 20, 2) - 0.5;
+            let mut op = ElasticOperator::new(grid, 1e11, boundary).unwrap();
+            let mut ka = Array2::zeros((14, 20));
+            let mut kb = Array2::zeros((14, 20));
+            op.apply(a.view(), ka.view_mut());
+            op.apply(b.view(), kb.view_mut());
+            let ab = (&a * &kb).sum();
+            let ba = (&ka * &b).sum();
+            assert!((ab - ba).abs() <= 1e-12 * ab.abs().max(ba.abs()), "{boundary:?}");
+            assert!((&a * &ka).sum() > 0.0);
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_are_refused() {
+        let grid = Grid {
+            nx: 4,
+            ny: 4,
+            dx: 0.0,
+            dy: 1.0,
+        };
+        assert!(matches!(
+            ElasticOperator::new(grid, 1.0, Boundary::Periodic),
+            Err(ElasticError::NonPositive { name: "dx", .. })
+        ));
+        let grid = Grid {
+            nx: 4,
+            ny: 4,
+            dx: 1.0,
+            dy: 1.0,
+        };
+        assert!(ElasticOperator::new(grid, f64::NAN, Boundary::Periodic).is_err());
+        let grid = Grid {
+            nx: 0,
+            ny: 4,
+            dx: 1.0,
+            dy: 1.0,
+        };
+        assert_eq!(
+            ElasticOperator::new(grid, 1.0, Boundary::Periodic).err(),
+            Some(ElasticError::EmptyGrid)
+        );
+    }
+}

@@ -1,0 +1,367 @@
+//! The FFT convolution `u = K * p`, planned once per grid.
+//!
+//! Layout: arrays are `[row, col] = [y, x]`. A 2-D real transform is done as
+//! real-to-complex transforms of the rows (realfft), then complex transforms
+//! of the columns (rustfft), gathered a few columns at a time so that each
+//! group fits in cache. The kernel's spectrum is real (the kernel is even in
+//! `x` and in `y`) and is stored as one real number per mode, for half the
+//! `y` frequencies (it is even in `l` too).
+//!
+//! For the non-periodic case (DC-FFT) the pressure occupies the first
+//! `ny` x `nx` nodes of a `2ny` x `2nx` zero-padded grid. The forward pass
+//! transforms only the `ny` non-zero rows; the inverse pass transforms back
+//! only the `ny` rows that are kept. The row spectra of the `ny` kept rows are
+//! the only complex array (`ny` x `(nxf/2 + 1)`); each column is padded to
+//! `2ny` in a small per-task buffer.
+//!
+//! All buffers and scratch space are allocated in [`ElasticOperator::new`];
+//! [`ElasticOperator::apply`] allocates nothing. Large grids are split into
+//! a fixed number of row and column chunks that rayon runs in parallel, each
+//! with its own scratch.
+
+use std::sync::Arc;
+
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, Axis};
+use rayon::prelude::*;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+
+use super::ElasticError;
+use super::kernel::{love_rectangle, periodic_fourier, wrapped};
+
+/// Columns transformed together in one column task (one contiguous buffer).
+const COLUMN_GROUP: usize = 8;
+/// Grids with fewer nodes than this run the transform on the calling thread.
+const PARALLEL_MIN_NODES: usize = 128 * 128;
+
+/// Boundary condition of the half-space in the plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boundary {
+    /// The surface repeats with the period of the scan (`Lx`, `Ly`).
+    Periodic,
+    /// An isolated scan on an infinite half-space: linear convolution by
+    /// zero padding (DC-FFT).
+    NonPeriodic,
+}
+
+/// A regular grid of `nx` x `ny` nodes with pixel sizes `dx`, `dy` (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    /// Nodes along x (columns).
+    pub nx: usize,
+    /// Nodes along y (rows).
+    pub ny: usize,
+    /// Pixel size along x (m).
+    pub dx: f64,
+    /// Pixel size along y (m).
+    pub dy: f64,
+}
+
+impl Grid {
+    /// Number of nodes `nx ny`.
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// True for a grid without nodes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Cell area `dx dy` (m^2).
+    pub fn cell_area(&self) -> f64 {
+        self.dx * self.dy
+    }
+
+    /// Physical size `(Lx, Ly) = (nx dx, ny dy)` (m).
+    pub fn size(&self) -> (f64, f64) {
+        (self.nx as f64 * self.dx, self.ny as f64 * self.dy)
+    }
+}
+
+struct RowScratch {
+    real: Vec<f64>,
+    fft: Vec<Complex64>,
+}
+
+struct ColumnScratch {
+    columns: Vec<Complex64>,
+    fft: Vec<Complex64>,
+}
+
+/// The elastic influence operator of a grid: `u = K * p`, deflection (m)
+/// from nodal pressures (Pa), for a given contact modulus `E*`.
+pub struct ElasticOperator {
+    grid: Grid,
+    boundary: Boundary,
+    /// FFT lengths along x and y (`nx`, `ny` periodic; `2nx`, `2ny` DC-FFT).
+    nxf: usize,
+    nyf: usize,
+    /// Complex values per row spectrum, `nxf/2 + 1`.
+    nxc: usize,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    col_forward: Arc<dyn Fft<f64>>,
+    col_inverse: Arc<dyn Fft<f64>>,
+    /// Kernel spectrum, normalised by `1/(nxf nyf)`; shape `(nxc, nyf/2 + 1)`.
+    kernel: Array2<f64>,
+    /// Row spectra of the kept rows; shape `(ny, nxc)`.
+    spectrum: Array2<Complex64>,
+    row_chunk: usize,
+    row_scratch: Vec<RowScratch>,
+    col_chunk: usize,
+    col_scratch: Vec<ColumnScratch>,
+}
+
+impl ElasticOperator {
+    /// Plans the transforms and computes the kernel spectrum for `grid`, the
+    /// contact modulus `modulus` (Pa) and the `boundary`.
+    pub fn new(grid: Grid, modulus: f64, boundary: Boundary) -> Result<Self, ElasticError> {
+        if grid.nx < 1 || grid.ny < 1 {
+            return Err(ElasticError::EmptyGrid);
+        }
+        for (name, v) in [("dx", grid.dx), ("dy", grid.dy), ("modulus", modulus)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ElasticError::NonPositive { name, value: v });
+            }
+        }
+        let (nxf, nyf) = match boundary {
+            Boundary::Periodic => (grid.nx, grid.ny),
+            Boundary::NonPeriodic => (2 * grid.nx, 2 * grid.ny),
+        };
+        let nxc = nxf / 2 + 1;
+        let mut real_planner = RealFftPlanner::<f64>::new();
+        let r2c = real_planner.plan_fft_forward(nxf);
+        let c2r = real_planner.plan_fft_inverse(nxf);
+        let mut planner = FftPlanner::<f64>::new();
+        let col_forward = planner.plan_fft_forward(nyf);
+        let col_inverse = planner.plan_fft_inverse(nyf);
+
+        let chunks = if grid.len() < PARALLEL_MIN_NODES {
+            1
+        } else {
+            2 * rayon::current_num_threads()
+        };
+        let row_chunk = grid.ny.div_ceil(chunks).max(1);
+        let col_chunk = nxc.div_ceil(chunks).max(1);
+        let row_scratch_len = r2c.get_scratch_len().max(c2r.get_scratch_len());
+        let row_scratch = (0..grid.ny.div_ceil(row_chunk))
+            .map(|_| RowScratch {
+                real: vec![0.0; nxf],
+                fft: vec![Complex64::default(); row_scratch_len],
+            })
+            .collect();
+        let col_scratch_len = col_forward
+            .get_inplace_scratch_len()
+            .max(col_inverse.get_inplace_scratch_len());
+        let col_scratch = (0..nxc.div_ceil(col_chunk))
+            .map(|_| ColumnScratch {
+                columns: vec![Complex64::default(); COLUMN_GROUP * nyf],
+                fft: vec![Complex64::default(); col_scratch_len],
+            })
+            .collect();
+
+        let mut op = ElasticOperator {
+            grid,
+            boundary,
+            nxf,
+            nyf,
+            nxc,
+            r2c,
+            c2r,
+            col_forward,
+            col_inverse,
+            kernel: Array2::zeros((nxc, nyf / 2 + 1)),
+            spectrum: Array2::zeros((grid.ny, nxc)),
+            row_chunk,
+            row_scratch,
+            col_chunk,
+            col_scratch,
+        };
+        op.kernel = match boundary {
+            Boundary::Periodic => op.periodic_spectrum(modulus),
+            Boundary::NonPeriodic => op.love_spectrum(modulus),
+        };
+        Ok(op)
+    }
+
+    /// The grid this operator was planned for.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The boundary condition.
+    pub fn boundary(&self) -> Boundary {
+        self.boundary
+    }
+
+    /// FFT grid `(nxf, nyf)`: the grid, or the zero-padded one for DC-FFT.
+    pub fn fft_shape(&self) -> (usize, usize) {
+        (self.nxf, self.nyf)
+    }
+
+    /// Periodic kernel `2/(E*|q|)` sampled on the modes, times `1/(nx ny)`.
+    fn periodic_spectrum(&self, modulus: f64) -> Array2<f64> {
+        let Grid { nx, ny, .. } = self.grid;
+        let (lx, ly) = self.grid.size();
+        let norm = 1.0 / (nx * ny) as f64;
+        Array2::from_shape_fn((self.nxc, self.nyf / 2 + 1), |(k, l)| {
+            norm * periodic_fourier(k, l, nx, ny, lx, ly, modulus)
+        })
+    }
+
+    /// Spectrum of Love's influence coefficients on the wrapped `2ny x 2nx`
+    /// grid, times `1/(nxf nyf)`. Uses the evenness of the kernel: only rows
+    /// `0..=ny` are evaluated and every transform is real.
+    fn love_spectrum(&self, modulus: f64) -> Array2<f64> {
+        let Grid { dx, dy, .. } = self.grid;
+        let (nxf, nyf, nxc) = (self.nxf, self.nyf, self.nxc);
+        let half_y = nyf / 2 + 1;
+        // Row transforms of the kernel rows l = 0..=ny (y >= 0).
+        let mut rows = Array2::<f64>::zeros((half_y, nxc));
+        let r2c = &self.r2c;
+        rows.axis_iter_mut(Axis(0)).into_par_iter().enumerate().for_each_init(
+            || (vec![0.0; nxf], vec![Complex64::default(); nxc], r2c.make_scratch_vec()),
+            |(line, out, scratch), (l, mut row)| {
+                let y = wrapped(l, nyf) as f64 * dy;
+                for (k, v) in line.iter_mut().enumerate() {
+                    *v = love_rectangle(wrapped(k, nxf) as f64 * dx, y, dx, dy, modulus);
+                }
+                r2c.process_with_scratch(line, out, scratch)
+                    .expect("kernel row lengths match the plan");
+                for (r, c) in row.iter_mut().zip(out.iter()) {
+                    *r = c.re;
+                }
+            },
+        );
+        // Column transforms: each column is real and even in l.
+        let mut planner = RealFftPlanner::<f64>::new();
+        let col_r2c = planner.plan_fft_forward(nyf);
+        let norm = 1.0 / (nxf * nyf) as f64;
+        let mut kernel = Array2::<f64>::zeros((nxc, half_y));
+        kernel.axis_iter_mut(Axis(0)).into_par_iter().enumerate().for_each_init(
+            || {
+                (
+                    vec![0.0; nyf],
+                    vec![Complex64::default(); half_y],
+                    col_r2c.make_scratch_vec(),
+                )
+            },
+            |(line, out, scratch), (k, mut krow)| {
+                for (l, v) in line.iter_mut().enumerate() {
+                    *v = rows[[wrapped(l, nyf).unsigned_abs(), k]];
+                }
+                col_r2c
+                    .process_with_scratch(line, out, scratch)
+                    .expect("kernel column lengths match the plan");
+                for (r, c) in krow.iter_mut().zip(out.iter()) {
+                    *r = norm * c.re;
+                }
+            },
+        );
+        kernel
+    }
+
+    /// Computes the deflection `u = K * p` (m) of the nodal pressures `p`
+    /// (Pa). Both arrays have the grid's shape `(ny, nx)`. Allocates nothing.
+    pub fn apply(&mut self, p: ArrayView2<f64>, mut u: ArrayViewMut2<f64>) {
+        let Grid { nx, ny, .. } = self.grid;
+        assert_eq!(p.dim(), (ny, nx), "pressure shape must match the grid");
+        assert_eq!(u.dim(), (ny, nx), "deflection shape must match the grid");
+        let (nyf, nxc, nxf) = (self.nyf, self.nxc, self.nxf);
+
+        // 1. Row transforms of the ny rows that hold pressure.
+        let r2c = &self.r2c;
+        self.spectrum
+            .axis_chunks_iter_mut(Axis(0), self.row_chunk)
+            .into_par_iter()
+            .zip(p.axis_chunks_iter(Axis(0), self.row_chunk))
+            .zip(self.row_scratch.par_iter_mut())
+            .for_each(|((mut spec_rows, p_rows), s)| {
+                for (mut srow, prow) in spec_rows.rows_mut().into_iter().zip(p_rows.rows()) {
+                    for (dst, &src) in s.real[..nx].iter_mut().zip(prow.iter()) {
+                        *dst = src;
+                    }
+                    s.real[nx..].fill(0.0);
+                    let out = srow.as_slice_mut().expect("spectrum rows are contiguous");
+                    r2c.process_with_scratch(&mut s.real, out, &mut s.fft)
+                        .expect("row lengths match the plan");
+                }
+            });
+
+        // 2. Column transforms, kernel product, inverse column transforms.
+        let (fwd, inv) = (&self.col_forward, &self.col_inverse);
+        self.spectrum
+            .axis_chunks_iter_mut(Axis(1), self.col_chunk)
+            .into_par_iter()
+            .zip(self.kernel.axis_chunks_iter(Axis(0), self.col_chunk))
+            .zip(self.col_scratch.par_iter_mut())
+            .for_each(|((mut cols, kern), s)| {
+                let ncols = cols.ncols();
+                let mut c0 = 0;
+                while c0 < ncols {
+                    let group = COLUMN_GROUP.min(ncols - c0);
+                    let buf = &mut s.columns[..group * nyf];
+                    for (l, row) in cols.rows().into_iter().enumerate() {
+                        for j in 0..group {
+                            buf[j * nyf + l] = row[c0 + j];
+                        }
+                    }
+                    for j in 0..group {
+                        buf[j * nyf + ny..(j + 1) * nyf].fill(Complex64::default());
+                    }
+                    fwd.process_with_scratch(buf, &mut s.fft);
+                    for j in 0..group {
+                        let krow = kern.row(c0 + j);
+                        let krow = krow.as_slice().expect("kernel rows are contiguous");
+                        multiply_even(&mut buf[j * nyf..(j + 1) * nyf], krow);
+                    }
+                    inv.process_with_scratch(buf, &mut s.fft);
+                    for (l, mut row) in cols.rows_mut().into_iter().enumerate() {
+                        for j in 0..group {
+                            row[c0 + j] = buf[j * nyf + l];
+                        }
+                    }
+                    c0 += group;
+                }
+            });
+
+        // 3. Inverse row transforms of the ny rows that are kept.
+        let c2r = &self.c2r;
+        let even = nxf % 2 == 0;
+        self.spectrum
+            .axis_chunks_iter_mut(Axis(0), self.row_chunk)
+            .into_par_iter()
+            .zip(u.axis_chunks_iter_mut(Axis(0), self.row_chunk))
+            .zip(self.row_scratch.par_iter_mut())
+            .for_each(|((mut spec_rows, mut u_rows), s)| {
+                for (mut srow, mut urow) in spec_rows.rows_mut().into_iter().zip(u_rows.rows_mut()) {
+                    let input = srow.as_slice_mut().expect("spectrum rows are contiguous");
+                    // realfft requires exactly real DC and Nyquist bins.
+                    input[0].im = 0.0;
+                    if even {
+                        input[nxc - 1].im = 0.0;
+                    }
+                    c2r.process_with_scratch(input, &mut s.real, &mut s.fft)
+                        .expect("row lengths match the plan");
+                    for (dst, &src) in urow.iter_mut().zip(s.real[..nx].iter()) {
+                        *dst = src;
+                    }
+                }
+            });
+    }
+}
+
+/// Multiplies a column spectrum of length `n` by a real kernel that is even
+/// in the frequency index and stored for indices `0..=n/2`.
+fn multiply_even(column: &mut [Complex64], half_kernel: &[f64]) {
+    let n = column.len();
+    let half = n / 2;
+    for (c, &k) in column[..=half].iter_mut().zip(half_kernel.iter()) {
+        *c *= k;
+    }
+    for (l, c) in column.iter_mut().enumerate().skip(half + 1) {
+        *c *= half_kernel[n - l];
+    }
+}

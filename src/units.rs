@@ -1,0 +1,222 @@
+//! Quantities with units at the edges: `0.39um`, `100GPa`, `10 MPa`, `1e-6`.
+//!
+//! Everything inside asperity is SI (m, Pa); these parsers turn what a user
+//! types into SI numbers. A bare number is taken as SI.
+
+use std::fmt;
+
+/// The kind of quantity a parser accepts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dimension {
+    /// Metres: `m`, `mm`, `um`/`µm`, `nm`, `pm`, `A`/`Å` (angstrom).
+    Length,
+    /// Pascals: `Pa`, `kPa`, `MPa`, `GPa`, `TPa`.
+    Pressure,
+}
+
+impl fmt::Display for Dimension {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Dimension::Length => "length",
+            Dimension::Pressure => "pressure",
+        })
+    }
+}
+
+/// A quantity that could not be parsed.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum UnitError {
+    /// No number at the start.
+    #[error("'{0}' does not start with a number")]
+    NotANumber(String),
+    /// A unit that this dimension does not know.
+    #[error("'{text}': unknown {dimension} unit '{unit}' (use {known})")]
+    UnknownUnit {
+        /// The whole input.
+        text: String,
+        /// The unit part.
+        unit: String,
+        /// The expected dimension.
+        dimension: Dimension,
+        /// The units accepted.
+        known: &'static str,
+    },
+}
+
+/// Units as decimal exponents of their SI factor, so that `0.39um` parses to
+/// exactly the same `f64` as `0.39e-6`.
+const LENGTH_UNITS: &[(&str, i32)] = &[
+    ("m", 0),
+    ("mm", -3),
+    ("um", -6),
+    ("µm", -6),
+    ("μm", -6),
+    ("nm", -9),
+    ("pm", -12),
+    ("A", -10),
+    ("Å", -10),
+];
+
+const PRESSURE_UNITS: &[(&str, i32)] = &[("Pa", 0), ("kPa", 3), ("MPa", 6), ("GPa", 9), ("TPa", 12)];
+
+/// Parses `text` as a quantity of `dimension` and returns it in SI units.
+///
+/// ```
+/// use asperity::units::{parse_quantity, Dimension};
+/// assert_eq!(parse_quantity("0.39um", Dimension::Length).unwrap(), 0.39e-6);
+/// assert_eq!(parse_quantity("3 GPa", Dimension::Pressure).unwrap(), 3e9);
+/// assert_eq!(parse_quantity("1e-6", Dimension::Length).unwrap(), 1e-6);
+/// ```
+pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError> {
+    let trimmed = text.trim();
+    let split = number_prefix_len(trimmed);
+    let (number, unit) = trimmed.split_at(split);
+    let value: f64 = number.parse().map_err(|_| UnitError::NotANumber(text.to_string()))?;
+    let unit = unit.trim();
+    if unit.is_empty() {
+        return Ok(value);
+    }
+    let (table, known) = match dimension {
+        Dimension::Length => (LENGTH_UNITS, "m, mm, um, nm, pm or A"),
+        Dimension::Pressure => (PRESSURE_UNITS, "Pa, kPa, MPa, GPa or TPa"),
+    };
+    let &(_, exponent) = table
+        .iter()
+        .find(|(name, _)| *name == unit)
+        .ok_or_else(|| UnitError::UnknownUnit {
+            text: text.to_string(),
+            unit: unit.to_string(),
+            dimension,
+            known,
+        })?;
+    // Shift the decimal exponent in the text and parse once: correctly rounded.
+    let (mantissa, own_exponent) = match number.find(['e', 'E']) {
+        Some(i) => (&number[..i], number[i + 1..].parse::<i32>().unwrap_or(0)),
+        None => (number, 0),
+    };
+    let shifted = format!("{mantissa}e{}", own_exponent + exponent);
+    Ok(shifted.parse().unwrap_or(value * 10f64.powi(exponent)))
+}
+
+/// Length of the longest prefix of `s` that looks like a floating-point
+/// number (sign, digits, point, exponent).
+fn number_prefix_len(s: &str) -> usize {
+    let b = s.as_bytes();
+    let mut i = 0;
+    if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
+        i += 1;
+    }
+    let digits_start = i;
+    while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+        i += 1;
+    }
+    if i > digits_start && i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+        let mut j = i + 1;
+        if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+            j += 1;
+        }
+        if j < b.len() && b[j].is_ascii_digit() {
+            while j < b.len() && b[j].is_ascii_digit() {
+                j += 1;
+            }
+            i = j;
+        }
+    }
+    i
+}
+
+/// Formats a pressure (Pa) with an SI prefix for tables: `3.00 GPa`.
+pub fn format_pressure(pa: f64) -> String {
+    format_si(pa, "Pa")
+}
+
+/// Formats a length (m) with an SI prefix for tables: `390 nm`.
+pub fn format_length(m: f64) -> String {
+    format_si(m, "m")
+}
+
+fn format_si(value: f64, unit: &str) -> String {
+    const PREFIXES: &[(f64, &str)] = &[
+        (1e12, "T"),
+        (1e9, "G"),
+        (1e6, "M"),
+        (1e3, "k"),
+        (1.0, ""),
+        (1e-3, "m"),
+        (1e-6, "u"),
+        (1e-9, "n"),
+        (1e-12, "p"),
+    ];
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value} {unit}");
+    }
+    let a = value.abs();
+    let (factor, prefix) = PREFIXES
+        .iter()
+        .find(|(f, _)| a >= *f * 0.9995)
+        .copied()
+        .unwrap_or((1e-15, "f"));
+    format!("{:.3} {prefix}{unit}", value / factor)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_with_and_without_units() {
+        let l = |s| parse_quantity(s, Dimension::Length).unwrap();
+        assert_eq!(l("0.39um"), 0.39e-6);
+        assert_eq!(l("0.39 µm"), 0.39e-6);
+        assert_eq!(l("2mm"), 2e-3);
+        assert_eq!(l("5nm"), 5e-9);
+        assert_eq!(l("3A"), 3e-10);
+        assert_eq!(l("1.5e-6"), 1.5e-6);
+        assert_eq!(l("1.5e-6m"), 1.5e-6);
+        assert_eq!(l("-2m"), -2.0);
+    }
+
+    #[test]
+    fn pressures_with_prefixes() {
+        let p = |s| parse_quantity(s, Dimension::Pressure).unwrap();
+        assert_eq!(p("100GPa"), 100e9);
+        assert_eq!(p("3GPa"), 3e9);
+        assert_eq!(p("10MPa"), 10e6);
+        assert_eq!(p("250 kPa"), 250e3);
+        assert_eq!(p("1e9"), 1e9);
+    }
+
+    #[test]
+    fn wrong_unit_names_the_unit_and_the_choices() {
+        let e = parse_quantity("3GPa", Dimension::Length).unwrap_err();
+        assert!(e.to_string().contains("unknown length unit 'GPa'"), "{e}");
+        let e = parse_quantity("10 psi", Dimension::Pressure).unwrap_err();
+        assert!(e.to_string().contains("'psi'") && e.to_string().contains("MPa"), "{e}");
+    }
+
+    #[test]
+    fn garbage_is_not_a_number() {
+        for s in ["", "GPa", "abc", "e5", "."] {
+            assert!(
+                matches!(parse_quantity(s, Dimension::Pressure), Err(UnitError::NotANumber(_))),
+                "{s}"
+            );
+        }
+    }
+
+    #[test]
+    fn nan_and_inf_are_not_numbers_with_units() {
+        // "nan" and "inf" have no numeric prefix: refused here, so no NaN
+        // parameter enters the solver from the command line.
+        assert!(parse_quantity("nan", Dimension::Pressure).is_err());
+        assert!(parse_quantity("inf", Dimension::Length).is_err());
+    }
+
+    #[test]
+    fn si_formatting_picks_a_prefix() {
+        assert_eq!(format_pressure(3e9), "3.000 GPa");
+        assert_eq!(format_pressure(10e6), "10.000 MPa");
+        assert_eq!(format_length(0.39e-6), "390.000 nm");
+        assert_eq!(format_length(0.0), "0 m");
+    }
+}

@@ -1,0 +1,206 @@
+//! The capped solver converges, with small complementarity residuals, across
+//! seeded rough surfaces, loads and yield pressures, including the low
+//! plastic fractions on which the paper's rescale (16) with a simple release
+//! of capped nodes cycles.
+
+use asperity::elastic::Boundary;
+use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
+use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use ndarray::Array2;
+
+fn surface(n: usize, seed: u64, hurst: f64, slope: f64) -> (Array2<f64>, f64) {
+    let dx = 1e-4 / n as f64;
+    let z = self_affine(&SelfAffine {
+        nx: n,
+        ny: n,
+        hurst,
+        rolloff_waves: 2.0,
+        cutoff_waves: n as f64 / 4.0,
+        seed,
+    });
+    let scale = slope / rms_slope_periodic(&z, dx, dx);
+    (z.mapv(|v| v * scale), dx)
+}
+
+fn check(s: &ContactSolution, pmax: Option<f64>, what: &str) {
+    assert!(s.converged, "{what}: not converged in {} iterations", s.iterations);
+    assert!(s.residuals.max() < 1e-8, "{what}: residuals {:?}", s.residuals);
+    assert!(s.load_error.abs() < 1e-12, "{what}: load error {}", s.load_error);
+    if let Some(cap) = pmax {
+        assert!(s.max_pressure() <= cap, "{what}: pressure above the cap");
+    }
+}
+
+#[test]
+fn capped_solver_converges_on_cases_where_the_rescale_cycles() {
+    // 128^2 cases that cycled for 5000 iterations with the paper's rescale
+    // and the release of capped nodes (docs/algorithm.md).
+    for (seed, hurst, slope, mean, pmax) in [
+        (4, 0.8, 0.1, 1e7, 1e9),
+        (5, 0.3, 0.3, 1e8, 1e9),
+        (5, 0.8, 0.3, 1e6, 3e9),
+    ] {
+        let (z, dx) = surface(128, seed, hurst, slope);
+        for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+            let grid = asperity::elastic::Grid {
+                nx: 128,
+                ny: 128,
+                dx,
+                dy: dx,
+            };
+            let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
+            let options = SolverOptions {
+                tol: 1e-10,
+                max_iter: 1000,
+            };
+            let s = solver
+                .solve(mean, Some(pmax), &options, InitialPressure::Uniform)
+                .unwrap();
+            check(&s, Some(pmax), &format!("seed {seed} {boundary:?}"));
+        }
+    }
+}
+
+#[test]
+fn capped_solver_converges_across_surfaces_loads_and_caps() {
+    let options = SolverOptions {
+        tol: 1e-10,
+        max_iter: 2000,
+    };
+    for seed in 0..3 {
+        for (hurst, slope) in [(0.3, 0.3), (0.8, 0.1)] {
+            let (z, dx) = surface(64, seed, hurst, slope);
+            for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+                let grid = asperity::elastic::Grid {
+                    nx: 64,
+                    ny: 64,
+                    dx,
+                    dy: dx,
+                };
+                let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
+                for mean in [1e6, 1e7, 1e8, 1e9] {
+                    for pmax in [None, Some(0.3e9), Some(1e9), Some(3e9), Some(10e9)] {
+                        if pmax.is_some_and(|c| mean > c) {
+                            continue;
+                        }
+                        let s = solver.solve(mean, pmax, &options, InitialPressure::Uniform).unwrap();
+                        check(
+                            &s,
+                            pmax,
+                            &format!("seed {seed} H {hurst} {boundary:?} p {mean:e} pmax {pmax:?}"),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn mean_pressure_equal_to_pmax_gives_full_plastic_contact() {
+    let (z, dx) = surface(32, 1, 0.8, 0.2);
+    for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+        let grid = asperity::elastic::Grid {
+            nx: 32,
+            ny: 32,
+            dx,
+            dy: dx,
+        };
+        let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
+        let s = solver
+            .solve(2e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform)
+            .unwrap();
+        assert!(s.converged);
+        assert_eq!(s.contact_nodes, 32 * 32);
+        assert_eq!(s.plastic_nodes, 32 * 32);
+        assert_eq!(s.residuals.opening_on_capped, 0.0);
+    }
+}
+
+#[test]
+fn flat_surface_periodic_gives_uniform_pressure() {
+    let grid = asperity::elastic::Grid {
+        nx: 16,
+        ny: 8,
+        dx: 1e-6,
+        dy: 1e-6,
+    };
+    let z = Array2::zeros((8, 16));
+    let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::Periodic).unwrap();
+    let s = solver
+        .solve(5e6, None, &SolverOptions::default(), InitialPressure::Uniform)
+        .unwrap();
+    assert!(s.converged);
+    assert!(s.pressure.iter().all(|&p| (p - 5e6).abs() < 1e-6));
+}
+
+#[test]
+fn warm_start_reaches_the_same_solution_as_a_cold_start() {
+    let (z, dx) = surface(64, 2, 0.8, 0.1);
+    let grid = asperity::elastic::Grid {
+        nx: 64,
+        ny: 64,
+        dx,
+        dy: dx,
+    };
+    let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
+    let o = SolverOptions::default();
+    let low = solver.solve(1e7, Some(1e9), &o, InitialPressure::Uniform).unwrap();
+    let cold = solver.solve(1e8, Some(1e9), &o, InitialPressure::Uniform).unwrap();
+    let warm = solver
+        .solve(1e8, Some(1e9), &o, InitialPressure::Given(low.pressure.view()))
+        .unwrap();
+    assert_eq!(cold.contact_nodes, warm.contact_nodes);
+    assert_eq!(cold.plastic_nodes, warm.plastic_nodes);
+    let dp = (&cold.pressure - &warm.pressure)
+        .iter()
+        .fold(0.0f64, |m, d| m.max(d.abs()));
+    assert!(dp < 1e-6 * 1e9, "max pressure difference {dp}");
+}
+
+#[test]
+fn invalid_parameters_are_errors_not_panics() {
+    use asperity::solver::SolverError;
+    let grid = asperity::elastic::Grid {
+        nx: 8,
+        ny: 8,
+        dx: 1e-6,
+        dy: 1e-6,
+    };
+    let z = Array2::zeros((8, 8));
+    let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
+    let o = SolverOptions::default();
+    let u = InitialPressure::Uniform;
+    assert!(matches!(
+        solver.solve(0.0, None, &o, u),
+        Err(SolverError::NonPositive { .. })
+    ));
+    assert!(matches!(
+        solver.solve(f64::NAN, None, &o, u),
+        Err(SolverError::NonPositive { .. })
+    ));
+    assert!(matches!(
+        solver.solve(1e6, Some(-1.0), &o, u),
+        Err(SolverError::NonPositive { .. })
+    ));
+    assert!(matches!(
+        solver.solve(2e9, Some(1e9), &o, u),
+        Err(SolverError::InfeasibleLoad { .. })
+    ));
+    let bad = Array2::from_elem((8, 8), -1.0);
+    assert!(matches!(
+        solver.solve(1e6, None, &o, InitialPressure::Given(bad.view())),
+        Err(SolverError::InvalidInitialPressure(_))
+    ));
+    let small = Array2::zeros((1, 8));
+    let g1 = asperity::elastic::Grid {
+        nx: 8,
+        ny: 1,
+        dx: 1e-6,
+        dy: 1e-6,
+    };
+    assert!(matches!(
+        Solver::new(small.view(), g1, 1e11, Boundary::Periodic),
+        Err(SolverError::GridTooSmall { .. })
+    ));
+}
