@@ -11,13 +11,16 @@ use asperity::units::{Dimension, parse_quantity};
 /// Exit code of a run in which some case did not converge.
 pub const EXIT_NOT_CONVERGED: u8 = 3;
 
+/// The exit codes, shown by `--help`.
+const EXIT_CODES: &str = "Exit codes: 0 success; 1 error (bad input, unreadable file); 2 wrong usage; \
+                          3 a case did not converge within --max-iter (its results are still reported).";
+
 #[derive(Parser, Debug)]
 #[command(
     name = "asperity",
     version,
     about = "Contact of rough surfaces: real contact area and plastic fraction from measured scans",
-    after_help = "Exit codes: 0 success; 1 error (bad input, unreadable file); 2 wrong usage; \
-                  3 a case did not converge within --max-iter (its results are still reported)."
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]

@@ -16,27 +16,28 @@ use asperity::units::{format_length, format_pressure};
 use super::{Outcome, length, pressure};
 
 #[derive(Args, Debug)]
+#[command(after_help = super::EXIT_CODES)]
 pub struct SolveArgs {
     /// Height map: 32-bit float TIFF or ASCII matrix (rows = y), heights in metres.
     pub surface: PathBuf,
     /// Pixel size (square pixels), e.g. 0.39um or 3.9e-7.
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
     pub pixel_size: f64,
     /// Composite contact modulus E*, 1/E* = (1-nu1^2)/E1 + (1-nu2^2)/E2, e.g. 100GPa.
-    #[arg(long, value_name = "PA", value_parser = pressure)]
+    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true)]
     pub modulus: f64,
     /// Yield pressure p_max (about 3x the yield strength of the softer body); elastic without it.
-    #[arg(long, value_name = "PA", value_parser = pressure)]
+    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true)]
     pub pmax: Option<f64>,
     /// Mean nominal pressure W / (Lx Ly); repeat for several loads (solved in increasing
     /// order with warm start, reported in the order given).
-    #[arg(long = "pressure", value_name = "PA", value_parser = pressure, required = true)]
+    #[arg(long = "pressure", value_name = "PA", value_parser = pressure, required = true, allow_hyphen_values = true)]
     pub pressures: Vec<f64>,
     /// Periodic surface (Fourier kernel 2/(E*|q|)); default: non-periodic (DC-FFT).
     #[arg(long)]
     pub periodic: bool,
     /// Accuracy goal on the relative pressure change per iteration (paper eq. 17).
-    #[arg(long, value_name = "X", default_value_t = SolverOptions::default().tol)]
+    #[arg(long, value_name = "X", default_value = "1e-10")]
     pub tol: f64,
     /// Largest number of iterations per load.
     #[arg(long, value_name = "N", default_value_t = SolverOptions::default().max_iter)]
