@@ -7,19 +7,29 @@ use std::process::Output;
 use asperity::elastic::{Boundary, Grid};
 use asperity::io::write_float_tiff;
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
-use asperity::surface::synthetic::{rms_slope_periodic, self_affine, SelfAffine};
+use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
 use ndarray::Array2;
 use serde_json::Value;
 
 const PIXEL: f64 = 0.5e-6;
 
 fn asperity(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
+    std::process::Command::new(env!("CARGO_BIN_EXE_asperity"))
+        .args(args)
+        .output()
+        .expect("run asperity")
 }
 
 /// A 48 x 40 rough surface with rms slope 0.1, heights rounded to f32.
 fn rough() -> Array2<f64> {
-    let z = self_affine(&SelfAffine { nx: 48, ny: 40, hurst: 0.8, rolloff_waves: 2.0, cutoff_waves: 12.0, seed: 9 });
+    let z = self_affine(&SelfAffine {
+        nx: 48,
+        ny: 40,
+        hurst: 0.8,
+        rolloff_waves: 2.0,
+        cutoff_waves: 12.0,
+        seed: 9,
+    });
     let scale = 0.1 / rms_slope_periodic(&z, PIXEL, PIXEL);
     z.mapv(|v| (v * scale) as f32 as f64)
 }
@@ -63,7 +73,16 @@ fn json_document_has_every_contract_field() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let v = solve_json(&path, &["--pmax", "3GPa", "--pressure", "100MPa"]);
-    for key in ["surface", "nx", "ny", "pixel_size_m", "periodic", "modulus_pa", "pmax_pa", "cases"] {
+    for key in [
+        "surface",
+        "nx",
+        "ny",
+        "pixel_size_m",
+        "periodic",
+        "modulus_pa",
+        "pmax_pa",
+        "cases",
+    ] {
         assert!(v.get(key).is_some(), "missing top-level {key}");
     }
     assert_eq!(v["nx"], 48);
@@ -92,7 +111,10 @@ fn json_document_has_every_contract_field() {
     }
     assert_eq!(case["converged"], true);
     let nodes = (48 * 40) as f64;
-    assert_eq!(case["area_fraction"].as_f64().unwrap(), case["contact_nodes"].as_f64().unwrap() / nodes);
+    assert_eq!(
+        case["area_fraction"].as_f64().unwrap(),
+        case["contact_nodes"].as_f64().unwrap() / nodes
+    );
     assert!(case["max_pressure_pa"].as_f64().unwrap() <= 3e9);
 }
 
@@ -112,15 +134,37 @@ fn cases_are_reported_in_the_order_given_and_match_the_library() {
     let dir = tempfile::tempdir().unwrap();
     let z = rough();
     let path = write_tiff(dir.path(), "s.tiff", &z);
-    let v = solve_json(&path, &["--pmax", "2GPa", "--pressure", "100MPa", "--pressure", "10MPa", "--pressure", "1GPa"]);
+    let v = solve_json(
+        &path,
+        &[
+            "--pmax",
+            "2GPa",
+            "--pressure",
+            "100MPa",
+            "--pressure",
+            "10MPa",
+            "--pressure",
+            "1GPa",
+        ],
+    );
     let cases = v["cases"].as_array().unwrap();
     let order: Vec<f64> = cases.iter().map(|c| c["mean_pressure_pa"].as_f64().unwrap()).collect();
     assert_eq!(order, vec![100e6, 10e6, 1e9]);
-    let grid = Grid { nx: 48, ny: 40, dx: PIXEL, dy: PIXEL };
+    let grid = Grid {
+        nx: 48,
+        ny: 40,
+        dx: PIXEL,
+        dy: PIXEL,
+    };
     let mut solver = Solver::new(z.view(), grid, 100e9, Boundary::NonPeriodic).unwrap();
     for c in cases {
         let s = solver
-            .solve(c["mean_pressure_pa"].as_f64().unwrap(), Some(2e9), &SolverOptions::default(), InitialPressure::Uniform)
+            .solve(
+                c["mean_pressure_pa"].as_f64().unwrap(),
+                Some(2e9),
+                &SolverOptions::default(),
+                InitialPressure::Uniform,
+            )
             .unwrap();
         assert_eq!(c["contact_nodes"].as_u64().unwrap() as usize, s.contact_nodes);
         assert_eq!(c["plastic_nodes"].as_u64().unwrap() as usize, s.plastic_nodes);
@@ -145,10 +189,22 @@ fn table_output_is_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&["solve", p, "--pixel-size", "0.5um", "--modulus", "100GPa", "--pressure", "10MPa"]);
+    let out = asperity(&[
+        "solve",
+        p,
+        "--pixel-size",
+        "0.5um",
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        "10MPa",
+    ]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("area fraction") && text.contains("plastic fraction") && text.contains("10.000 MPa"), "{text}");
+    assert!(
+        text.contains("area fraction") && text.contains("plastic fraction") && text.contains("10.000 MPa"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -156,7 +212,19 @@ fn nonconverged_case_is_reported_and_exits_with_code_3() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&["solve", p, "--pixel-size", "0.5um", "--modulus", "100GPa", "--pressure", "10MPa", "--max-iter", "1", "--json"]);
+    let out = asperity(&[
+        "solve",
+        p,
+        "--pixel-size",
+        "0.5um",
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        "10MPa",
+        "--max-iter",
+        "1",
+        "--json",
+    ]);
     assert_eq!(out.status.code(), Some(3));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cases"][0]["converged"], false);
@@ -204,22 +272,37 @@ fn unreadable_inputs_give_one_line_errors_naming_the_file() {
     expect_error(&solve_args(d, &[]), &[d]);
     let binary = dir.path().join("noise.bin");
     std::fs::write(&binary, [0u8, 159, 146, 150, 255, 1, 2]).unwrap();
-    expect_error(&solve_args(binary.to_str().unwrap(), &[]), &["noise.bin", "unsupported format"]);
+    expect_error(
+        &solve_args(binary.to_str().unwrap(), &[]),
+        &["noise.bin", "unsupported format"],
+    );
 }
 
 #[test]
 fn malformed_ascii_names_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let ragged = write_text(dir.path(), "ragged.txt", "0 1e-7 0\n0 0 0\n0 0\n");
-    expect_error(&solve_args(ragged.to_str().unwrap(), &[]), &["ragged.txt", "line 3", "ragged"]);
+    expect_error(
+        &solve_args(ragged.to_str().unwrap(), &[]),
+        &["ragged.txt", "line 3", "ragged"],
+    );
     let token = write_text(dir.path(), "token.txt", "# c\n0 1e-7\n0 x1\n");
-    expect_error(&solve_args(token.to_str().unwrap(), &[]), &["token.txt", "line 3", "'x1'"]);
+    expect_error(
+        &solve_args(token.to_str().unwrap(), &[]),
+        &["token.txt", "line 3", "'x1'"],
+    );
     let nan = write_text(dir.path(), "nan.txt", "0 1e-7\nNaN 0\n");
-    expect_error(&solve_args(nan.to_str().unwrap(), &[]), &["nan.txt", "line 2", "not finite"]);
+    expect_error(
+        &solve_args(nan.to_str().unwrap(), &[]),
+        &["nan.txt", "line 2", "not finite"],
+    );
     let inf = write_text(dir.path(), "inf.txt", "0 1e-7\n0 inf\n");
     expect_error(&solve_args(inf.to_str().unwrap(), &[]), &["inf.txt", "not finite"]);
     let line = write_text(dir.path(), "line.txt", "0 1e-7 0 0\n");
-    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "at least 2 x 2"]);
+    expect_error(
+        &solve_args(line.to_str().unwrap(), &[]),
+        &["line.txt", "at least 2 x 2"],
+    );
 }
 
 #[test]
@@ -228,7 +311,10 @@ fn nan_in_tiff_is_refused() {
     let mut z = rough();
     z[[3, 4]] = f64::NAN;
     let path = write_tiff(dir.path(), "hole.tiff", &z);
-    expect_error(&solve_args(path.to_str().unwrap(), &[]), &["hole.tiff", "row 3, column 4", "not finite"]);
+    expect_error(
+        &solve_args(path.to_str().unwrap(), &[]),
+        &["hole.tiff", "row 3, column 4", "not finite"],
+    );
 }
 
 #[test]
@@ -259,7 +345,16 @@ fn non_positive_parameters_are_refused_before_solving() {
 
 #[test]
 fn unknown_units_are_usage_errors() {
-    let out = asperity(&["solve", "x.tiff", "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10psi"]);
+    let out = asperity(&[
+        "solve",
+        "x.tiff",
+        "--pixel-size",
+        "1um",
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        "10psi",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("unknown pressure unit 'psi'"), "{stderr}");
@@ -267,11 +362,17 @@ fn unknown_units_are_usage_errors() {
 
 #[test]
 fn integer_tiff_without_height_scale_is_refused() {
-    use tiff::encoder::{colortype, TiffEncoder};
+    use tiff::encoder::{TiffEncoder, colortype};
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("int.tiff");
     let mut f = std::fs::File::create(&path).unwrap();
-    TiffEncoder::new(&mut f).unwrap().write_image::<colortype::Gray16>(4, 4, &[7u16; 16]).unwrap();
+    TiffEncoder::new(&mut f)
+        .unwrap()
+        .write_image::<colortype::Gray16>(4, 4, &[7u16; 16])
+        .unwrap();
     drop(f);
-    expect_error(&solve_args(path.to_str().unwrap(), &[]), &["int.tiff", "16-bit unsigned", "height scale"]);
+    expect_error(
+        &solve_args(path.to_str().unwrap(), &[]),
+        &["int.tiff", "16-bit unsigned", "height scale"],
+    );
 }

@@ -16,9 +16,13 @@
 //! load fixed, a convex quadratic programme with a unique solution.
 //! The solver knows nothing of files and prints nothing.
 
+mod iteration;
+mod load;
+
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
+use iteration::{CgState, Workspace, classify};
 
 /// Relative margin below `p_max` above which a node counts as plastic.
 pub const PLASTIC_MARGIN: f64 = 1e-9;
@@ -227,10 +231,7 @@ pub struct Solver {
     height_range: f64,
     /// Diagonal of the influence matrix (m/Pa): the step of last resort.
     self_compliance: f64,
-    p: Array2<f64>,
-    g: Array2<f64>,
-    d: Array2<f64>,
-    t: Array2<f64>,
+    work: Workspace,
 }
 
 impl Solver {
@@ -267,10 +268,7 @@ impl Solver {
             separation,
             height_range: top - bottom,
             self_compliance: response[[0, 0]],
-            p: Array2::zeros(shape),
-            g: Array2::zeros(shape),
-            d: Array2::zeros(shape),
-            t: Array2::zeros(shape),
+            work: Workspace::new(shape),
         })
     }
 
@@ -312,22 +310,17 @@ impl Solver {
             });
         }
         let cap = pmax.unwrap_or(f64::INFINITY);
-        let nodes = self.p.len();
         // Target sum of nodal pressures: W / Delta.
-        let target = mean_pressure * nodes as f64;
+        let target = mean_pressure * self.work.p.len() as f64;
         self.initialise(initial, mean_pressure, target, cap)?;
 
+        let mut state = CgState::new(1.0 / self.self_compliance);
         let mut history = Vec::new();
         let mut converged = false;
-        let mut conjugate = false;
-        let mut g_norm_old = 0.0;
-        let mut last_step = 1.0 / self.self_compliance;
         for _ in 0..options.max_iter {
-            let step = self.iterate(cap, target, &mut conjugate, &mut g_norm_old, last_step);
-            if step > 0.0 {
-                last_step = step;
-            }
-            let error = self.relative_change(target);
+            let error = self
+                .work
+                .iterate(&mut self.op, &self.separation, cap, target, &mut state);
             history.push(error);
             if error <= options.tol {
                 converged = true;
@@ -345,14 +338,15 @@ impl Solver {
         target: f64,
         cap: f64,
     ) -> Result<(), SolverError> {
+        let p = &mut self.work.p;
         match initial {
-            InitialPressure::Uniform => self.p.fill(mean_pressure.min(cap)),
+            InitialPressure::Uniform => p.fill(mean_pressure.min(cap)),
             InitialPressure::Given(prev) => {
-                if prev.dim() != self.p.dim() {
+                if prev.dim() != p.dim() {
                     return Err(SolverError::InvalidInitialPressure(format!(
                         "shape {:?}, expected {:?}",
                         prev.dim(),
-                        self.p.dim()
+                        p.dim()
                     )));
                 }
                 if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
@@ -363,148 +357,35 @@ impl Solver {
                 let sum: f64 = prev.sum();
                 if sum > 0.0 {
                     let scale = target / sum;
-                    Zip::from(&mut self.p)
+                    Zip::from(&mut *p)
                         .and(&prev)
                         .for_each(|p, &q| *p = (q * scale).min(cap));
                 } else {
-                    self.p.fill(mean_pressure.min(cap));
+                    p.fill(mean_pressure.min(cap));
                 }
             }
         }
-        let p = self.p.as_slice_mut().expect("standard layout");
-        if !scale_to_load(p, target, cap) {
-            shift_to_load(p, target, cap);
+        let p = p.as_slice_mut().expect("standard layout");
+        if !load::scale_to_load(p, target, cap) {
+            let x = load::shift_to_load(p, &mut self.work.partials, target, cap);
+            p.iter_mut().for_each(|v| *v = (*v + x).clamp(0.0, cap));
+        }
+        let states = self.work.state.as_mut_slice();
+        for (s, &v) in states.iter_mut().zip(p.iter()) {
+            *s = classify(v, cap);
         }
         Ok(())
-    }
-
-    /// One iteration of the capped conjugate gradient. Leaves the previous
-    /// pressure in `t` and returns the CG step length `alpha` (0 when there
-    /// was nothing to step on).
-    fn iterate(&mut self, cap: f64, target: f64, conjugate: &mut bool, g_norm_old: &mut f64, last_step: f64) -> f64 {
-        // (7) gap of the current pressure.
-        self.op.apply(self.p.view(), self.g.view_mut());
-        let p = self.p.as_slice_mut().expect("standard layout");
-        let g = self.g.as_slice_mut().expect("standard layout");
-        let d = self.d.as_slice_mut().expect("standard layout");
-        let hi = self.separation.as_slice().expect("standard layout");
-        let free = |p: f64| p > 0.0 && p < cap;
-
-        let (mut n_free, mut sum_free, mut max_capped) = (0usize, 0.0, f64::NEG_INFINITY);
-        for ((gi, &h), &pi) in g.iter_mut().zip(hi).zip(p.iter()) {
-            *gi += h;
-            if free(pi) {
-                n_free += 1;
-                sum_free += *gi;
-            } else if pi >= cap {
-                max_capped = max_capped.max(*gi);
-            }
-        }
-        // (8) normalise the gap by its mean over A - P; with no free node,
-        // by the largest gap on P, so that no capped node shows an opening.
-        let mean = if n_free > 0 {
-            sum_free / n_free as f64
-        } else if max_capped.is_finite() {
-            max_capped
-        } else {
-            0.0
-        };
-        let mut g_norm = 0.0;
-        for (gi, &pi) in g.iter_mut().zip(p.iter()) {
-            *gi -= mean;
-            if free(pi) {
-                g_norm += *gi * *gi;
-            }
-        }
-        // (9)-(11) conjugate direction on A - P.
-        let beta = if *conjugate && *g_norm_old > 0.0 {
-            g_norm / *g_norm_old
-        } else {
-            0.0
-        };
-        *g_norm_old = g_norm;
-        let mut sum_d = 0.0;
-        for ((di, &gi), &pi) in d.iter_mut().zip(g.iter()).zip(p.iter()) {
-            if free(pi) {
-                *di = gi + beta * *di;
-                sum_d += *di;
-            } else {
-                *di = 0.0;
-            }
-        }
-        // Keep the step load-neutral after A - P changed.
-        if n_free > 0 {
-            let shift = sum_d / n_free as f64;
-            for (di, &pi) in d.iter_mut().zip(p.iter()) {
-                if free(pi) {
-                    *di -= shift;
-                }
-            }
-        }
-        // (12) step length from t = K d.
-        let mut alpha = 0.0;
-        if n_free > 0 && g_norm > 0.0 {
-            self.op.apply(self.d.view(), self.t.view_mut());
-            let t = self.t.as_slice().expect("standard layout");
-            let d = self.d.as_slice().expect("standard layout");
-            let g = self.g.as_slice().expect("standard layout");
-            let p = self.p.as_slice().expect("standard layout");
-            let (mut gd, mut td) = (0.0, 0.0);
-            for (((&ti, &di), &gi), &pi) in t.iter().zip(d).zip(g).zip(p) {
-                if free(pi) {
-                    gd += gi * di;
-                    td += ti * di;
-                }
-            }
-            if td > 0.0 && (gd / td).is_finite() {
-                alpha = gd / td;
-            }
-        }
-        let reentry_step = if alpha > 0.0 { alpha } else { last_step };
-
-        // (13) step, re-entry and release.
-        let p = self.p.as_slice_mut().expect("standard layout");
-        let g = self.g.as_slice().expect("standard layout");
-        let d = self.d.as_slice().expect("standard layout");
-        let p_old = self.t.as_slice_mut().expect("standard layout");
-        for (((pi, po), &gi), &di) in p.iter_mut().zip(p_old.iter_mut()).zip(g).zip(d) {
-            *po = *pi;
-            *pi = if free(*pi) {
-                // (13) CG step on A - P.
-                *pi - alpha * di
-            } else if *pi <= 0.0 {
-                // Re-entry candidate: positive where the node overlaps.
-                -reentry_step * gi
-            } else {
-                // Capped node: released where its gap opens.
-                cap - reentry_step * gi
-            };
-        }
-        // (14)-(16) cap, non-negativity and load in one projection.
-        shift_to_load(p, target, cap);
-        let changes = p
-            .iter()
-            .zip(p_old.iter())
-            .filter(|&(&new, &old)| (old <= 0.0 && new > 0.0) || (old >= cap && new < cap))
-            .count();
-        *conjugate = changes == 0;
-        alpha
-    }
-
-    /// Eq. (17): `sum |p - p_old| / sum p` with `p_old` held in `t`.
-    fn relative_change(&self, target: f64) -> f64 {
-        let change: f64 = Zip::from(&self.p).and(&self.t).fold(0.0, |s, &a, &b| s + (a - b).abs());
-        change / target
     }
 
     /// Computes gap, deflection, approach and diagnostics of the final state.
     fn finish(&mut self, mean_pressure: f64, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
         let cap = pmax.unwrap_or(f64::INFINITY);
-        let mut deflection = Array2::zeros(self.p.dim());
-        self.op.apply(self.p.view(), deflection.view_mut());
+        let pressure = self.work.p.clone();
+        let mut deflection = Array2::zeros(pressure.dim());
+        self.op.apply(pressure.view(), deflection.view_mut());
         let mut gap = &deflection + &self.separation;
         let (mut n_free, mut sum_free, mut max_capped) = (0usize, 0.0, f64::NEG_INFINITY);
-        Zip::from(&gap).and(&self.p).for_each(|&g, &p| {
+        Zip::from(&gap).and(&pressure).for_each(|&g, &p| {
             if p > 0.0 && p < cap {
                 n_free += 1;
                 sum_free += g;
@@ -522,7 +403,7 @@ impl Solver {
         gap.mapv_inplace(|g| g - approach);
 
         let (mut on_contact, mut penetration, mut opening) = (0.0f64, 0.0f64, 0.0f64);
-        Zip::from(&gap).and(&self.p).for_each(|&g, &p| {
+        Zip::from(&gap).and(&pressure).for_each(|&g, &p| {
             if p <= 0.0 {
                 penetration = penetration.max(-g);
             } else if p >= cap {
@@ -546,22 +427,22 @@ impl Solver {
         };
 
         let threshold = plastic_threshold(pmax);
-        let contact_nodes = self.p.iter().filter(|&&p| p > 0.0).count();
-        let plastic_nodes = self.p.iter().filter(|&&p| p >= threshold).count();
+        let contact_nodes = pressure.iter().filter(|&&p| p > 0.0).count();
+        let plastic_nodes = pressure.iter().filter(|&&p| p >= threshold).count();
         let edge_contact_nodes = match self.op.boundary() {
             Boundary::Periodic => 0,
             Boundary::NonPeriodic => {
-                let (ny, nx) = self.p.dim();
-                self.p
+                let (ny, nx) = pressure.dim();
+                pressure
                     .indexed_iter()
                     .filter(|&((i, j), &p)| p > 0.0 && (i == 0 || j == 0 || i == ny - 1 || j == nx - 1))
                     .count()
             }
         };
-        let target = mean_pressure * self.p.len() as f64;
-        let load_error = self.p.sum() / target - 1.0;
+        let target = mean_pressure * pressure.len() as f64;
+        let load_error = pressure.sum() / target - 1.0;
         ContactSolution {
-            pressure: self.p.clone(),
+            pressure,
             gap,
             deflection,
             approach,
@@ -585,114 +466,5 @@ fn check_positive(name: &'static str, value: f64) -> Result<(), SolverError> {
         Ok(())
     } else {
         Err(SolverError::NonPositive { name, value })
-    }
-}
-
-/// Scales the free nodes so that `sum(p) = target` without breaking the
-/// bounds (eq. 16 applied to A - P only): capped nodes stay at `cap`, nodes
-/// out of contact at 0, free nodes become `min(lambda p, cap)` with
-/// `lambda` from Newton's method on this concave piecewise-linear function.
-/// When the capped nodes alone carry more than the load, every contact node
-/// is scaled down. Returns false, leaving `p` unchanged, when the contact
-/// nodes cannot carry the load even at the cap.
-fn scale_to_load(p: &mut [f64], target: f64, cap: f64) -> bool {
-    let (mut n_capped, mut n_free, mut sum_free) = (0usize, 0usize, 0.0);
-    for &v in p.iter() {
-        if v >= cap {
-            n_capped += 1;
-        } else if v > 0.0 {
-            n_free += 1;
-            sum_free += v;
-        }
-    }
-    let carried_by_cap = if n_capped > 0 { cap * n_capped as f64 } else { 0.0 };
-    let need = target - carried_by_cap;
-    if need <= 0.0 {
-        let scale = target / (sum_free + carried_by_cap);
-        p.iter_mut().for_each(|v| *v *= scale);
-        return true;
-    }
-    if !(sum_free > 0.0 && (n_free as f64) * cap > need) {
-        return false;
-    }
-    let mut lambda = need / sum_free;
-    for _ in 0..64 {
-        let (mut carried, mut slope) = (0.0, 0.0);
-        for &v in p.iter() {
-            if v > 0.0 && v < cap {
-                let s = lambda * v;
-                if s < cap {
-                    carried += s;
-                    slope += v;
-                } else {
-                    carried += cap;
-                }
-            }
-        }
-        let rest = need - carried;
-        if rest <= need * 1e-15 || slope == 0.0 {
-            break;
-        }
-        lambda += rest / slope;
-    }
-    for v in p.iter_mut() {
-        if *v > 0.0 && *v < cap {
-            *v = (lambda * *v).min(cap);
-        }
-    }
-    true
-}
-
-/// Balances the load by a uniform shift: `p = clip(base + x, 0, cap)` with
-/// the scalar `x` (Pa) such that `sum(p) = target`. `x / alpha` is the
-/// correction of the rigid approach: nodes come into contact in the order of
-/// their gap. `sum(clip(base + x))` is non-decreasing and piecewise linear
-/// in `x`; the root is found by Newton steps kept inside a bracket, with
-/// bisection as the fallback. `base` is overwritten with the result.
-fn shift_to_load(base: &mut [f64], target: f64, cap: f64) {
-    let eval = |x: f64| {
-        let (mut sum, mut slope) = (0.0, 0usize);
-        for &b in base.iter() {
-            let v = b + x;
-            if v >= cap {
-                sum += cap;
-            } else if v > 0.0 {
-                sum += v;
-                slope += 1;
-            }
-        }
-        (sum, slope)
-    };
-    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    let mut x = 0.0;
-    let tol = target * 1e-15;
-    for _ in 0..200 {
-        let (sum, slope) = eval(x);
-        let r = target - sum;
-        if r.abs() <= tol {
-            break;
-        }
-        if r > 0.0 {
-            lo = x;
-        } else {
-            hi = x;
-        }
-        let newton = if slope > 0 { x + r / slope as f64 } else { f64::NAN };
-        x = if newton > lo && newton < hi {
-            newton
-        } else if lo.is_finite() && hi.is_finite() {
-            0.5 * (lo + hi)
-        } else {
-            // Expand the bracket: the largest useful shift is one pressure range.
-            let span = base
-                .iter()
-                .fold(0.0f64, |m, &b| m.max(b.abs()))
-                .max(if cap.is_finite() { cap } else { 0.0 });
-            let span = span.max(target / base.len() as f64);
-            if r > 0.0 { x + span } else { x - span }
-        };
-    }
-    for b in base.iter_mut() {
-        *b = (*b + x).clamp(0.0, cap);
     }
 }

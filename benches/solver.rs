@@ -1,0 +1,78 @@
+//! `cargo bench`: one convolution alone and one cold solve, at 256^2, 512^2
+//! and 1024^2, periodic and non-periodic, elastic and capped. The surface is
+//! a seeded self-affine surface (H = 0.8, rms slope 0.1, 100 um wide),
+//! E* = 100 GPa, mean pressure E*/1000, p_max = 3 GPa when capped.
+
+use asperity::elastic::{Boundary, ElasticOperator, Grid};
+use asperity::solver::{InitialPressure, Solver, SolverOptions};
+use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use divan::Bencher;
+use ndarray::Array2;
+
+const MODULUS: f64 = 100e9;
+
+fn main() {
+    divan::main();
+}
+
+fn surface(n: usize) -> (Array2<f64>, Grid) {
+    let dx = 1e-4 / n as f64;
+    let z = self_affine(&SelfAffine {
+        nx: n,
+        ny: n,
+        hurst: 0.8,
+        rolloff_waves: 2.0,
+        cutoff_waves: n as f64 / 8.0,
+        seed: 1,
+    });
+    let scale = 0.1 / rms_slope_periodic(&z, dx, dx);
+    (
+        z.mapv(|v| v * scale),
+        Grid {
+            nx: n,
+            ny: n,
+            dx,
+            dy: dx,
+        },
+    )
+}
+
+fn boundary(periodic: bool) -> Boundary {
+    if periodic {
+        Boundary::Periodic
+    } else {
+        Boundary::NonPeriodic
+    }
+}
+
+#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 20)]
+fn convolution<const PERIODIC: bool>(bencher: Bencher, n: usize) {
+    let (z, grid) = surface(n);
+    let mut op = ElasticOperator::new(grid, MODULUS, boundary(PERIODIC)).unwrap();
+    let p = z.mapv(f64::abs);
+    let mut u = Array2::zeros((n, n));
+    bencher.bench_local(|| op.apply(p.view(), u.view_mut()));
+}
+
+fn solve(bencher: Bencher, n: usize, periodic: bool, pmax: Option<f64>) {
+    let (z, grid) = surface(n);
+    let mut solver = Solver::new(z.view(), grid, MODULUS, boundary(periodic)).unwrap();
+    let options = SolverOptions::default();
+    bencher.bench_local(|| {
+        let s = solver
+            .solve(MODULUS / 1000.0, pmax, &options, InitialPressure::Uniform)
+            .unwrap();
+        assert!(s.converged);
+        s.iterations
+    });
+}
+
+#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 3, sample_size = 1)]
+fn solve_elastic<const PERIODIC: bool>(bencher: Bencher, n: usize) {
+    solve(bencher, n, PERIODIC, None);
+}
+
+#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 3, sample_size = 1)]
+fn solve_capped<const PERIODIC: bool>(bencher: Bencher, n: usize) {
+    solve(bencher, n, PERIODIC, Some(3e9));
+}
