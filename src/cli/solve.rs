@@ -37,7 +37,7 @@ pub struct SolveArgs {
     #[arg(long)]
     pub periodic: bool,
     /// Accuracy goal on the relative pressure change per iteration (paper eq. 17).
-    #[arg(long, value_name = "X", default_value = "1e-10")]
+    #[arg(long, value_name = "X", default_value = "1e-8")]
     pub tol: f64,
     /// Largest number of iterations per load.
     #[arg(long, value_name = "N", default_value_t = SolverOptions::default().max_iter)]
@@ -187,8 +187,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     for c in &cases {
         if c.edge_contact_nodes > 0 {
             eprintln!(
-                "asperity: warning: at {} the contact reaches the edge of the scan ({} nodes): \
-                 the scan is too small for this load on a non-periodic half-space",
+                "asperity: warning: at {} the contact reaches the edge of the scan ({} nodes); the \
+                 non-periodic half-space is unloaded beyond the scan: use a larger scan, or --periodic",
                 format_pressure(c.mean_pressure_pa),
                 c.edge_contact_nodes
             );

@@ -97,7 +97,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
-            tol: 1e-10,
+            tol: 1e-8,
             max_iter: 5000,
         }
     }
