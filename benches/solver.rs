@@ -45,10 +45,9 @@ fn boundary(periodic: bool) -> Boundary {
     }
 }
 
-#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 20)]
-fn convolution<const PERIODIC: bool>(bencher: Bencher, n: usize) {
+fn convolution(bencher: Bencher, n: usize, periodic: bool) {
     let (z, grid) = surface(n);
-    let mut op = ElasticOperator::new(grid, MODULUS, boundary(PERIODIC)).unwrap();
+    let mut op = ElasticOperator::new(grid, MODULUS, boundary(periodic)).unwrap();
     let p = z.mapv(f64::abs);
     let mut u = Array2::zeros((n, n));
     bencher.bench_local(|| op.apply(p.view(), u.view_mut()));
@@ -67,12 +66,32 @@ fn solve(bencher: Bencher, n: usize, periodic: bool, pmax: Option<f64>) {
     });
 }
 
-#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 3, sample_size = 1)]
-fn solve_elastic<const PERIODIC: bool>(bencher: Bencher, n: usize) {
-    solve(bencher, n, PERIODIC, None);
+#[divan::bench(args = [256, 512, 1024], sample_count = 20)]
+fn convolution_periodic(bencher: Bencher, n: usize) {
+    convolution(bencher, n, true);
 }
 
-#[divan::bench(args = [256, 512, 1024], consts = [true, false], sample_count = 3, sample_size = 1)]
-fn solve_capped<const PERIODIC: bool>(bencher: Bencher, n: usize) {
-    solve(bencher, n, PERIODIC, Some(3e9));
+#[divan::bench(args = [256, 512, 1024], sample_count = 20)]
+fn convolution_free(bencher: Bencher, n: usize) {
+    convolution(bencher, n, false);
+}
+
+#[divan::bench(args = [256, 512, 1024], sample_count = 3, sample_size = 1)]
+fn solve_periodic_elastic(bencher: Bencher, n: usize) {
+    solve(bencher, n, true, None);
+}
+
+#[divan::bench(args = [256, 512, 1024], sample_count = 3, sample_size = 1)]
+fn solve_periodic_capped(bencher: Bencher, n: usize) {
+    solve(bencher, n, true, Some(3e9));
+}
+
+#[divan::bench(args = [256, 512, 1024], sample_count = 3, sample_size = 1)]
+fn solve_free_elastic(bencher: Bencher, n: usize) {
+    solve(bencher, n, false, None);
+}
+
+#[divan::bench(args = [256, 512, 1024], sample_count = 3, sample_size = 1)]
+fn solve_free_capped(bencher: Bencher, n: usize) {
+    solve(bencher, n, false, Some(3e9));
 }

@@ -1,16 +1,13 @@
-//! Cost of one CG iteration against the FFT convolutions it performs,
-//! measured in one run: for each grid, the median time of one convolution
-//! `K * p`, and a cold solve (elastic and capped) whose time per iteration is
-//! divided by the time of the two convolutions an iteration does.
+//! Cost of the CG iterations against the FFT convolutions they perform,
+//! measured inside each solve (the solver times its own convolutions): the
+//! ratio of the solve's time to the time of its convolutions is the cost of
+//! an iteration over the FFT floor.
 //!
 //! `cargo run --release --example iteration_cost -- [SIZES...]` (default 256 512 1024)
 
-use std::time::Instant;
-
-use asperity::elastic::{Boundary, ElasticOperator, Grid};
+use asperity::elastic::{Boundary, Grid};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
-use ndarray::Array2;
 
 fn main() {
     let sizes: Vec<usize> = {
@@ -23,19 +20,20 @@ fn main() {
         rayon::current_num_threads()
     );
     println!(
-        "{:>6} {:>13} {:>10} {:>8} {:>6} {:>9} {:>12} {:>16}",
-        "n", "boundary", "conv ms", "case", "iter", "solve s", "ms / iter", "iter / (2 conv)"
+        "{:>6} {:>12} {:>8} {:>10} {:>6} {:>9} {:>10} {:>11} {:>18}",
+        "n", "boundary", "case", "conv ms", "iter", "solve s", "ms / iter", "conv share", "solve / conv time"
     );
     for &n in &sizes {
         let dx = 1e-4 / n as f64;
-        let z = self_affine(&SelfAffine {
+        let params = SelfAffine {
             nx: n,
             ny: n,
             hurst: 0.8,
             rolloff_waves: 2.0,
             cutoff_waves: n as f64 / 8.0,
             seed: 1,
-        });
+        };
+        let z = self_affine(&params);
         let scale = 0.1 / rms_slope_periodic(&z, dx, dx);
         let z = z.mapv(|v| v * scale);
         let grid = Grid {
@@ -45,22 +43,8 @@ fn main() {
             dy: dx,
         };
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-            let mut op = ElasticOperator::new(grid, modulus, boundary).unwrap();
-            let p = z.mapv(f64::abs);
-            let mut u = Array2::zeros((n, n));
-            let reps = (2_000_000 / (n * n)).clamp(5, 200);
-            let mut times: Vec<f64> = (0..reps)
-                .map(|_| {
-                    let t = Instant::now();
-                    op.apply(p.view(), u.view_mut());
-                    t.elapsed().as_secs_f64()
-                })
-                .collect();
-            times.sort_by(f64::total_cmp);
-            let conv = times[times.len() / 2];
             let mut solver = Solver::new(z.view(), grid, modulus, boundary).unwrap();
             for (label, pmax) in [("elastic", None), ("capped", Some(3e9))] {
-                let t = Instant::now();
                 let s = solver
                     .solve(
                         modulus / 1000.0,
@@ -69,16 +53,16 @@ fn main() {
                         InitialPressure::Uniform,
                     )
                     .unwrap();
-                let secs = t.elapsed().as_secs_f64();
-                // The solve does 2 convolutions per iteration plus one at the end.
-                let per_iter = secs / s.iterations as f64;
+                let t = s.timings;
                 println!(
-                    "{n:>6} {:>13} {:>10.3} {label:>8} {:>6} {secs:>9.3} {:>12.3} {:>16.2}",
+                    "{n:>6} {:>12} {label:>8} {:>10.3} {:>6} {:>9.3} {:>10.3} {:>10.0}% {:>18.2}",
                     format!("{boundary:?}"),
-                    conv * 1e3,
+                    t.convolution_seconds / t.convolutions as f64 * 1e3,
                     s.iterations,
-                    per_iter * 1e3,
-                    per_iter / (2.0 * conv)
+                    t.total_seconds,
+                    t.total_seconds / s.iterations as f64 * 1e3,
+                    100.0 * t.convolution_seconds / t.total_seconds,
+                    t.total_seconds / t.convolution_seconds
                 );
             }
         }

@@ -80,6 +80,8 @@ struct CaseReport {
     converged: bool,
     error: f64,
     seconds: f64,
+    convolutions: usize,
+    convolution_seconds: f64,
     edge_contact_nodes: usize,
     residuals: Residuals,
 }
@@ -176,6 +178,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             converged: s.converged,
             error: s.error,
             seconds: *seconds,
+            convolutions: s.timings.convolutions,
+            convolution_seconds: s.timings.convolution_seconds,
             edge_contact_nodes: s.edge_contact_nodes,
             residuals: Residuals {
                 gap_on_contact: s.residuals.gap_on_contact,

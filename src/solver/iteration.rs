@@ -15,6 +15,8 @@
 //! A one-byte state per node (zero, free, capped) stands for `p` in the
 //! passes that only need the sets.
 
+use std::time::Instant;
+
 use ndarray::Array2;
 use rayon::prelude::*;
 
@@ -78,6 +80,9 @@ pub(super) struct CgState {
     g_norm_old: f64,
     /// Last positive CG step (Pa/m), used for re-entry when no CG step is made.
     last_step: f64,
+    /// Time spent in convolutions (s) and their number.
+    pub convolution_seconds: f64,
+    pub convolutions: usize,
 }
 
 impl CgState {
@@ -88,6 +93,8 @@ impl CgState {
             conjugate: false,
             g_norm_old: 0.0,
             last_step: first_step,
+            convolution_seconds: 0.0,
+            convolutions: 0,
         }
     }
 }
@@ -131,7 +138,10 @@ impl Workspace {
         cg: &mut CgState,
     ) -> f64 {
         // A: gap of the current pressure (7) and the sums of (8).
+        let clock = Instant::now();
         op.apply(self.p.view(), self.g.view_mut());
+        cg.convolution_seconds += clock.elapsed().as_secs_f64();
+        cg.convolutions += 1;
         let hi = separation.as_slice().expect("standard layout");
         let g = self.g.as_slice_mut().expect("standard layout");
         let d = self.d.as_slice().expect("standard layout");
@@ -222,7 +232,10 @@ impl Workspace {
         // D: step length (12) from t = K d.
         let mut alpha = 0.0;
         if n_free > 0 && g_norm > 0.0 {
+            let clock = Instant::now();
             op.apply(self.d.view(), self.t.view_mut());
+            cg.convolution_seconds += clock.elapsed().as_secs_f64();
+            cg.convolutions += 1;
             let t = self.t.as_slice().expect("standard layout");
             let d = self.d.as_slice().expect("standard layout");
             t.par_chunks(CHUNK)

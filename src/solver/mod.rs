@@ -19,6 +19,8 @@
 mod iteration;
 mod load;
 
+use std::time::Instant;
+
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
@@ -172,6 +174,19 @@ pub struct ContactSolution {
     pub edge_contact_nodes: usize,
     /// `Delta sum(p) / W - 1`: the relative load error.
     pub load_error: f64,
+    /// Where the time of the solve went.
+    pub timings: Timings,
+}
+
+/// Wall-clock time of one solve and of the FFT convolutions in it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// The whole solve, from the initial pressure to the diagnostics (s).
+    pub total_seconds: f64,
+    /// Time inside the convolutions `K p`, `K d` of the iterations (s).
+    pub convolution_seconds: f64,
+    /// Convolutions done by the iterations (two per iteration with a CG step).
+    pub convolutions: usize,
 }
 
 impl ContactSolution {
@@ -309,6 +324,7 @@ impl Solver {
                 value: options.tol,
             });
         }
+        let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
         // Target sum of nodal pressures: W / Delta.
         let target = mean_pressure * self.work.p.len() as f64;
@@ -327,7 +343,13 @@ impl Solver {
                 break;
             }
         }
-        Ok(self.finish(mean_pressure, pmax, history, converged))
+        let mut solution = self.finish(mean_pressure, pmax, history, converged);
+        solution.timings = Timings {
+            total_seconds: started.elapsed().as_secs_f64(),
+            convolution_seconds: state.convolution_seconds,
+            convolutions: state.convolutions,
+        };
+        Ok(solution)
     }
 
     /// Sets `p` to the initial pressure, feasible and carrying the load.
@@ -457,6 +479,7 @@ impl Solver {
             plastic_nodes,
             edge_contact_nodes,
             load_error,
+            timings: Timings::default(),
         }
     }
 }
