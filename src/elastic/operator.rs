@@ -196,11 +196,6 @@ impl ElasticOperator {
         self.boundary
     }
 
-    /// FFT grid `(nxf, nyf)`: the grid, or the zero-padded one for DC-FFT.
-    pub fn fft_shape(&self) -> (usize, usize) {
-        (self.nxf, self.nyf)
-    }
-
     /// Periodic kernel `2/(E*|q|)` sampled on the modes, times `1/(nx ny)`.
     fn periodic_spectrum(&self, modulus: f64) -> Array2<f64> {
         let Grid { nx, ny, .. } = self.grid;

@@ -297,11 +297,6 @@ impl Solver {
         self.op.boundary()
     }
 
-    /// The elastic operator (for benchmarks and diagnostics).
-    pub fn operator_mut(&mut self) -> &mut ElasticOperator {
-        &mut self.op
-    }
-
     /// Solves the contact at mean nominal pressure `mean_pressure` (Pa) with
     /// yield pressure `pmax` (Pa, `None` for elastic contact).
     pub fn solve(
@@ -331,7 +326,8 @@ impl Solver {
         self.initialise(initial, mean_pressure, target, cap)?;
 
         let mut state = CgState::new(1.0 / self.self_compliance);
-        let mut history = Vec::new();
+        // Grows by doubling at most a few times; not once per iteration.
+        let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
         let mut converged = false;
         for _ in 0..options.max_iter {
             let error = self
