@@ -5,7 +5,7 @@
 
 use asperity::elastic::{Boundary, ElasticOperator, Grid};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use divan::Bencher;
 use ndarray::Array2;
 
@@ -25,9 +25,8 @@ fn surface(n: usize) -> (Array2<f64>, Grid) {
         cutoff_waves: n as f64 / 8.0,
         seed: 1,
     });
-    let scale = 0.1 / rms_slope_periodic(&z, dx, dx);
     (
-        z.mapv(|v| v * scale),
+        with_rms_slope(z, dx, dx, 0.1),
         Grid {
             nx: n,
             ny: n,

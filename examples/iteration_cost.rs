@@ -7,7 +7,7 @@
 
 use asperity::elastic::{Boundary, Grid};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 
 fn main() {
     let sizes: Vec<usize> = {
@@ -34,8 +34,7 @@ fn main() {
             seed: 1,
         };
         let z = self_affine(&params);
-        let scale = 0.1 / rms_slope_periodic(&z, dx, dx);
-        let z = z.mapv(|v| v * scale);
+        let z = with_rms_slope(z, dx, dx, 0.1);
         let grid = Grid {
             nx: n,
             ny: n,

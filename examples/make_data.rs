@@ -8,7 +8,7 @@
 //!   as an ASCII matrix in metres, rows = y.
 
 use asperity::io::write_float_tiff;
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use std::io::Write;
 
 fn surface(n: usize, seed: u64, pixel: f64) -> ndarray::Array2<f64> {
@@ -20,8 +20,7 @@ fn surface(n: usize, seed: u64, pixel: f64) -> ndarray::Array2<f64> {
         cutoff_waves: n as f64 / 4.0,
         seed,
     });
-    let scale = 0.1 / rms_slope_periodic(&z, pixel, pixel);
-    z.mapv(|v| (v * scale) as f32 as f64)
+    with_rms_slope(z, pixel, pixel, 0.1).mapv(|v| v as f32 as f64)
 }
 
 fn main() -> std::io::Result<()> {

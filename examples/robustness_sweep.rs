@@ -8,7 +8,7 @@
 use asperity::elastic::Boundary;
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use asperity::surface::Surface;
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -33,8 +33,7 @@ fn main() {
             };
             let z = self_affine(&params);
             let slope = if seed % 2 == 0 { 0.1 } else { 0.3 };
-            let scale = slope / rms_slope_periodic(&z, dx, dx);
-            let z = z.mapv(|v| v * scale);
+            let z = with_rms_slope(z, dx, dx, slope);
             let surface = Surface::new(z, dx, dx).expect("valid surface");
             for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
                 let mut solver = Solver::new(surface.heights().view(), surface.grid(), 1e11, boundary).expect("solver");

@@ -7,7 +7,7 @@ use std::process::Output;
 use asperity::elastic::{Boundary, Grid};
 use asperity::io::write_float_tiff;
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use ndarray::Array2;
 use serde_json::Value;
 
@@ -30,8 +30,7 @@ fn rough() -> Array2<f64> {
         cutoff_waves: 12.0,
         seed: 9,
     });
-    let scale = 0.1 / rms_slope_periodic(&z, PIXEL, PIXEL);
-    z.mapv(|v| (v * scale) as f32 as f64)
+    with_rms_slope(z, PIXEL, PIXEL, 0.1).mapv(|v| v as f32 as f64)
 }
 
 fn write_tiff(dir: &Path, name: &str, z: &Array2<f64>) -> PathBuf {
@@ -189,16 +188,7 @@ fn table_output_is_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&[
-        "solve",
-        p,
-        "--pixel-size",
-        "0.5um",
-        "--modulus",
-        "100GPa",
-        "--pressure",
-        "10MPa",
-    ]);
+    let out = asperity(&solve_args(p, &["--pressure", "10MPa"]));
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
@@ -212,19 +202,7 @@ fn nonconverged_case_is_reported_and_exits_with_code_3() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&[
-        "solve",
-        p,
-        "--pixel-size",
-        "0.5um",
-        "--modulus",
-        "100GPa",
-        "--pressure",
-        "10MPa",
-        "--max-iter",
-        "1",
-        "--json",
-    ]);
+    let out = asperity(&solve_args(p, &["--pressure", "10MPa", "--max-iter", "1", "--json"]));
     assert_eq!(out.status.code(), Some(3));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cases"][0]["converged"], false);

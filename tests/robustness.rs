@@ -5,7 +5,7 @@
 
 use asperity::elastic::Boundary;
 use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
-use asperity::surface::synthetic::{SelfAffine, rms_slope_periodic, self_affine};
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use ndarray::Array2;
 
 fn surface(n: usize, seed: u64, hurst: f64, slope: f64) -> (Array2<f64>, f64) {
@@ -18,8 +18,7 @@ fn surface(n: usize, seed: u64, hurst: f64, slope: f64) -> (Array2<f64>, f64) {
         cutoff_waves: n as f64 / 4.0,
         seed,
     });
-    let scale = slope / rms_slope_periodic(&z, dx, dx);
-    (z.mapv(|v| v * scale), dx)
+    (with_rms_slope(z, dx, dx, slope), dx)
 }
 
 fn check(s: &ContactSolution, pmax: Option<f64>, what: &str) {

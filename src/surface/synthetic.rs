@@ -117,6 +117,14 @@ pub fn rms_slope_periodic(h: &Array2<f64>, dx: f64, dy: f64) -> f64 {
     (s / h.len() as f64).sqrt()
 }
 
+/// Scales the heights `h` (zero mean) so that their periodic rms slope
+/// ([`rms_slope_periodic`]) with pixel sizes `dx`, `dy` (m) is `slope`;
+/// returns heights in metres.
+pub fn with_rms_slope(h: Array2<f64>, dx: f64, dy: f64, slope: f64) -> Array2<f64> {
+    let now = rms_slope_periodic(&h, dx, dy);
+    if now > 0.0 { h * (slope / now) } else { h }
+}
+
 /// In-place 2-D complex FFT of a row-major `ny x nx` array (unnormalised;
 /// the inverse divides by `nx ny`).
 fn fft2(data: &mut [Complex64], nx: usize, ny: usize, planner: &mut FftPlanner<f64>, inverse: bool) {
@@ -175,6 +183,20 @@ mod tests {
         assert!(a.mean().unwrap().abs() < 1e-12);
         let rms = (a.iter().map(|v| v * v).sum::<f64>() / a.len() as f64).sqrt();
         assert!((rms - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn scaling_to_rms_slope_hits_the_slope() {
+        let p = SelfAffine {
+            nx: 32,
+            ny: 32,
+            hurst: 0.5,
+            rolloff_waves: 2.0,
+            cutoff_waves: 8.0,
+            seed: 3,
+        };
+        let h = with_rms_slope(self_affine(&p), 1e-6, 2e-6, 0.2);
+        assert!((rms_slope_periodic(&h, 1e-6, 2e-6) - 0.2).abs() < 1e-12);
     }
 
     #[test]
