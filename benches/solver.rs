@@ -17,14 +17,7 @@ fn main() {
 
 fn surface(n: usize) -> (Array2<f64>, Grid) {
     let dx = 1e-4 / n as f64;
-    let z = self_affine(&SelfAffine {
-        nx: n,
-        ny: n,
-        hurst: 0.8,
-        rolloff_waves: 2.0,
-        cutoff_waves: n as f64 / 8.0,
-        seed: 1,
-    });
+    let z = self_affine(&SelfAffine::square(n, 0.8, 1));
     (
         with_rms_slope(z, dx, dx, 0.1),
         Grid {

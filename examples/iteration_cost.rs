@@ -25,14 +25,7 @@ fn main() {
     );
     for &n in &sizes {
         let dx = 1e-4 / n as f64;
-        let params = SelfAffine {
-            nx: n,
-            ny: n,
-            hurst: 0.8,
-            rolloff_waves: 2.0,
-            cutoff_waves: n as f64 / 8.0,
-            seed: 1,
-        };
+        let params = SelfAffine::square(n, 0.8, 1);
         let z = self_affine(&params);
         let z = with_rms_slope(z, dx, dx, 0.1);
         let grid = Grid {

@@ -58,6 +58,21 @@ pub struct SelfAffine {
     pub seed: u64,
 }
 
+impl SelfAffine {
+    /// An `n x n` surface with the spectrum of the reference surfaces:
+    /// roll-off at 2 waves per width, cut-off at `n/8` waves.
+    pub fn square(n: usize, hurst: f64, seed: u64) -> Self {
+        SelfAffine {
+            nx: n,
+            ny: n,
+            hurst,
+            rolloff_waves: 2.0,
+            cutoff_waves: n as f64 / 8.0,
+            seed,
+        }
+    }
+}
+
 /// Generates a periodic self-affine surface with zero mean and unit rms
 /// height (dimensionless; scale it). Gaussian white noise is filtered in
 /// Fourier space by `sqrt(C(q))`.
