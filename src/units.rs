@@ -98,6 +98,22 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError
     Ok(shifted.parse().unwrap_or(value * 10f64.powi(exponent)))
 }
 
+/// The factor to metres of a length unit as files spell it: `m`, `mm`,
+/// `um`, `µm`, `micron`, `nm`, `A`, `Å`, `angstrom`, `pm` (case-sensitive for
+/// the SI prefixes, so `mm` is not `Mm`). `None` for anything else.
+pub fn length_unit_factor(name: &str) -> Option<f64> {
+    let exponent = match name.trim() {
+        "m" | "meter" | "metre" | "meters" | "metres" => 0,
+        "mm" | "millimeter" | "millimetre" => -3,
+        "um" | "µm" | "μm" | "micron" | "microns" | "micrometer" | "micrometre" => -6,
+        "nm" | "nanometer" | "nanometre" => -9,
+        "A" | "\u{c5}" | "\u{212b}" | "angstrom" | "Angstrom" => -10,
+        "pm" => -12,
+        _ => return None,
+    };
+    Some(10f64.powi(exponent))
+}
+
 /// Length of the longest prefix of `s` that looks like a floating-point
 /// number (sign, digits, point, exponent).
 fn number_prefix_len(s: &str) -> usize {
@@ -210,6 +226,17 @@ mod tests {
         // parameter enters the solver from the command line.
         assert!(parse_quantity("nan", Dimension::Pressure).is_err());
         assert!(parse_quantity("inf", Dimension::Length).is_err());
+    }
+
+    #[test]
+    fn file_unit_spellings_map_to_metres() {
+        assert_eq!(length_unit_factor("µm"), Some(1e-6));
+        assert_eq!(length_unit_factor("micron"), Some(1e-6));
+        assert_eq!(length_unit_factor(" nm "), Some(1e-9));
+        assert_eq!(length_unit_factor("Å"), Some(1e-10));
+        assert_eq!(length_unit_factor("m"), Some(1.0));
+        assert_eq!(length_unit_factor("Mm"), None);
+        assert_eq!(length_unit_factor(""), None);
     }
 
     #[test]

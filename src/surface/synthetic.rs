@@ -3,8 +3,8 @@
 
 use std::f64::consts::PI;
 
+use super::fourier::fft2;
 use ndarray::Array2;
-use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
 
 /// SplitMix64: a small, fast, seedable generator (Steele et al. 2014).
@@ -87,8 +87,7 @@ pub fn self_affine(params: &SelfAffine) -> Array2<f64> {
     } = *params;
     let mut rng = SplitMix64::new(seed);
     let mut field: Vec<Complex64> = (0..nx * ny).map(|_| Complex64::new(rng.normal(), 0.0)).collect();
-    let mut planner = FftPlanner::<f64>::new();
-    fft2(&mut field, nx, ny, &mut planner, false);
+    fft2(&mut field, nx, ny, false);
     let width = nx.max(ny) as f64;
     for l in 0..ny {
         for k in 0..nx {
@@ -106,7 +105,7 @@ pub fn self_affine(params: &SelfAffine) -> Array2<f64> {
             field[l * nx + k] *= amp;
         }
     }
-    fft2(&mut field, nx, ny, &mut planner, true);
+    fft2(&mut field, nx, ny, true);
     let mut h = Array2::from_shape_vec((ny, nx), field.into_iter().map(|c| c.re).collect()).expect("shape");
     let mean = h.mean().unwrap_or(0.0);
     h.mapv_inplace(|v| v - mean);
@@ -138,31 +137,6 @@ pub fn rms_slope_periodic(h: &Array2<f64>, dx: f64, dy: f64) -> f64 {
 pub fn with_rms_slope(h: Array2<f64>, dx: f64, dy: f64, slope: f64) -> Array2<f64> {
     let now = rms_slope_periodic(&h, dx, dy);
     if now > 0.0 { h * (slope / now) } else { h }
-}
-
-/// In-place 2-D complex FFT of a row-major `ny x nx` array (unnormalised;
-/// the inverse divides by `nx ny`).
-fn fft2(data: &mut [Complex64], nx: usize, ny: usize, planner: &mut FftPlanner<f64>, inverse: bool) {
-    let (row, col) = if inverse {
-        (planner.plan_fft_inverse(nx), planner.plan_fft_inverse(ny))
-    } else {
-        (planner.plan_fft_forward(nx), planner.plan_fft_forward(ny))
-    };
-    row.process(data);
-    let mut column = vec![Complex64::default(); ny];
-    for k in 0..nx {
-        for l in 0..ny {
-            column[l] = data[l * nx + k];
-        }
-        col.process(&mut column);
-        for l in 0..ny {
-            data[l * nx + k] = column[l];
-        }
-    }
-    if inverse {
-        let norm = 1.0 / (nx * ny) as f64;
-        data.iter_mut().for_each(|c| *c *= norm);
-    }
 }
 
 /// A sphere of radius `radius` (m) as a paraboloid `z = -r^2 / (2R)` centred
