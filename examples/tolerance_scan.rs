@@ -5,7 +5,7 @@
 //! `cargo run --release --example tolerance_scan` (needs ../shared/reference)
 
 use asperity::elastic::{Boundary, Grid};
-use asperity::io::read_height_map;
+use asperity::io::{ReadOptions, read_height_map};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 
 fn main() {
@@ -21,12 +21,12 @@ fn main() {
         let (mut iters, mut worst_res, mut worst_area, mut worst_plastic) = (0, 0.0f64, 0.0f64, 0.0f64);
         for row in refs["results"].as_array().unwrap() {
             let name = row["surface"].as_str().unwrap();
-            let map = read_height_map(&dir.join(format!("{name}.tiff"))).unwrap();
-            let (ny, nx) = map.heights.dim();
+            let map = read_height_map(&dir.join(format!("{name}.tiff")), &ReadOptions::default()).unwrap();
+            let (ny, nx) = map.values.dim();
             let dx = row["size_m"][0].as_f64().unwrap() / nx as f64;
             let grid = Grid { nx, ny, dx, dy: dx };
             for (b, key) in [(Boundary::Periodic, "periodic"), (Boundary::NonPeriodic, "free")] {
-                let mut solver = Solver::new(map.heights.view(), grid, 1e11, b).unwrap();
+                let mut solver = Solver::new(map.values.view(), grid, 1e11, b).unwrap();
                 let s = solver
                     .solve(
                         row["mean_pressure_pa"].as_f64().unwrap(),

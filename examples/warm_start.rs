@@ -5,12 +5,12 @@
 //! `cargo run --release --example warm_start` (needs ../shared/reference)
 
 use asperity::elastic::{Boundary, Grid};
-use asperity::io::read_height_map;
+use asperity::io::{ReadOptions, read_height_map};
 use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
 
 fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/rough-256-h08-s1.tiff");
-    let map = read_height_map(&path).expect("reference surface");
+    let map = read_height_map(&path, &ReadOptions::default()).expect("reference surface");
     let grid = Grid {
         nx: 256,
         ny: 256,
@@ -21,7 +21,7 @@ fn main() {
     let options = SolverOptions::default();
     for pmax in [None, Some(3e9)] {
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-            let mut solver = Solver::new(map.heights.view(), grid, 1e11, boundary).expect("solver");
+            let mut solver = Solver::new(map.values.view(), grid, 1e11, boundary).expect("solver");
             let (mut cold, mut warm) = (0, 0);
             let mut previous: Option<ContactSolution> = None;
             for &load in &loads {

@@ -7,6 +7,7 @@
 
 pub mod elastic;
 pub mod io;
+pub mod material;
 pub mod solver;
 pub mod surface;
 pub mod units;

@@ -1,11 +1,11 @@
-//! The `asperity solve` command-line contract: flags, JSON fields, exit codes
-//! and one-line errors for bad input.
+//! The command-line contract of `asperity solve` and `asperity stats`: flags,
+//! JSON fields, exit codes and one-line errors for bad input.
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use asperity::elastic::{Boundary, Grid};
-use asperity::io::write_float_tiff;
+use asperity::io::{write_float_tiff, write_gsf};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use ndarray::Array2;
@@ -33,9 +33,10 @@ fn rough() -> Array2<f64> {
     with_rms_slope(z, PIXEL, PIXEL, 0.1).mapv(|v| v as f32 as f64)
 }
 
+/// A float TIFF without a stated scale.
 fn write_tiff(dir: &Path, name: &str, z: &Array2<f64>) -> PathBuf {
     let path = dir.join(name);
-    write_float_tiff(std::fs::File::create(&path).unwrap(), z).unwrap();
+    write_float_tiff(std::fs::File::create(&path).unwrap(), z, None).unwrap();
     path
 }
 
@@ -60,11 +61,41 @@ fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
 }
 
+/// `solve PATH --pixel-size 0.5um --modulus 100GPa --json EXTRA...`
 fn solve_json(path: &Path, extra: &[&str]) -> Value {
     let p = path.to_str().unwrap();
     let mut args = vec!["solve", p, "--pixel-size", "0.5um", "--modulus", "100GPa", "--json"];
     args.extend_from_slice(extra);
     json(&asperity(&args))
+}
+
+/// `solve PATH --pixel-size 1um --modulus 100GPa EXTRA... [--pressure 10MPa]`
+fn solve_args<'a>(path: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["solve", path, "--pixel-size", "1um", "--modulus", "100GPa"];
+    args.extend_from_slice(extra);
+    if !extra.contains(&"--pressure") {
+        args.extend_from_slice(&["--pressure", "10MPa"]);
+    }
+    args
+}
+
+/// Runs asperity and expects exit code 1 with exactly one error line, the
+/// last line of stderr, containing every `needle`.
+fn expect_error(args: &[&str], needles: &[&str]) {
+    let out = asperity(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "args {args:?}: stderr {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("asperity: error:")).collect();
+    assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
+    assert_eq!(
+        stderr.trim_end().lines().last(),
+        Some(errors[0]),
+        "the error comes last: {stderr}"
+    );
+    for n in needles {
+        assert!(errors[0].contains(n), "'{n}' not in: {stderr}");
+    }
 }
 
 #[test]
@@ -84,6 +115,9 @@ fn json_document_has_every_contract_field() {
     ] {
         assert!(v.get(key).is_some(), "missing top-level {key}");
     }
+    for key in ["second", "levelling", "holes", "undefined_points", "format"] {
+        assert!(v.get(key).is_some(), "missing input field {key}");
+    }
     assert_eq!(v["nx"], 48);
     assert_eq!(v["ny"], 40);
     assert_eq!(v["pixel_size_m"][0].as_f64(), Some(0.5e-6));
@@ -91,6 +125,8 @@ fn json_document_has_every_contract_field() {
     assert_eq!(v["periodic"], false);
     assert_eq!(v["modulus_pa"].as_f64(), Some(100e9));
     assert_eq!(v["pmax_pa"].as_f64(), Some(3e9));
+    assert!(v["second"].is_null());
+    assert_eq!(v["levelling"], "plane");
     let case = &v["cases"][0];
     for key in [
         "mean_pressure_pa",
@@ -124,6 +160,7 @@ fn elastic_solve_reports_null_pmax_and_zero_plastic_fraction() {
     let v = solve_json(&path, &["--pressure", "50MPa", "--periodic"]);
     assert!(v["pmax_pa"].is_null());
     assert_eq!(v["periodic"], true);
+    assert_eq!(v["levelling"], "mean");
     assert_eq!(v["cases"][0]["plastic_fraction"].as_f64(), Some(0.0));
     assert_eq!(v["cases"][0]["plastic_nodes"], 0);
 }
@@ -133,19 +170,10 @@ fn cases_are_reported_in_the_order_given_and_match_the_library() {
     let dir = tempfile::tempdir().unwrap();
     let z = rough();
     let path = write_tiff(dir.path(), "s.tiff", &z);
-    let v = solve_json(
-        &path,
-        &[
-            "--pmax",
-            "2GPa",
-            "--pressure",
-            "100MPa",
-            "--pressure",
-            "10MPa",
-            "--pressure",
-            "1GPa",
-        ],
-    );
+    let loads = ["--pressure", "100MPa", "--pressure", "10MPa", "--pressure", "1GPa"];
+    let mut extra = vec!["--level", "none", "--pmax", "2GPa"];
+    extra.extend(loads);
+    let v = solve_json(&path, &extra);
     let cases = v["cases"].as_array().unwrap();
     let order: Vec<f64> = cases.iter().map(|c| c["mean_pressure_pa"].as_f64().unwrap()).collect();
     assert_eq!(order, vec![100e6, 10e6, 1e9]);
@@ -157,17 +185,32 @@ fn cases_are_reported_in_the_order_given_and_match_the_library() {
     };
     let mut solver = Solver::new(z.view(), grid, 100e9, Boundary::NonPeriodic).unwrap();
     for c in cases {
+        let p = c["mean_pressure_pa"].as_f64().unwrap();
         let s = solver
-            .solve(
-                c["mean_pressure_pa"].as_f64().unwrap(),
-                Some(2e9),
-                &SolverOptions::default(),
-                InitialPressure::Uniform,
-            )
+            .solve(p, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform)
             .unwrap();
         assert_eq!(c["contact_nodes"].as_u64().unwrap() as usize, s.contact_nodes);
         assert_eq!(c["plastic_nodes"].as_u64().unwrap() as usize, s.plastic_nodes);
     }
+}
+
+#[test]
+fn plane_levelling_removes_an_added_tilt() {
+    let dir = tempfile::tempdir().unwrap();
+    let z = rough();
+    let tilted = Array2::from_shape_fn(z.dim(), |(i, j)| {
+        z[[i, j]] + 0.05 * PIXEL * (3.0 * j as f64 - 2.0 * i as f64)
+    });
+    let a = write_tiff(dir.path(), "a.tiff", &z);
+    let b = write_tiff(dir.path(), "b.tiff", &tilted);
+    let va = solve_json(&a, &["--pressure", "30MPa"]);
+    let vb = solve_json(&b, &["--pressure", "30MPa"]);
+    let na = va["cases"][0]["contact_nodes"].as_i64().unwrap();
+    let nb = vb["cases"][0]["contact_nodes"].as_i64().unwrap();
+    // f32 rounding of the tilted heights may move a node or two.
+    assert!((na - nb).abs() <= 2, "{na} vs {nb}");
+    let raw = solve_json(&b, &["--pressure", "30MPa", "--level", "none"]);
+    assert_ne!(raw["cases"][0]["contact_nodes"], vb["cases"][0]["contact_nodes"]);
 }
 
 #[test]
@@ -184,6 +227,187 @@ fn ascii_matrix_and_float_tiff_of_the_same_heights_agree() {
 }
 
 #[test]
+fn composite_of_two_surfaces_sums_heights_and_records_the_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let z = rough();
+    let half = z.mapv(|v| (v * 0.5) as f32 as f64);
+    let a = write_tiff(dir.path(), "a.tiff", &half);
+    let b = write_tiff(dir.path(), "b.tiff", &half);
+    let whole = write_tiff(dir.path(), "whole.tiff", &half.mapv(|v| v * 2.0));
+    let c = solve_json(&a, &["--second", b.to_str().unwrap(), "--pressure", "30MPa"]);
+    let w = solve_json(&whole, &["--pressure", "30MPa"]);
+    assert_eq!(c["second"], b.to_str().unwrap());
+    assert_eq!(c["cases"][0]["contact_nodes"], w["cases"][0]["contact_nodes"]);
+    // Grids must match.
+    let small = write_tiff(dir.path(), "small.tiff", &Array2::zeros((10, 10)));
+    let a_str = a.to_str().unwrap();
+    let mut args = solve_args(a_str, &["--second", small.to_str().unwrap()]);
+    args[3] = "0.5um";
+    expect_error(&args, &["do not share a grid", "48 x 40 points against 10 x 10"]);
+}
+
+#[test]
+fn materials_and_yield_strength_give_modulus_and_pmax() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let p = path.to_str().unwrap();
+    let args = [
+        "solve",
+        p,
+        "--pixel-size",
+        "0.5um",
+        "--e1",
+        "210GPa",
+        "--nu1",
+        "0.3",
+        "--e2",
+        "70GPa",
+        "--nu2",
+        "0.33",
+        "--yield-strength",
+        "1GPa",
+        "--pressure",
+        "100MPa",
+        "--json",
+    ];
+    let v = json(&asperity(&args));
+    let expect = 1.0 / ((1.0 - 0.09) / 210e9 + (1.0 - 0.33f64 * 0.33) / 70e9);
+    assert!((v["modulus_pa"].as_f64().unwrap() / expect - 1.0).abs() < 1e-15);
+    assert_eq!(v["pmax_pa"].as_f64(), Some(3e9));
+    assert_eq!(v["yield_strength_pa"].as_f64(), Some(1e9));
+    assert_eq!(v["materials"]["e1_pa"].as_f64(), Some(210e9));
+    // --modulus and --e1 together are a usage error.
+    let out = asperity(&[
+        "solve",
+        p,
+        "--pixel-size",
+        "1um",
+        "--modulus",
+        "1GPa",
+        "--e1",
+        "1GPa",
+        "--pressure",
+        "1MPa",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    // A Poisson's ratio out of range.
+    let mut bad = args.to_vec();
+    bad[7] = "0.7";
+    expect_error(&bad, &["nu1 must lie in [-1, 0.5]"]);
+}
+
+#[test]
+fn file_scale_is_used_and_a_contradicting_override_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scaled.gsf");
+    write_gsf(std::fs::File::create(&path).unwrap(), &rough(), 0.5e-6, 0.5e-6).unwrap();
+    let p = path.to_str().unwrap();
+    let v = json(&asperity(&[
+        "solve",
+        p,
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        "10MPa",
+        "--json",
+    ]));
+    assert_eq!(v["format"], "gsf");
+    assert_eq!(v["pixel_size_source"], "file");
+    assert!((v["pixel_size_m"][0].as_f64().unwrap() / 0.5e-6 - 1.0).abs() < 1e-12);
+    let out = asperity(&[
+        "solve",
+        p,
+        "--pixel-size",
+        "1um",
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        "10MPa",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("the file states a pixel size of 500.000 nm x 500.000 nm; using 1.000 um"),
+        "{stderr}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["pixel_size_source"], "user");
+    assert_eq!(v["pixel_size_m"][0].as_f64(), Some(1e-6));
+}
+
+#[test]
+fn size_and_height_unit_flags_scale_the_surface() {
+    let dir = tempfile::tempdir().unwrap();
+    let z_nm = rough().mapv(|v| v * 1e9);
+    let path = write_text(dir.path(), "nm.txt", &ascii_of(&z_nm));
+    let p = path.to_str().unwrap();
+    let out = asperity(&["stats", p, "--size", "24umx20um", "--height-unit", "nm", "--json"]);
+    let v = json(&out);
+    assert_eq!(v["pixel_size_m"][0].as_f64(), Some(0.5e-6));
+    assert_eq!(v["height_scale_source"], "user");
+    let sq = v["sq_m"].as_f64().unwrap();
+    let reference = json(&asperity(&[
+        "stats",
+        write_tiff(dir.path(), "m.tiff", &rough()).to_str().unwrap(),
+        "--pixel-size",
+        "0.5um",
+        "--json",
+    ]));
+    assert!((sq / reference["sq_m"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+}
+
+#[test]
+fn stats_json_has_every_contract_field_and_writes_a_psd() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let psd = dir.path().join("psd.csv");
+    let p = path.to_str().unwrap();
+    let v = json(&asperity(&[
+        "stats",
+        p,
+        "--pixel-size",
+        "0.5um",
+        "--json",
+        "--psd",
+        psd.to_str().unwrap(),
+    ]));
+    for key in [
+        "surface",
+        "format",
+        "nx",
+        "ny",
+        "pixel_size_m",
+        "size_m",
+        "undefined_points",
+        "levelling",
+        "sa_m",
+        "sq_m",
+        "sp_m",
+        "sv_m",
+        "sz_m",
+        "ssk",
+        "sku",
+        "sdq",
+        "sdr",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["levelling"], "plane");
+    assert_eq!(v["size_m"][0].as_f64(), Some(48.0 * 0.5e-6));
+    let csv = std::fs::read_to_string(&psd).unwrap();
+    assert!(csv.contains("q_per_m,c2d_m4,modes,c1d_x_m3"), "{csv}");
+    assert!(csv.contains("(m^4)") && csv.contains("(m^3)") && csv.contains("(1/m)"));
+    let rows = csv
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('q'))
+        .count();
+    assert_eq!(rows, 24);
+    // No temporary file is left beside it.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+}
+
+#[test]
 fn table_output_is_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
@@ -193,6 +417,12 @@ fn table_output_is_readable() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains("area fraction") && text.contains("plastic fraction") && text.contains("10.000 MPa"),
+        "{text}"
+    );
+    let out = asperity(&["stats", p, "--pixel-size", "1um"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("Sq") && text.contains("Sdq") && text.contains("levelling plane"),
         "{text}"
     );
 }
@@ -216,28 +446,6 @@ fn help_documents_exit_code_3() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("3 a case did not"));
 }
 
-/// Runs `solve` and expects exit code 1 with one line on stderr containing
-/// every `needle`.
-fn expect_error(args: &[&str], needles: &[&str]) {
-    let out = asperity(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "args {args:?}: stderr {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
-    for n in needles {
-        assert!(stderr.contains(n), "'{n}' not in: {stderr}");
-    }
-}
-
-fn solve_args<'a>(path: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec!["solve", path, "--pixel-size", "1um", "--modulus", "100GPa"];
-    args.extend_from_slice(extra);
-    if !extra.contains(&"--pressure") {
-        args.extend_from_slice(&["--pressure", "10MPa"]);
-    }
-    args
-}
-
 #[test]
 fn unreadable_inputs_give_one_line_errors_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -252,7 +460,13 @@ fn unreadable_inputs_give_one_line_errors_naming_the_file() {
     std::fs::write(&binary, [0u8, 159, 146, 150, 255, 1, 2]).unwrap();
     expect_error(
         &solve_args(binary.to_str().unwrap(), &[]),
-        &["noise.bin", "unsupported format"],
+        &["noise.bin", "unsupported format: binary data"],
+    );
+    let sur = dir.path().join("scan.sur");
+    std::fs::write(&sur, b"DIGITAL SURF\0\0\0\0").unwrap();
+    expect_error(
+        &solve_args(sur.to_str().unwrap(), &[]),
+        &["scan.sur", "unsupported format: Digital Surf SUR"],
     );
 }
 
@@ -269,30 +483,42 @@ fn malformed_ascii_names_the_line() {
         &solve_args(token.to_str().unwrap(), &[]),
         &["token.txt", "line 3", "'x1'"],
     );
-    let nan = write_text(dir.path(), "nan.txt", "0 1e-7\nNaN 0\n");
+    let nan = write_text(dir.path(), "nan.txt", "0 1e-7 0\nNaN 0 0\n0 0 0\n");
     expect_error(
-        &solve_args(nan.to_str().unwrap(), &[]),
-        &["nan.txt", "line 2", "not finite"],
+        &solve_args(nan.to_str().unwrap(), &["--holes", "error"]),
+        &["nan.txt", "undefined points"],
     );
-    let inf = write_text(dir.path(), "inf.txt", "0 1e-7\n0 inf\n");
-    expect_error(&solve_args(inf.to_str().unwrap(), &[]), &["inf.txt", "not finite"]);
+    let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
+    expect_error(
+        &solve_args(all.to_str().unwrap(), &[]),
+        &["all.txt", "no point of the surface is defined"],
+    );
     let line = write_text(dir.path(), "line.txt", "0 1e-7 0 0\n");
     expect_error(
         &solve_args(line.to_str().unwrap(), &[]),
         &["line.txt", "at least 2 x 2"],
     );
+    let header = write_text(dir.path(), "header.txt", "# Width: 10 um\n# Height: 10 um\n");
+    expect_error(&solve_args(header.to_str().unwrap(), &[]), &["header.txt", "no data"]);
 }
 
 #[test]
-fn nan_in_tiff_is_refused() {
+fn holes_are_refused_with_holes_error_and_filled_by_default() {
     let dir = tempfile::tempdir().unwrap();
     let mut z = rough();
     z[[3, 4]] = f64::NAN;
     let path = write_tiff(dir.path(), "hole.tiff", &z);
+    let p = path.to_str().unwrap();
     expect_error(
-        &solve_args(path.to_str().unwrap(), &[]),
-        &["hole.tiff", "row 3, column 4", "not finite"],
+        &solve_args(p, &["--holes", "error"]),
+        &["hole.tiff", "1 undefined points", "row 3, column 4"],
     );
+    let v = json(&asperity(&solve_args(p, &["--json"])));
+    assert_eq!(v["undefined_points"], 1);
+    assert_eq!(v["holes"], "fill");
+    let v = json(&asperity(&solve_args(p, &["--json", "--holes", "low"])));
+    assert_eq!(v["holes"], "low");
+    assert_eq!(v["cases"][0]["converged"], true);
 }
 
 #[test]
@@ -300,25 +526,48 @@ fn non_positive_parameters_are_refused_before_solving() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let base = |px: &'static str, e: &'static str| vec!["solve", p, "--pixel-size", px, "--modulus", e];
-    let mut a = base("0", "100GPa");
-    a.extend(["--pressure", "1MPa"]);
-    expect_error(&a, &["--pixel-size must be positive"]);
-    let mut a = base("-1um", "100GPa");
-    a.extend(["--pressure", "1MPa"]);
-    expect_error(&a, &["--pixel-size must be positive"]);
-    let mut a = base("1um", "0GPa");
-    a.extend(["--pressure", "1MPa"]);
-    expect_error(&a, &["--modulus must be positive"]);
-    let mut a = base("1um", "100GPa");
-    a.extend(["--pressure", "1MPa", "--pmax", "-3GPa"]);
-    expect_error(&a, &["--pmax must be positive"]);
-    let mut a = base("1um", "100GPa");
-    a.extend(["--pressure", "0MPa"]);
-    expect_error(&a, &["--pressure must be positive"]);
-    let mut a = base("1um", "100GPa");
-    a.extend(["--pressure", "1MPa", "--pressure", "4GPa", "--pmax", "3GPa"]);
-    expect_error(&a, &["exceeds --pmax", "full contact"]);
+    let run = |px: &str, e: &str, more: &[&str], needles: &[&str]| {
+        let mut a = vec!["solve", p, "--pixel-size", px, "--modulus", e];
+        a.extend_from_slice(more);
+        expect_error(&a, needles);
+    };
+    run(
+        "0",
+        "100GPa",
+        &["--pressure", "1MPa"],
+        &["--pixel-size must be positive"],
+    );
+    run(
+        "-1um",
+        "100GPa",
+        &["--pressure", "1MPa"],
+        &["--pixel-size must be positive"],
+    );
+    run("1um", "0GPa", &["--pressure", "1MPa"], &["--modulus must be positive"]);
+    run(
+        "1um",
+        "100GPa",
+        &["--pressure", "1MPa", "--pmax", "-3GPa"],
+        &["--pmax must be positive"],
+    );
+    run(
+        "1um",
+        "100GPa",
+        &["--pressure", "0MPa"],
+        &["--pressure must be positive"],
+    );
+    run(
+        "1um",
+        "100GPa",
+        &["--pressure", "1MPa", "--yield-strength", "0"],
+        &["yield strength must be positive"],
+    );
+    run(
+        "1um",
+        "100GPa",
+        &["--pressure", "1MPa", "--pressure", "4GPa", "--pmax", "3GPa"],
+        &["exceeds p_max", "full contact"],
+    );
 }
 
 #[test]
@@ -339,18 +588,22 @@ fn unknown_units_are_usage_errors() {
 }
 
 #[test]
-fn integer_tiff_without_height_scale_is_refused() {
+fn integer_tiff_needs_a_height_scale() {
     use tiff::encoder::{TiffEncoder, colortype};
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("int.tiff");
     let mut f = std::fs::File::create(&path).unwrap();
+    let counts: Vec<u16> = (0..64).map(|k| (k * 37 % 101) as u16).collect();
     TiffEncoder::new(&mut f)
         .unwrap()
-        .write_image::<colortype::Gray16>(4, 4, &[7u16; 16])
+        .write_image::<colortype::Gray16>(8, 8, &counts)
         .unwrap();
     drop(f);
+    let p = path.to_str().unwrap();
     expect_error(
-        &solve_args(path.to_str().unwrap(), &[]),
-        &["int.tiff", "16-bit unsigned", "height scale"],
+        &solve_args(p, &[]),
+        &["int.tiff", "integer heights need a height scale"],
     );
+    let v = json(&asperity(&solve_args(p, &["--height-scale", "1nm", "--json"])));
+    assert_eq!(v["height_scale_source"], "user");
 }

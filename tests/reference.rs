@@ -10,7 +10,7 @@ mod common;
 use std::path::Path;
 
 use asperity::elastic::{Boundary, Grid};
-use asperity::io::read_height_map;
+use asperity::io::{ReadOptions, read_height_map};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use serde_json::Value;
 
@@ -24,8 +24,8 @@ fn check_surface(shared: &Path, name: &str) {
         .filter(|r| r["surface"] == name)
         .collect();
     assert!(!rows.is_empty(), "no rows for {name}");
-    let map = read_height_map(&shared.join(format!("reference/{name}.tiff"))).unwrap();
-    let (ny, nx) = map.heights.dim();
+    let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
+    let (ny, nx) = map.values.dim();
     let size = &rows[0]["size_m"];
     let grid = Grid {
         nx,
@@ -36,7 +36,7 @@ fn check_surface(shared: &Path, name: &str) {
     let modulus = refs["estar_pa"].as_f64().unwrap();
     let mut failures = Vec::new();
     for (boundary, key) in [(Boundary::Periodic, "periodic"), (Boundary::NonPeriodic, "free")] {
-        let mut solver = Solver::new(map.heights.view(), grid, modulus, boundary).unwrap();
+        let mut solver = Solver::new(map.values.view(), grid, modulus, boundary).unwrap();
         for row in &rows {
             let expected = &row["expected"][key];
             assert_eq!(expected["certified"], Value::Bool(true));
@@ -108,12 +108,12 @@ fn rows_where_contact_mechanics_does_not_converge_converge_here() {
     );
     for row in stuck {
         let name = row["surface"].as_str().unwrap();
-        let map = read_height_map(&shared.join(format!("reference/{name}.tiff"))).unwrap();
-        let (ny, nx) = map.heights.dim();
+        let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
+        let (ny, nx) = map.values.dim();
         let dx = row["size_m"][0].as_f64().unwrap() / nx as f64;
         let grid = Grid { nx, ny, dx, dy: dx };
         let mut solver = Solver::new(
-            map.heights.view(),
+            map.values.view(),
             grid,
             refs["estar_pa"].as_f64().unwrap(),
             Boundary::NonPeriodic,

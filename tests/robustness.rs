@@ -203,3 +203,41 @@ fn invalid_parameters_are_errors_not_panics() {
         Err(SolverError::GridTooSmall { .. })
     ));
 }
+
+#[test]
+fn excluded_nodes_carry_no_pressure_and_the_rest_carries_the_load() {
+    let (z, dx) = surface(48, 3, 0.8, 0.2);
+    let grid = asperity::elastic::Grid {
+        nx: 48,
+        ny: 48,
+        dx,
+        dy: dx,
+    };
+    // Exclude a block around the highest point: it would touch first.
+    let (imax, _) = z.indexed_iter().fold(
+        ((0, 0), f64::NEG_INFINITY),
+        |b, (ij, &v)| if v > b.1 { (ij, v) } else { b },
+    );
+    let excluded = Array2::from_shape_fn((48, 48), |(i, j)| i.abs_diff(imax.0) <= 3 && j.abs_diff(imax.1) <= 3);
+    for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+        let mut solver = Solver::with_excluded(z.view(), Some(&excluded), grid, 1e11, boundary).unwrap();
+        for pmax in [None, Some(2e9)] {
+            let s = solver
+                .solve(3e8, pmax, &SolverOptions::default(), InitialPressure::Uniform)
+                .unwrap();
+            check(&s, pmax, &format!("{boundary:?} {pmax:?}"));
+            assert!(
+                s.pressure
+                    .iter()
+                    .zip(excluded.iter())
+                    .all(|(&p, &out)| !out || p == 0.0)
+            );
+            assert!(s.gap.iter().zip(excluded.iter()).all(|(g, &out)| out == g.is_nan()));
+            assert!(s.contact_nodes > 0);
+        }
+    }
+    // The load must fit on the nodes left.
+    let mut solver = Solver::with_excluded(z.view(), Some(&excluded), grid, 1e11, Boundary::Periodic).unwrap();
+    let e = solver.solve(1.99e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform);
+    assert!(matches!(e, Err(asperity::solver::SolverError::InfeasibleLoad { .. })));
+}

@@ -1,6 +1,8 @@
 //! Command-line parsing, error reporting and exit codes. No science here.
 
+mod input;
 mod solve;
+mod stats;
 
 use std::process::ExitCode;
 
@@ -31,6 +33,8 @@ struct Cli {
 enum Command {
     /// Solve the normal contact of a surface against a flat at one or more loads.
     Solve(solve::SolveArgs),
+    /// Surface texture parameters (ISO 25178-2) and power spectral density.
+    Stats(stats::StatsArgs),
 }
 
 /// Exit status of a command that ran to its end.
@@ -45,6 +49,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Solve(args) => solve::run(args),
+        Command::Stats(args) => stats::run(args),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

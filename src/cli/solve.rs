@@ -1,4 +1,4 @@
-//! `asperity solve`: one surface, one or more loads.
+//! `asperity solve`: one surface (or the composite of two), one or more loads.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -8,27 +8,48 @@ use clap::Args;
 use serde::Serialize;
 
 use asperity::elastic::Boundary;
-use asperity::io::read_height_map;
+use asperity::material::{contact_modulus, yield_pressure};
 use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
-use asperity::surface::Surface;
+use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
-use super::{Outcome, length, pressure};
+use super::input::{InputArgs, load};
+use super::{Outcome, pressure};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
 pub struct SolveArgs {
-    /// Height map: 32-bit float TIFF or ASCII matrix (rows = y), heights in metres.
+    /// Height map: TIFF, ASCII matrix, XYZ list, GSF or X3P (format detected from the content).
     pub surface: PathBuf,
-    /// Pixel size (square pixels), e.g. 0.39um or 3.9e-7.
-    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
-    pub pixel_size: f64,
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// Height map of the second body: the composite surface is the sum of both levelled maps.
+    #[arg(long, value_name = "FILE")]
+    pub second: Option<PathBuf>,
     /// Composite contact modulus E*, 1/E* = (1-nu1^2)/E1 + (1-nu2^2)/E2, e.g. 100GPa.
-    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true)]
-    pub modulus: f64,
+    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true,
+          required_unless_present_any = ["e1", "e2"])]
+    pub modulus: Option<f64>,
+    /// Young's modulus of body 1 (with --nu1, --e2, --nu2, instead of --modulus).
+    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true,
+          requires_all = ["nu1", "e2", "nu2"], conflicts_with = "modulus")]
+    pub e1: Option<f64>,
+    /// Poisson's ratio of body 1.
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub nu1: Option<f64>,
+    /// Young's modulus of body 2 (`inf` for a rigid body).
+    #[arg(long, value_name = "PA", value_parser = modulus_or_inf, allow_hyphen_values = true,
+          requires_all = ["e1", "nu1", "nu2"], conflicts_with = "modulus")]
+    pub e2: Option<f64>,
+    /// Poisson's ratio of body 2.
+    #[arg(long, value_name = "X", allow_hyphen_values = true)]
+    pub nu2: Option<f64>,
     /// Yield pressure p_max (about 3x the yield strength of the softer body); elastic without it.
     #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true)]
     pub pmax: Option<f64>,
+    /// Yield strength S of the softer body: p_max = 3 S (instead of --pmax).
+    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true, conflicts_with = "pmax")]
+    pub yield_strength: Option<f64>,
     /// Mean nominal pressure W / (Lx Ly); repeat for several loads (solved in increasing
     /// order with warm start, reported in the order given).
     #[arg(long = "pressure", value_name = "PA", value_parser = pressure, required = true, allow_hyphen_values = true)]
@@ -36,6 +57,13 @@ pub struct SolveArgs {
     /// Periodic surface (Fourier kernel 2/(E*|q|)); default: non-periodic (DC-FFT).
     #[arg(long)]
     pub periodic: bool,
+    /// Levelling before the solve: none, mean, plane or quadratic [default: plane; mean with --periodic,
+    /// since removing a tilt breaks periodicity].
+    #[arg(long, value_name = "MODE")]
+    pub level: Option<Level>,
+    /// Undefined points: fill (Laplace interpolation), low (never touch) or error.
+    #[arg(long, value_name = "POLICY", default_value = "fill", value_parser = holes)]
+    pub holes: HolePolicy,
     /// Accuracy goal on the relative pressure change per iteration (paper eq. 17).
     #[arg(long, value_name = "X", default_value = "1e-8")]
     pub tol: f64,
@@ -47,22 +75,57 @@ pub struct SolveArgs {
     pub json: bool,
 }
 
+fn modulus_or_inf(text: &str) -> Result<f64, String> {
+    if text == "inf" || text == "rigid" {
+        Ok(f64::INFINITY)
+    } else {
+        pressure(text)
+    }
+}
+
+pub(super) fn holes(text: &str) -> Result<HolePolicy, String> {
+    match text {
+        "fill" => Ok(HolePolicy::Fill),
+        "low" => Ok(HolePolicy::Low),
+        "error" => Ok(HolePolicy::Error),
+        _ => Err(format!("unknown hole policy '{text}' (fill, low or error)")),
+    }
+}
+
 /// The JSON document of `asperity solve --json`.
 #[derive(Serialize)]
 struct Report {
     surface: String,
     format: String,
+    second: Option<String>,
+    second_format: Option<String>,
     nx: usize,
     ny: usize,
     pixel_size_m: [f64; 2],
     size_m: [f64; 2],
+    pixel_size_source: String,
+    height_scale_source: String,
+    undefined_points: usize,
+    levelling: String,
+    holes: String,
     periodic: bool,
     modulus_pa: f64,
+    materials: Option<Materials>,
     pmax_pa: Option<f64>,
+    yield_strength_pa: Option<f64>,
     tol: f64,
     max_iter: usize,
     setup_seconds: f64,
     cases: Vec<CaseReport>,
+}
+
+/// The two bodies' elastic constants, when given instead of E*.
+#[derive(Serialize)]
+struct Materials {
+    e1_pa: f64,
+    nu1: f64,
+    e2_pa: Option<f64>,
+    nu2: f64,
 }
 
 #[derive(Serialize)]
@@ -102,16 +165,39 @@ fn check_positive(flag: &str, value: f64, unit: &str) -> Result<()> {
 }
 
 pub fn run(args: SolveArgs) -> Result<Outcome> {
-    check_positive("--pixel-size", args.pixel_size, "m")?;
-    check_positive("--modulus", args.modulus, "Pa")?;
-    if let Some(c) = args.pmax {
-        check_positive("--pmax", c, "Pa")?;
-    }
+    // Materials first: nothing is read before the parameters are known good.
+    let (modulus, materials) = match (args.modulus, args.e1, args.nu1, args.e2, args.nu2) {
+        (Some(m), ..) => {
+            check_positive("--modulus", m, "Pa")?;
+            (m, None)
+        }
+        (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => {
+            let m = contact_modulus(e1, nu1, e2, nu2).context("materials")?;
+            (
+                m,
+                Some(Materials {
+                    e1_pa: e1,
+                    nu1,
+                    e2_pa: e2.is_finite().then_some(e2),
+                    nu2,
+                }),
+            )
+        }
+        _ => bail!("give --modulus, or all of --e1 --nu1 --e2 --nu2"),
+    };
+    let pmax = match (args.pmax, args.yield_strength) {
+        (Some(c), _) => {
+            check_positive("--pmax", c, "Pa")?;
+            Some(c)
+        }
+        (None, Some(s)) => Some(yield_pressure(s).context("--yield-strength")?),
+        (None, None) => None,
+    };
     for &p in &args.pressures {
         check_positive("--pressure", p, "Pa")?;
-        if let Some(c) = args.pmax.filter(|&c| p > c) {
+        if let Some(c) = pmax.filter(|&c| p > c) {
             bail!(
-                "--pressure {} exceeds --pmax {}: the load cannot be carried even in full contact",
+                "--pressure {} exceeds p_max {}: the load cannot be carried even in full contact",
                 format_pressure(p),
                 format_pressure(c)
             );
@@ -123,9 +209,23 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     if args.max_iter == 0 {
         bail!("--max-iter must be at least 1");
     }
+    let level = args
+        .level
+        .unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
 
-    let map = read_height_map(&args.surface)?;
-    let surface = Surface::new(map.heights, args.pixel_size, args.pixel_size)
+    let first = load(&args.surface, &args.input, level)?;
+    let mut surface = first.levelled.surface.clone();
+    let mut second_format = None;
+    if let Some(path) = &args.second {
+        let second = load(path, &args.input, level)?;
+        second_format = Some(second.format.to_string());
+        surface = surface
+            .composite(&second.levelled.surface)
+            .with_context(|| format!("{} with {}", args.surface.display(), path.display()))?;
+    }
+    let undefined_points = surface.undefined_points();
+    let (heights, excluded) = surface
+        .for_contact(args.holes)
         .with_context(|| args.surface.display().to_string())?;
     let grid = surface.grid();
     let boundary = if args.periodic {
@@ -134,7 +234,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         Boundary::NonPeriodic
     };
     let started = Instant::now();
-    let mut solver = Solver::new(surface.heights().view(), grid, args.modulus, boundary)
+    let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)
         .with_context(|| args.surface.display().to_string())?;
     let setup_seconds = started.elapsed().as_secs_f64();
     let options = SolverOptions {
@@ -154,7 +254,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             None => InitialPressure::Uniform,
         };
         let solution = solver
-            .solve(args.pressures[i], args.pmax, &options, initial)
+            .solve(args.pressures[i], pmax, &options, initial)
             .with_context(|| format!("solving at {}", format_pressure(args.pressures[i])))?;
         results[i] = Some((solution, start.elapsed().as_secs_f64()));
         previous = Some(i);
@@ -210,14 +310,23 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let all_converged = cases.iter().all(|c| c.converged);
     let report = Report {
         surface: args.surface.display().to_string(),
-        format: map.format.to_string(),
+        format: first.format.to_string(),
+        second: args.second.as_ref().map(|p| p.display().to_string()),
+        second_format,
         nx: grid.nx,
         ny: grid.ny,
         pixel_size_m: [grid.dx, grid.dy],
         size_m: [lx, ly],
+        pixel_size_source: first.scaled.pixel_source.to_string(),
+        height_scale_source: first.scaled.height_source.to_string(),
+        undefined_points,
+        levelling: level.to_string(),
+        holes: args.holes.name().to_string(),
         periodic: args.periodic,
-        modulus_pa: args.modulus,
-        pmax_pa: args.pmax,
+        modulus_pa: modulus,
+        materials,
+        pmax_pa: pmax,
+        yield_strength_pa: args.yield_strength.filter(|_| args.pmax.is_none()),
         tol: args.tol,
         max_iter: args.max_iter,
         setup_seconds,
@@ -236,13 +345,19 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
 }
 
 fn print_table(r: &Report) {
+    let second = r.second.as_ref().map(|s| format!(" + {s}")).unwrap_or_default();
     println!(
-        "surface   {} ({}, {} x {} points, pixel {})",
+        "surface   {}{second} ({}, {} x {} points, pixel {} x {})",
         r.surface,
         r.format,
         r.nx,
         r.ny,
-        format_length(r.pixel_size_m[0])
+        format_length(r.pixel_size_m[0]),
+        format_length(r.pixel_size_m[1])
+    );
+    println!(
+        "          levelling {}, {} undefined points (holes: {})",
+        r.levelling, r.undefined_points, r.holes
     );
     println!(
         "material  E* = {}, p_max = {}; {} half-space",

@@ -1,18 +1,30 @@
-//! Reading height maps from files. Importers know nothing of contact.
+//! Reading and writing height maps. Importers know nothing of contact.
 //!
-//! The format is detected from the content (magic bytes), not from the
-//! extension: a file that starts with a TIFF header is read as TIFF, anything
-//! else that is text as an ASCII matrix.
+//! The format is detected from the content (magic bytes), never from the
+//! extension: TIFF (`II*\0`, `MM\0*`, BigTIFF), Gwyddion Simple Field
+//! (`Gwyddion Simple Field`), X3P (a zip archive holding `main.xml`), and text
+//! (a matrix of heights or an XYZ list). Formats recognised but not read yet
+//! (Digital Surf SUR, Bruker/DI Nanoscope, Wyko OPD, Gwyddion GWY, line
+//! scans) are refused with `unsupported format: <what was detected>`.
+//!
+//! A reader returns a [`HeightMap`]: the values as stored, with the scale
+//! the file states (if any); [`scale::to_surface`] turns it into a
+//! [`crate::surface::Surface`] in metres with what the user gives.
 
 mod ascii;
+mod gsf;
+pub mod scale;
 mod tiff;
+mod x3p;
+mod xyz;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
-pub use self::ascii::parse_ascii_matrix;
+pub use self::gsf::write_gsf;
+pub use self::scale::{Overrides, Scaled, Source, to_surface};
 pub use self::tiff::write_float_tiff;
 
 /// Formats asperity reads.
@@ -20,15 +32,27 @@ pub use self::tiff::write_float_tiff;
 pub enum Format {
     /// TIFF (classic or BigTIFF).
     Tiff,
-    /// Whitespace-separated ASCII matrix, rows = y.
+    /// Park Systems / PSIA TIFF: heights from private tag 50434.
+    ParkTiff,
+    /// Text matrix, rows = y.
     AsciiMatrix,
+    /// Text `x y z` list on a regular grid.
+    Xyz,
+    /// Gwyddion Simple Field.
+    Gsf,
+    /// ISO 5436-2 X3P.
+    X3p,
 }
 
 impl fmt::Display for Format {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Format::Tiff => "tiff",
+            Format::ParkTiff => "park-tiff",
             Format::AsciiMatrix => "ascii-matrix",
+            Format::Xyz => "xyz",
+            Format::Gsf => "gsf",
+            Format::X3p => "x3p",
         })
     }
 }
@@ -50,12 +74,18 @@ pub enum ReadProblem {
         /// What is wrong there.
         message: String,
     },
-    /// The file holds no data rows.
+    /// The file holds no usable data.
     #[error("no data: {0}")]
     NoData(String),
-    /// The TIFF decoder refused the file.
+    /// The TIFF decoder or the TIFF metadata refused the file.
     #[error("TIFF: {0}")]
     Tiff(String),
+    /// A malformed GSF file.
+    #[error("GSF: {0}")]
+    Gsf(String),
+    /// A malformed X3P archive.
+    #[error("X3P: {0}")]
+    X3p(String),
     /// A format or variant that asperity does not read.
     #[error("unsupported format: {0}")]
     Unsupported(String),
@@ -71,43 +101,139 @@ pub struct ReadError {
     pub problem: ReadProblem,
 }
 
-/// Heights read from a file, in the file's height unit (metres for the
-/// formats read so far), with the format detected.
-#[derive(Clone, Debug)]
+/// Values read from a file, with the scale the file states.
+#[derive(Clone, Debug, PartialEq)]
 pub struct HeightMap {
-    /// Heights, shape `(ny, nx)`, rows = y.
-    pub heights: Array2<f64>,
-    /// The detected format.
+    /// Values as stored (times a vendor gain where the format defines one),
+    /// shape `(ny, nx)`, rows = y; NaN at undefined points.
+    pub values: Array2<f64>,
+    /// Metres per value, when the file says (its height unit or scale).
+    pub height_scale: Option<f64>,
+    /// Pixel size `(dx, dy)` in metres, when the file says.
+    pub pixel_size: Option<(f64, f64)>,
+    /// True for integer samples, whose unit can never be assumed.
+    pub integer: bool,
+    /// The format detected.
     pub format: Format,
+    /// What the reader found worth saying (channel, header fields).
+    pub notes: Vec<String>,
 }
 
-/// Detects the format of `bytes` from its first bytes.
-pub fn detect_format(bytes: &[u8]) -> Format {
+/// Options of the readers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Page of a multi-page TIFF, from 0.
+    pub page: usize,
+}
+
+/// What the first bytes of a file say it is.
+#[derive(Debug, PartialEq, Eq)]
+enum Detected {
+    Tiff,
+    Gsf,
+    Zip,
+    Text,
+    Unsupported(String),
+}
+
+fn detect(bytes: &[u8]) -> Detected {
     match bytes {
-        [b'I', b'I', 42 | 43, 0, ..] | [b'M', b'M', 0, 42 | 43, ..] => Format::Tiff,
-        _ => Format::AsciiMatrix,
+        [b'I', b'I', 42 | 43, 0, ..] | [b'M', b'M', 0, 42 | 43, ..] => Detected::Tiff,
+        _ if bytes.starts_with(gsf::MAGIC) => Detected::Gsf,
+        [b'P', b'K', 3, 4, ..] => Detected::Zip,
+        _ if bytes.starts_with(b"GWYP") || bytes.starts_with(b"GWYO") => {
+            Detected::Unsupported("Gwyddion native GWY file".into())
+        }
+        _ if bytes.starts_with(b"DIGITAL SURF") || bytes.starts_with(b"DSCOMPRESSED") => {
+            Detected::Unsupported("Digital Surf SUR file".into())
+        }
+        _ if bytes.starts_with(b"\\*File list") || bytes.starts_with(b"?*File list") => {
+            Detected::Unsupported("Bruker / Digital Instruments Nanoscope file".into())
+        }
+        [1, 0, b'D', b'i', b'r', b'e', b'c', b't', b'o', b'r', b'y', ..] => {
+            Detected::Unsupported("Wyko OPD file (Bruker / Veeco)".into())
+        }
+        _ => {
+            let head = &bytes[..bytes.len().min(4096)];
+            // Text: UTF-8 (a cut multi-byte character at the end is fine), no NUL.
+            let text = match std::str::from_utf8(head) {
+                Ok(_) => true,
+                Err(e) => e.error_len().is_none(),
+            };
+            if text && !head.contains(&0) {
+                Detected::Text
+            } else {
+                let shown: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02x}")).collect();
+                Detected::Unsupported(format!("binary data of unknown type (first bytes {})", shown.join(" ")))
+            }
+        }
     }
 }
 
 /// Reads the height map in `path`, detecting its format from the content.
-pub fn read_height_map(path: &Path) -> Result<HeightMap, ReadError> {
+pub fn read_height_map(path: &Path, options: &ReadOptions) -> Result<HeightMap, ReadError> {
     let wrap = |problem| ReadError {
         path: path.to_path_buf(),
         problem,
     };
     let bytes = std::fs::read(path).map_err(|e| wrap(ReadProblem::Io(e)))?;
+    read_bytes(&bytes, options).map_err(wrap)
+}
+
+/// Reads a height map held in memory.
+pub fn read_bytes(bytes: &[u8], options: &ReadOptions) -> Result<HeightMap, ReadProblem> {
     if bytes.is_empty() {
-        return Err(wrap(ReadProblem::Empty));
+        return Err(ReadProblem::Empty);
     }
-    let format = detect_format(&bytes);
-    let heights = match format {
-        Format::Tiff => tiff::read_tiff(&bytes),
-        Format::AsciiMatrix => {
-            let text = std::str::from_utf8(&bytes)
-                .map_err(|e| ReadProblem::Unsupported(format!("binary data that is not TIFF (not UTF-8 text: {e})")));
-            text.and_then(parse_ascii_matrix)
+    if options.page > 0 && detect(bytes) != Detected::Tiff {
+        return Err(ReadProblem::Unsupported(
+            "pages other than the first exist only in TIFF files".into(),
+        ));
+    }
+    match detect(bytes) {
+        Detected::Tiff => tiff::read_tiff(bytes, options.page),
+        Detected::Gsf => gsf::read_gsf(bytes),
+        Detected::Zip => x3p::read_x3p(bytes),
+        Detected::Text => {
+            let text = std::str::from_utf8(bytes)
+                .map_err(|e| ReadProblem::Unsupported(format!("text that is not UTF-8 ({e})")))?;
+            ascii::parse_text(text)
+        }
+        Detected::Unsupported(what) => Err(ReadProblem::Unsupported(what)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_are_told_by_their_first_bytes() {
+        assert_eq!(detect(b"II*\0rest"), Detected::Tiff);
+        assert_eq!(detect(b"MM\0*rest"), Detected::Tiff);
+        assert_eq!(detect(b"II+\0rest"), Detected::Tiff);
+        assert_eq!(detect(b"Gwyddion Simple Field 1.0\nXRes"), Detected::Gsf);
+        assert_eq!(detect(b"PK\x03\x04..."), Detected::Zip);
+        assert_eq!(detect(b"1 2 3\n4 5 6\n"), Detected::Text);
+        for (bytes, what) in [
+            (&b"GWYPGwyContainer"[..], "GWY"),
+            (b"DIGITAL SURF\0\0", "SUR"),
+            (b"\\*File list\r\n", "Nanoscope"),
+            (b"\x01\x00Directory\0\0", "OPD"),
+            (b"\x00\x9f\x92\x96\xff", "unknown"),
+        ] {
+            match detect(bytes) {
+                Detected::Unsupported(s) => assert!(s.contains(what), "{s}"),
+                d => panic!("{what}: {d:?}"),
+            }
         }
     }
-    .map_err(wrap)?;
-    Ok(HeightMap { heights, format })
+
+    #[test]
+    fn empty_input_is_refused() {
+        assert!(matches!(
+            read_bytes(b"", &ReadOptions::default()),
+            Err(ReadProblem::Empty)
+        ));
+    }
 }

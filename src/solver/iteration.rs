@@ -32,6 +32,8 @@ pub(super) const ZERO: u8 = 0;
 pub(super) const FREE: u8 = 1;
 /// Node at the cap, `p = p_max`.
 pub(super) const CAPPED: u8 = 2;
+/// Node kept out of contact (an undefined point): `p = 0` always.
+pub(super) const EXCLUDED: u8 = 3;
 
 /// The state of a pressure `p` against the cap.
 pub(super) fn classify(p: f64, cap: f64) -> u8 {
@@ -279,10 +281,13 @@ impl Workspace {
                     let base = match s {
                         FREE => *p - alpha * d,
                         ZERO => -step * (g - mean),
-                        _ => cap - step * (g - mean),
+                        CAPPED => cap - step * (g - mean),
+                        _ => f64::NEG_INFINITY,
                     };
                     *p = base;
-                    r.max = r.max.max(base.abs());
+                    if s != EXCLUDED {
+                        r.max = r.max.max(base.abs());
+                    }
                     if base >= cap {
                         r.sum[0] += cap;
                     } else if base > 0.0 {
@@ -307,7 +312,7 @@ impl Workspace {
                 let mut r = Partial::default();
                 for ((p, s), &po) in p.iter_mut().zip(s.iter_mut()).zip(po) {
                     let v = (*p + x).clamp(0.0, cap);
-                    let new = classify(v, cap);
+                    let new = if *s == EXCLUDED { EXCLUDED } else { classify(v, cap) };
                     if (*s == ZERO && new != ZERO) || (*s == CAPPED && new != CAPPED) {
                         r.count[0] += 1;
                     }

@@ -24,7 +24,7 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
-use iteration::{CgState, Workspace, classify};
+use iteration::{CgState, EXCLUDED, Workspace, classify};
 
 /// Relative margin below `p_max` above which a node counts as plastic.
 pub const PLASTIC_MARGIN: f64 = 1e-9;
@@ -80,6 +80,9 @@ pub enum SolverError {
         /// Yield pressure (Pa).
         pmax: f64,
     },
+    /// Every node is excluded from contact.
+    #[error("no node can touch: every point is undefined")]
+    NothingToTouch,
     /// An initial pressure has the wrong shape or holds negative or
     /// non-finite values.
     #[error("initial pressure is invalid: {0}")]
@@ -144,7 +147,8 @@ pub struct ContactSolution {
     /// Nodal pressure (Pa), shape `(ny, nx)`.
     pub pressure: Array2<f64>,
     /// Gap `hi + u - w` (m); zero on free contact nodes, negative on capped
-    /// ones (the plastic penetration), positive outside the contact.
+    /// ones (the plastic penetration), positive outside the contact, NaN on
+    /// excluded nodes.
     pub gap: Array2<f64>,
     /// Elastic deflection `u = K p` (m).
     pub deflection: Array2<f64>,
@@ -209,9 +213,15 @@ impl ContactSolution {
         }
     }
 
-    /// Mean gap over the domain (m), counting contact nodes as 0.
+    /// Mean gap over the nodes with a surface (m), counting contact nodes
+    /// as 0 (excluded nodes have no gap and are left out).
     pub fn mean_gap(&self) -> f64 {
-        self.gap.iter().map(|&g| g.max(0.0)).sum::<f64>() / self.nodes() as f64
+        let (sum, n) = self
+            .gap
+            .iter()
+            .filter(|g| !g.is_nan())
+            .fold((0.0, 0usize), |(s, n), &g| (s + g.max(0.0), n + 1));
+        if n == 0 { 0.0 } else { sum / n as f64 }
     }
 
     /// Largest nodal pressure (Pa).
@@ -246,6 +256,11 @@ pub struct Solver {
     height_range: f64,
     /// Diagonal of the influence matrix (m/Pa): the step of last resort.
     self_compliance: f64,
+    /// Nodes that never carry pressure (undefined points kept out of
+    /// contact), if any.
+    excluded: Option<Array2<bool>>,
+    /// Nodes that may carry pressure.
+    contactable: usize,
     work: Workspace,
 }
 
@@ -254,6 +269,20 @@ impl Solver {
     /// toward the counter-body, shape `(ny, nx)`) on `grid`, with contact
     /// modulus `modulus` (Pa) and the given boundary.
     pub fn new(heights: ArrayView2<f64>, grid: Grid, modulus: f64, boundary: Boundary) -> Result<Self, SolverError> {
+        Self::with_excluded(heights, None, grid, modulus, boundary)
+    }
+
+    /// As [`Solver::new`], with `excluded` marking nodes that never touch
+    /// (their pressure stays 0 and their height is ignored; the load is
+    /// carried by the other nodes). Area fractions stay relative to all
+    /// nodes, the nominal area `Lx Ly`.
+    pub fn with_excluded(
+        heights: ArrayView2<f64>,
+        excluded: Option<&Array2<bool>>,
+        grid: Grid,
+        modulus: f64,
+        boundary: Boundary,
+    ) -> Result<Self, SolverError> {
         if grid.nx < 2 || grid.ny < 2 {
             return Err(SolverError::GridTooSmall {
                 nx: grid.nx,
@@ -269,11 +298,27 @@ impl Solver {
         if let Some(((row, col), &value)) = heights.indexed_iter().find(|(_, v)| !v.is_finite()) {
             return Err(SolverError::NonFiniteHeight { row, col, value });
         }
-        let mut op = ElasticOperator::new(grid, modulus, boundary)?;
-        let top = heights.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
-        let bottom = heights.iter().fold(f64::INFINITY, |m, &v| m.min(v));
-        let separation = heights.mapv(|z| top - z);
         let shape = (grid.ny, grid.nx);
+        if let Some(mask) = excluded.filter(|m| m.dim() != shape) {
+            return Err(SolverError::ShapeMismatch {
+                expected: shape,
+                got: mask.dim(),
+            });
+        }
+        let is_out = |i: usize, j: usize| excluded.is_some_and(|m| m[[i, j]]);
+        let contactable = heights.indexed_iter().filter(|((i, j), _)| !is_out(*i, *j)).count();
+        if contactable == 0 {
+            return Err(SolverError::NothingToTouch);
+        }
+        let mut op = ElasticOperator::new(grid, modulus, boundary)?;
+        let (mut top, mut bottom) = (f64::NEG_INFINITY, f64::INFINITY);
+        for ((i, j), &z) in heights.indexed_iter() {
+            if !is_out(i, j) {
+                top = top.max(z);
+                bottom = bottom.min(z);
+            }
+        }
+        let separation = Array2::from_shape_fn(shape, |(i, j)| if is_out(i, j) { 0.0 } else { top - heights[[i, j]] });
         let mut delta = Array2::zeros(shape);
         delta[[0, 0]] = 1.0;
         let mut response = Array2::zeros(shape);
@@ -283,6 +328,8 @@ impl Solver {
             separation,
             height_range: top - bottom,
             self_compliance: response[[0, 0]],
+            excluded: excluded.cloned(),
+            contactable,
             work: Workspace::new(shape),
         })
     }
@@ -309,7 +356,8 @@ impl Solver {
         check_positive("mean pressure", mean_pressure)?;
         if let Some(c) = pmax {
             check_positive("p_max", c)?;
-            if mean_pressure > c {
+            // Full contact at the cap carries p_max on the contactable share.
+            if mean_pressure * self.work.p.len() as f64 > c * self.contactable as f64 {
                 return Err(SolverError::InfeasibleLoad { mean_pressure, pmax: c });
             }
         }
@@ -323,7 +371,7 @@ impl Solver {
         let cap = pmax.unwrap_or(f64::INFINITY);
         // Target sum of nodal pressures: W / Delta.
         let target = mean_pressure * self.work.p.len() as f64;
-        self.initialise(initial, mean_pressure, target, cap)?;
+        self.initialise(initial, target, cap)?;
 
         let mut state = CgState::new(1.0 / self.self_compliance);
         // Grows by doubling at most a few times; not once per iteration.
@@ -349,16 +397,11 @@ impl Solver {
     }
 
     /// Sets `p` to the initial pressure, feasible and carrying the load.
-    fn initialise(
-        &mut self,
-        initial: InitialPressure,
-        mean_pressure: f64,
-        target: f64,
-        cap: f64,
-    ) -> Result<(), SolverError> {
+    fn initialise(&mut self, initial: InitialPressure, target: f64, cap: f64) -> Result<(), SolverError> {
         let p = &mut self.work.p;
+        let uniform = (target / self.contactable as f64).min(cap);
         match initial {
-            InitialPressure::Uniform => p.fill(mean_pressure.min(cap)),
+            InitialPressure::Uniform => p.fill(uniform),
             InitialPressure::Given(prev) => {
                 if prev.dim() != p.dim() {
                     return Err(SolverError::InvalidInitialPressure(format!(
@@ -379,9 +422,16 @@ impl Solver {
                         .and(&prev)
                         .for_each(|p, &q| *p = (q * scale).min(cap));
                 } else {
-                    p.fill(mean_pressure.min(cap));
+                    p.fill(uniform);
                 }
             }
+        }
+        if let Some(mask) = &self.excluded {
+            Zip::from(&mut *p).and(mask).for_each(|p, &out| {
+                if out {
+                    *p = 0.0;
+                }
+            });
         }
         let p = p.as_slice_mut().expect("standard layout");
         if !load::scale_to_load(p, target, cap) {
@@ -391,6 +441,13 @@ impl Solver {
         let states = self.work.state.as_mut_slice();
         for (s, &v) in states.iter_mut().zip(p.iter()) {
             *s = classify(v, cap);
+        }
+        if let Some(mask) = &self.excluded {
+            for (s, &out) in states.iter_mut().zip(mask.iter()) {
+                if out {
+                    *s = EXCLUDED;
+                }
+            }
         }
         Ok(())
     }
@@ -419,10 +476,19 @@ impl Solver {
             0.0
         };
         gap.mapv_inplace(|g| g - approach);
+        if let Some(mask) = &self.excluded {
+            // No surface there: no gap.
+            Zip::from(&mut gap).and(mask).for_each(|g, &out| {
+                if out {
+                    *g = f64::NAN;
+                }
+            });
+        }
 
         let (mut on_contact, mut penetration, mut opening) = (0.0f64, 0.0f64, 0.0f64);
         Zip::from(&gap).and(&pressure).for_each(|&g, &p| {
-            if p <= 0.0 {
+            if g.is_nan() {
+            } else if p <= 0.0 {
                 penetration = penetration.max(-g);
             } else if p >= cap {
                 opening = opening.max(g);

@@ -1,0 +1,75 @@
+//! Flags that say how to read a height map, shared by every command.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use asperity::io::{Format, Overrides, ReadOptions, Scaled, read_height_map, to_surface};
+use asperity::surface::{Level, Levelled};
+use asperity::units::length_unit_factor;
+
+use super::length;
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct InputArgs {
+    /// Pixel size (square pixels), e.g. 0.39um; overrides the file's.
+    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
+    pub pixel_size: Option<f64>,
+    /// Physical size of the scan, width x height, e.g. 100umx80um; overrides the file's.
+    #[arg(long, value_name = "WxH", value_parser = size)]
+    pub size: Option<(f64, f64)>,
+    /// Height per stored value, e.g. 0.1nm for integer data in tenths of nanometres.
+    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
+    pub height_scale: Option<f64>,
+    /// Unit of the stored heights: m, mm, um, nm, A (instead of --height-scale).
+    #[arg(long, value_name = "UNIT", value_parser = unit)]
+    pub height_unit: Option<f64>,
+    /// Page of a multi-page TIFF, from 0.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub page: usize,
+}
+
+/// `WxH` with lengths, e.g. `100umx80um` or `1e-4x8e-5`.
+fn size(text: &str) -> Result<(f64, f64), String> {
+    let (w, h) = text
+        .split_once(['x', 'X', '×'])
+        .ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT (e.g. 100umx80um)"))?;
+    Ok((length(w)?, length(h)?))
+}
+
+fn unit(text: &str) -> Result<f64, String> {
+    length_unit_factor(text).ok_or_else(|| format!("'{text}' is not a length unit (m, mm, um, nm, A)"))
+}
+
+/// A surface read, scaled and levelled, with what was said about it.
+pub struct Loaded {
+    pub scaled: Scaled,
+    pub levelled: Levelled,
+    pub format: Format,
+}
+
+/// Reads `path` with the scale flags, reports warnings on stderr, levels it.
+pub fn load(path: &Path, input: &InputArgs, level: Level) -> Result<Loaded> {
+    let map = read_height_map(path, &ReadOptions { page: input.page })?;
+    let format = map.format;
+    let overrides = Overrides {
+        pixel_size: input.pixel_size,
+        size: input.size,
+        height_scale: input.height_scale,
+        height_unit: input.height_unit,
+    };
+    let scaled = to_surface(map, &overrides).with_context(|| path.display().to_string())?;
+    for w in &scaled.warnings {
+        eprintln!("asperity: warning: {}: {w}", path.display());
+    }
+    let levelled = scaled
+        .surface
+        .level(level)
+        .with_context(|| path.display().to_string())?;
+    Ok(Loaded {
+        scaled,
+        levelled,
+        format,
+    })
+}

@@ -1,0 +1,288 @@
+//! From what a file says to a surface in metres: the file's scale, the
+//! user's overrides, and nothing guessed silently.
+//!
+//! Lateral scale: `--pixel-size` or `--size`, else the file's pixel size,
+//! else an error. Height scale: `--height-scale` (metres per stored value) or
+//! `--height-unit`, else the file's, else for floating-point values metres
+//! (reported as assumed), and for integer values an error. An override that
+//! contradicts the file is applied and reported.
+
+use std::fmt;
+
+use super::HeightMap;
+use crate::surface::{Surface, SurfaceError};
+use crate::units::format_length;
+
+/// What the user gives on top of (or instead of) the file's scale.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Square pixel size (m).
+    pub pixel_size: Option<f64>,
+    /// Physical size `(Lx, Ly)` of the scan (m).
+    pub size: Option<(f64, f64)>,
+    /// Metres per stored value.
+    pub height_scale: Option<f64>,
+    /// Metres per stored value, given as the unit of the values.
+    pub height_unit: Option<f64>,
+}
+
+/// Where a scale came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// Stated by the file.
+    File,
+    /// Given by the user.
+    User,
+    /// Neither: floating-point heights taken as metres.
+    Assumed,
+}
+
+impl fmt::Display for Source {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Source::File => "file",
+            Source::User => "user",
+            Source::Assumed => "assumed",
+        })
+    }
+}
+
+/// A surface in metres, with where its scales came from.
+#[derive(Clone, Debug)]
+pub struct Scaled {
+    /// Heights (m) and pixel sizes (m).
+    pub surface: Surface,
+    /// Origin of the pixel size.
+    pub pixel_source: Source,
+    /// Origin of the height scale.
+    pub height_source: Source,
+    /// Metres per stored value.
+    pub height_scale: f64,
+    /// Overrides that contradict the file, and assumptions made.
+    pub warnings: Vec<String>,
+}
+
+/// Why a height map cannot become a surface.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ScaleError {
+    /// Neither the file nor the user gives a pixel size.
+    #[error("the file states no pixel size{0}: give --pixel-size or --size")]
+    NoPixelSize(String),
+    /// Integer values without a height scale.
+    #[error("integer heights need a height scale, and the file states none: give --height-scale (metres per count)")]
+    IntegerNeedsScale,
+    /// Two flags that set the same thing.
+    #[error("{0} and {1} both set the {2}: give one")]
+    Conflict(&'static str, &'static str, &'static str),
+    /// A scale that is zero, negative or not finite.
+    #[error("{0} must be positive, got {1}")]
+    NotPositive(&'static str, f64),
+    /// The surface itself is invalid.
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
+}
+
+fn differs(a: f64, b: f64) -> bool {
+    (a - b).abs() > 1e-6 * a.abs().max(b.abs())
+}
+
+/// Applies the file's scale and the user's overrides to `map`.
+pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
+    let (ny, nx) = map.values.dim();
+    let mut warnings = Vec::new();
+    for (name, v) in [
+        ("--pixel-size", o.pixel_size),
+        ("--height-scale", o.height_scale),
+        ("--height-unit", o.height_unit),
+    ] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(ScaleError::NotPositive(name, v));
+        }
+    }
+    if let Some((w, h)) = o.size {
+        for v in [w, h] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ScaleError::NotPositive("--size", v));
+            }
+        }
+    }
+
+    let user_pixel = match (o.pixel_size, o.size) {
+        (Some(_), Some(_)) => return Err(ScaleError::Conflict("--pixel-size", "--size", "pixel size")),
+        (Some(p), None) => Some((p, p)),
+        (None, Some((w, h))) => Some((w / nx as f64, h / ny as f64)),
+        (None, None) => None,
+    };
+    let ((dx, dy), pixel_source) = match (user_pixel, map.pixel_size) {
+        (Some(u), file) => {
+            if let Some(f) = file.filter(|f| differs(f.0, u.0) || differs(f.1, u.1)) {
+                warnings.push(format!(
+                    "the file states a pixel size of {} x {}; using {} x {} as given",
+                    format_length(f.0),
+                    format_length(f.1),
+                    format_length(u.0),
+                    format_length(u.1)
+                ));
+            }
+            (u, Source::User)
+        }
+        (None, Some(f)) => (f, Source::File),
+        (None, None) => {
+            let hint = map
+                .notes
+                .iter()
+                .find(|n| n.starts_with("XYZ"))
+                .map(|n| format!(" ({n})"))
+                .unwrap_or_default();
+            return Err(ScaleError::NoPixelSize(hint));
+        }
+    };
+
+    let user_height = match (o.height_scale, o.height_unit) {
+        (Some(_), Some(_)) => return Err(ScaleError::Conflict("--height-scale", "--height-unit", "height scale")),
+        (a, b) => a.or(b),
+    };
+    let (scale, height_source) = match (user_height, map.height_scale) {
+        (Some(u), file) => {
+            if let Some(f) = file.filter(|&f| differs(f, u)) {
+                warnings.push(format!(
+                    "the file states {} per stored value; using {} as given",
+                    format_length(f),
+                    format_length(u)
+                ));
+            }
+            (u, Source::User)
+        }
+        (None, Some(f)) => (f, Source::File),
+        (None, None) if map.integer => return Err(ScaleError::IntegerNeedsScale),
+        (None, None) => {
+            warnings.push("heights taken as metres: the file does not state their unit (--height-unit sets it)".into());
+            (1.0, Source::Assumed)
+        }
+    };
+    let heights = if scale == 1.0 {
+        map.values
+    } else {
+        map.values.mapv(|v| v * scale)
+    };
+    Ok(Scaled {
+        surface: Surface::new(heights, dx, dy)?,
+        pixel_source,
+        height_source,
+        height_scale: scale,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::Format;
+    use super::*;
+    use ndarray::Array2;
+
+    fn map(pixel: Option<(f64, f64)>, height: Option<f64>, integer: bool) -> HeightMap {
+        HeightMap {
+            values: Array2::from_elem((4, 5), 3.0),
+            height_scale: height,
+            pixel_size: pixel,
+            integer,
+            format: Format::Tiff,
+            notes: vec![],
+        }
+    }
+
+    #[test]
+    fn file_scale_is_used_when_nothing_is_given() {
+        let s = to_surface(map(Some((1e-6, 2e-6)), Some(1e-9), false), &Overrides::default()).unwrap();
+        assert_eq!((s.pixel_source, s.height_source), (Source::File, Source::File));
+        assert_eq!(s.surface.grid().dx, 1e-6);
+        assert!((s.surface.heights()[[0, 0]] / 3e-9 - 1.0).abs() < 1e-15);
+        assert!(s.warnings.is_empty());
+    }
+
+    #[test]
+    fn overrides_that_contradict_the_file_are_applied_and_reported() {
+        let o = Overrides {
+            pixel_size: Some(5e-7),
+            height_unit: Some(1e-6),
+            ..Default::default()
+        };
+        let s = to_surface(map(Some((1e-6, 1e-6)), Some(1e-9), false), &o).unwrap();
+        assert_eq!((s.pixel_source, s.height_source), (Source::User, Source::User));
+        assert_eq!(s.surface.grid().dx, 5e-7);
+        assert_eq!(s.surface.heights()[[0, 0]], 3e-6);
+        assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
+        // An override equal to the file says nothing.
+        let o = Overrides {
+            pixel_size: Some(1e-6),
+            ..Default::default()
+        };
+        assert!(
+            to_surface(map(Some((1e-6, 1e-6)), Some(1.0), false), &o)
+                .unwrap()
+                .warnings
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn size_gives_pixel_size_per_axis() {
+        let o = Overrides {
+            size: Some((10e-6, 8e-6)),
+            ..Default::default()
+        };
+        let s = to_surface(map(None, Some(1.0), false), &o).unwrap();
+        let g = s.surface.grid();
+        assert!((g.dx / 2e-6 - 1.0).abs() < 1e-15 && (g.dy / 2e-6 - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn nothing_is_guessed_silently() {
+        assert!(matches!(
+            to_surface(map(None, Some(1.0), false), &Overrides::default()),
+            Err(ScaleError::NoPixelSize(_))
+        ));
+        let px = Overrides {
+            pixel_size: Some(1e-6),
+            ..Default::default()
+        };
+        assert_eq!(
+            to_surface(map(None, None, true), &px).unwrap_err(),
+            ScaleError::IntegerNeedsScale
+        );
+        let s = to_surface(map(None, None, false), &px).unwrap();
+        assert_eq!(s.height_source, Source::Assumed);
+        assert!(s.warnings[0].contains("taken as metres"));
+    }
+
+    #[test]
+    fn conflicting_and_bad_overrides_are_refused() {
+        let o = Overrides {
+            pixel_size: Some(1e-6),
+            size: Some((1e-5, 1e-5)),
+            ..Default::default()
+        };
+        assert!(matches!(
+            to_surface(map(None, None, false), &o),
+            Err(ScaleError::Conflict(..))
+        ));
+        let o = Overrides {
+            pixel_size: Some(-1e-6),
+            ..Default::default()
+        };
+        assert!(matches!(
+            to_surface(map(None, None, false), &o),
+            Err(ScaleError::NotPositive("--pixel-size", _))
+        ));
+        let o = Overrides {
+            pixel_size: Some(1e-6),
+            height_scale: Some(1e-9),
+            height_unit: Some(1e-9),
+            ..Default::default()
+        };
+        assert!(matches!(
+            to_surface(map(None, None, true), &o),
+            Err(ScaleError::Conflict(..))
+        ));
+    }
+}

@@ -1,0 +1,81 @@
+//! Materials of the two bodies: the composite contact modulus and the yield
+//! pressure of the simplified elastic-perfectly plastic model.
+
+/// Errors in material parameters.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MaterialError {
+    /// A Young's modulus or a strength that is not positive and finite.
+    #[error("{0} must be positive and finite, got {1}")]
+    NotPositive(&'static str, f64),
+    /// A Poisson's ratio outside `[-1, 0.5]`.
+    #[error("{0} must lie in [-1, 0.5], got {1}")]
+    Poisson(&'static str, f64),
+}
+
+/// Composite contact modulus `E*` (Pa) of two elastic bodies:
+/// `1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2` (Johnson, Contact Mechanics,
+/// eq. 4.15); `E1`, `E2` in Pa. A rigid body is `E = infinity`.
+pub fn contact_modulus(e1: f64, nu1: f64, e2: f64, nu2: f64) -> Result<f64, MaterialError> {
+    for (name, e) in [("E1", e1), ("E2", e2)] {
+        if e.is_nan() || e <= 0.0 {
+            return Err(MaterialError::NotPositive(name, e));
+        }
+    }
+    for (name, nu) in [("nu1", nu1), ("nu2", nu2)] {
+        if !(-1.0..=0.5).contains(&nu) {
+            return Err(MaterialError::Poisson(name, nu));
+        }
+    }
+    let compliance = (1.0 - nu1 * nu1) / e1 + (1.0 - nu2 * nu2) / e2;
+    if compliance.is_nan() || compliance <= 0.0 {
+        return Err(MaterialError::NotPositive("1/E*", compliance));
+    }
+    Ok(1.0 / compliance)
+}
+
+/// Yield pressure `p_max = 3 S` (Pa) from the yield strength `S` (Pa) of the
+/// softer body (Abbott and Firestone, as cited in the paper).
+pub fn yield_pressure(strength: f64) -> Result<f64, MaterialError> {
+    if strength.is_finite() && strength > 0.0 {
+        Ok(3.0 * strength)
+    } else {
+        Err(MaterialError::NotPositive("yield strength", strength))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steel_on_steel_contact_modulus() {
+        // E = 210 GPa, nu = 0.3 for both: E* = E / (2 (1 - nu^2)).
+        let e = contact_modulus(210e9, 0.3, 210e9, 0.3).unwrap();
+        assert!((e / (210e9 / (2.0 * 0.91)) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rigid_counter_body_leaves_the_plane_strain_modulus() {
+        let e = contact_modulus(70e9, 0.33, f64::INFINITY, 0.2).unwrap();
+        assert!((e / (70e9 / (1.0 - 0.33f64.powi(2))) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_materials_are_refused() {
+        assert!(matches!(
+            contact_modulus(0.0, 0.3, 1e9, 0.3),
+            Err(MaterialError::NotPositive("E1", _))
+        ));
+        assert!(matches!(
+            contact_modulus(1e9, 0.6, 1e9, 0.3),
+            Err(MaterialError::Poisson("nu1", _))
+        ));
+        assert!(matches!(
+            contact_modulus(1e9, 0.3, f64::NAN, 0.3),
+            Err(MaterialError::NotPositive("E2", _))
+        ));
+        assert!(contact_modulus(f64::INFINITY, 0.3, f64::INFINITY, 0.3).is_err());
+        assert_eq!(yield_pressure(1e9), Ok(3e9));
+        assert!(yield_pressure(-1.0).is_err());
+    }
+}
