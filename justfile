@@ -9,9 +9,9 @@ lint:
     cargo fmt --all -- --check
     cargo clippy --all-targets -- -D warnings
 
-# Criterion-style benchmarks (divan): convolution and solves at 256^2..1024^2.
+# Benchmarks (divan): convolution and solves at 256^2..1024^2; readers.
 bench:
-    cargo bench --bench solver
+    cargo bench
 
 # Time per CG iteration against the time of its FFT convolutions.
 iteration-cost:
@@ -27,7 +27,7 @@ sweep N="128" SEEDS="6":
 
 # The README's main command.
 demo:
-    cargo run --release -- solve data/rough-256.tiff --pixel-size 0.4um --modulus 100GPa --pmax 3GPa --pressure 10MPa --pressure 100MPa --pressure 1GPa --periodic
+    cargo run --release -- solve data/rough-256.tiff --modulus 100GPa --pmax 3GPa --pressure 10MPa --pressure 100MPa --pressure 1GPa --periodic
 
 # Regenerate the example surfaces in data/.
 data:
