@@ -161,7 +161,9 @@ pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
                 }
             }
             Separator::Char(c) => {
-                for (col, token) in trimmed.split(c).map(str::trim).enumerate() {
+                // A separator at the end of the line (common in CSV exports) ends it.
+                let line = trimmed.strip_suffix(c).unwrap_or(trimmed);
+                for (col, token) in line.split(c).map(str::trim).enumerate() {
                     if token.is_empty() && c != '\t' {
                         return Err(ReadProblem::Line {
                             line: number,
@@ -308,6 +310,14 @@ mod tests {
         assert_eq!(matrix("1,2,3\n4,5,6\n").unwrap().values[[1, 1]], 5.0);
         assert_eq!(matrix("1;2;3\n4;5;6\n").unwrap().values[[1, 2]], 6.0);
         assert_eq!(matrix("1\t2\n3\t4\n").unwrap().values[[1, 0]], 3.0);
+    }
+
+    #[test]
+    fn trailing_separators_are_tolerated_and_empty_values_refused() {
+        assert_eq!(matrix("1;2;\n3;4;\n").unwrap().values.dim(), (2, 2));
+        assert_eq!(matrix("1,2,\n3,4,\n").unwrap().values.dim(), (2, 2));
+        let e = matrix("1,,2\n3,4,5\n").unwrap_err().to_string();
+        assert!(e.contains("line 1") && e.contains("column 2: empty value"), "{e}");
     }
 
     #[test]
