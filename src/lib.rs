@@ -8,6 +8,7 @@
 pub mod elastic;
 pub mod io;
 pub mod material;
+pub mod prepare;
 pub mod solver;
 pub mod surface;
 pub mod units;

@@ -2,11 +2,12 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
-use asperity::io::{Format, Overrides, ReadOptions, Scaled, read_height_map, to_surface};
-use asperity::surface::{Level, Levelled};
+use asperity::io::Overrides;
+use asperity::prepare::{Loaded, load_levelled};
+use asperity::surface::Level;
 use asperity::units::length_unit_factor;
 
 use super::length;
@@ -42,34 +43,28 @@ fn unit(text: &str) -> Result<f64, String> {
     length_unit_factor(text).ok_or_else(|| format!("'{text}' is not a length unit (m, mm, um, nm, A)"))
 }
 
-/// A surface read, scaled and levelled, with what was said about it.
-pub struct Loaded {
-    pub scaled: Scaled,
-    pub levelled: Levelled,
-    pub format: Format,
+impl InputArgs {
+    /// The scale overrides these flags give.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            pixel_size: self.pixel_size,
+            size: self.size,
+            height_scale: self.height_scale,
+            height_unit: self.height_unit,
+        }
+    }
+}
+
+/// Prints warnings about a surface on stderr.
+pub fn warn(warnings: &[String]) {
+    for w in warnings {
+        eprintln!("asperity: warning: {w}");
+    }
 }
 
 /// Reads `path` with the scale flags, reports warnings on stderr, levels it.
 pub fn load(path: &Path, input: &InputArgs, level: Level) -> Result<Loaded> {
-    let map = read_height_map(path, &ReadOptions { page: input.page })?;
-    let format = map.format;
-    let overrides = Overrides {
-        pixel_size: input.pixel_size,
-        size: input.size,
-        height_scale: input.height_scale,
-        height_unit: input.height_unit,
-    };
-    let scaled = to_surface(map, &overrides).with_context(|| path.display().to_string())?;
-    for w in &scaled.warnings {
-        eprintln!("asperity: warning: {}: {w}", path.display());
-    }
-    let levelled = scaled
-        .surface
-        .level(level)
-        .with_context(|| path.display().to_string())?;
-    Ok(Loaded {
-        scaled,
-        levelled,
-        format,
-    })
+    let loaded = load_levelled(path, &input.overrides(), input.page, level)?;
+    warn(&loaded.warnings);
+    Ok(loaded)
 }

@@ -13,7 +13,9 @@ use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
-use super::input::{InputArgs, load};
+use asperity::prepare::{SurfaceSpec, prepare};
+
+use super::input::{InputArgs, warn};
 use super::{Outcome, pressure};
 
 #[derive(Args, Debug)]
@@ -213,21 +215,17 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         .level
         .unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
 
-    let first = load(&args.surface, &args.input, level)?;
-    let mut surface = first.levelled.surface.clone();
-    let mut second_format = None;
-    if let Some(path) = &args.second {
-        let second = load(path, &args.input, level)?;
-        second_format = Some(second.format.to_string());
-        surface = surface
-            .composite(&second.levelled.surface)
-            .with_context(|| format!("{} with {}", args.surface.display(), path.display()))?;
-    }
-    let undefined_points = surface.undefined_points();
-    let (heights, excluded) = surface
-        .for_contact(args.holes)
-        .with_context(|| args.surface.display().to_string())?;
-    let grid = surface.grid();
+    let prepared = prepare(&SurfaceSpec {
+        path: args.surface.clone(),
+        second: args.second.clone(),
+        overrides: args.input.overrides(),
+        page: args.input.page,
+        level,
+        holes: args.holes,
+    })?;
+    warn(&prepared.warnings);
+    let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
+    let (heights, excluded) = (&prepared.heights, &prepared.excluded);
     let boundary = if args.periodic {
         Boundary::Periodic
     } else {
@@ -310,15 +308,15 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let all_converged = cases.iter().all(|c| c.converged);
     let report = Report {
         surface: args.surface.display().to_string(),
-        format: first.format.to_string(),
+        format: prepared.format.to_string(),
         second: args.second.as_ref().map(|p| p.display().to_string()),
-        second_format,
+        second_format: prepared.second_format.map(|f| f.to_string()),
         nx: grid.nx,
         ny: grid.ny,
         pixel_size_m: [grid.dx, grid.dy],
         size_m: [lx, ly],
-        pixel_size_source: first.scaled.pixel_source.to_string(),
-        height_scale_source: first.scaled.height_source.to_string(),
+        pixel_size_source: prepared.pixel_source.to_string(),
+        height_scale_source: prepared.height_source.to_string(),
         undefined_points,
         levelling: level.to_string(),
         holes: args.holes.name().to_string(),

@@ -59,7 +59,7 @@ struct Report {
 
 pub fn run(args: StatsArgs) -> Result<Outcome> {
     let loaded = load(&args.surface, &args.input, args.level)?;
-    let surface = &loaded.levelled.surface;
+    let surface = &loaded.surface;
     let grid = surface.grid();
     let st = surface.stats();
     let m = st.moments;
@@ -70,8 +70,8 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
         ny: grid.ny,
         pixel_size_m: [grid.dx, grid.dy],
         size_m: [grid.size().0, grid.size().1],
-        pixel_size_source: loaded.scaled.pixel_source.to_string(),
-        height_scale_source: loaded.scaled.height_source.to_string(),
+        pixel_size_source: loaded.pixel_source.to_string(),
+        height_scale_source: loaded.height_source.to_string(),
         undefined_points: surface.undefined_points(),
         levelling: args.level.to_string(),
         sa_m: m.sa,

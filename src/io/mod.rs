@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use ndarray::Array2;
 
 pub use self::gsf::write_gsf;
-pub use self::scale::{Overrides, Scaled, Source, to_surface};
+pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
 pub use self::tiff::write_float_tiff;
 
 /// Formats asperity reads.
