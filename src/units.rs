@@ -29,6 +29,9 @@ pub enum UnitError {
     /// No number at the start.
     #[error("'{0}' does not start with a number")]
     NotANumber(String),
+    /// A number too large (or an exponent too long) for a double.
+    #[error("'{0}' is out of range")]
+    OutOfRange(String),
     /// A unit that this dimension does not know.
     #[error("'{text}': unknown {dimension} unit '{unit}' (use {known})")]
     UnknownUnit {
@@ -72,9 +75,16 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError
     let split = number_prefix_len(trimmed);
     let (number, unit) = trimmed.split_at(split);
     let value: f64 = number.parse().map_err(|_| UnitError::NotANumber(text.to_string()))?;
+    let finite = |v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(UnitError::OutOfRange(text.to_string()))
+        }
+    };
     let unit = unit.trim();
     if unit.is_empty() {
-        return Ok(value);
+        return finite(value);
     }
     let (table, known) = match dimension {
         Dimension::Length => (LENGTH_UNITS, "m, mm, um, nm, pm or A"),
@@ -91,11 +101,21 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError
         })?;
     // Shift the decimal exponent in the text and parse once: correctly rounded.
     let (mantissa, own_exponent) = match number.find(['e', 'E']) {
-        Some(i) => (&number[..i], number[i + 1..].parse::<i32>().unwrap_or(0)),
+        Some(i) => {
+            let e = number[i + 1..]
+                .parse::<i32>()
+                .map_err(|_| UnitError::OutOfRange(text.to_string()))?;
+            (&number[..i], e)
+        }
         None => (number, 0),
     };
-    let shifted = format!("{mantissa}e{}", own_exponent + exponent);
-    Ok(shifted.parse().unwrap_or(value * 10f64.powi(exponent)))
+    let total = own_exponent
+        .checked_add(exponent)
+        .ok_or_else(|| UnitError::OutOfRange(text.to_string()))?;
+    let shifted: f64 = format!("{mantissa}e{total}")
+        .parse()
+        .map_err(|_| UnitError::NotANumber(text.to_string()))?;
+    finite(shifted)
 }
 
 /// The factor to metres of a length unit as files spell it: `m`, `mm`,
@@ -218,6 +238,23 @@ mod tests {
                 "{s}"
             );
         }
+    }
+
+    #[test]
+    fn huge_exponents_are_out_of_range_not_wrong() {
+        let cases = [
+            ("1e400GPa", Dimension::Pressure),
+            ("1e99999999999GPa", Dimension::Pressure),
+            ("1e2147483647GPa", Dimension::Pressure),
+            ("1e400", Dimension::Pressure),
+            ("1e-99999999999um", Dimension::Length),
+        ];
+        for (s, d) in cases {
+            let r = parse_quantity(s, d);
+            assert!(matches!(r, Err(UnitError::OutOfRange(_))), "{s}: {r:?}");
+        }
+        // Underflow to zero is a number (and zero is refused later as not positive).
+        assert_eq!(parse_quantity("1e-400um", Dimension::Length), Ok(0.0));
     }
 
     #[test]

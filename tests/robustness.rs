@@ -239,5 +239,8 @@ fn excluded_nodes_carry_no_pressure_and_the_rest_carries_the_load() {
     // The load must fit on the nodes left.
     let mut solver = Solver::with_excluded(z.view(), Some(&excluded), grid, 1e11, Boundary::Periodic).unwrap();
     let e = solver.solve(1.99e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform);
-    assert!(matches!(e, Err(asperity::solver::SolverError::InfeasibleLoad { .. })));
+    assert!(
+        matches!(e, Err(asperity::solver::SolverError::InfeasibleOnContactable { .. })),
+        "{e:?}"
+    );
 }

@@ -148,6 +148,7 @@ struct CaseReport {
     convolutions: usize,
     convolution_seconds: f64,
     edge_contact_nodes: usize,
+    load_error: f64,
     residuals: Residuals,
 }
 
@@ -279,6 +280,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             convolutions: s.timings.convolutions,
             convolution_seconds: s.timings.convolution_seconds,
             edge_contact_nodes: s.edge_contact_nodes,
+            load_error: s.load_error,
             residuals: Residuals {
                 gap_on_contact: s.residuals.gap_on_contact,
                 penetration_outside: s.residuals.penetration_outside,

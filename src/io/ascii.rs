@@ -11,8 +11,10 @@
 //!   decimal comma; with `,` separators a decimal comma cannot be told from a
 //!   separator, and a ragged row is reported.
 //! * `NaN`, `nan`, `bad`, `inf`, `-inf`, `infinity` mark undefined points.
-//! * Three columns that form a complete regular grid of (x, y) are an XYZ
-//!   list, gridded whatever the order of the points (x or y fastest).
+//! * Three columns (and at least four rows) are an XYZ list, gridded whatever
+//!   the order of the points (x or y fastest); if the (x, y) are not a
+//!   complete regular grid the file is refused (a height matrix exactly
+//!   three points wide is not read).
 //! * Two columns whose first one rises steadily are a line scan, which is
 //!   not supported.
 
@@ -48,7 +50,15 @@ fn normalise(key: &str) -> String {
 }
 
 impl Header {
-    fn read(&mut self, line: usize, comment: &str) -> Result<(), ReadProblem> {
+    /// Reads one `key: value` comment. A known key whose value does not
+    /// parse is ignored with a warning (comments are free text).
+    fn read(&mut self, line: usize, comment: &str, warnings: &mut Vec<String>) {
+        if let Err(e) = self.try_read(line, comment) {
+            warnings.push(format!("{e}; ignored"));
+        }
+    }
+
+    fn try_read(&mut self, line: usize, comment: &str) -> Result<(), ReadProblem> {
         let Some((key, value)) = comment.split_once(':').or_else(|| comment.split_once('=')) else {
             return Ok(());
         };
@@ -118,6 +128,7 @@ enum Separator {
 /// Parses text as a matrix, an XYZ list, or refuses a line scan.
 pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
     let mut header = Header::default();
+    let mut warnings = Vec::new();
     let mut values: Vec<f64> = Vec::with_capacity(text.len() / 8);
     let (mut ncols, mut nrows, mut first_line) = (0usize, 0usize, 0usize);
     let mut separator = Separator::Whitespace;
@@ -130,7 +141,7 @@ pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
         }
         if let Some(comment) = trimmed.strip_prefix('#') {
             if nrows == 0 {
-                header.read(number, comment.trim())?;
+                header.read(number, comment.trim(), &mut warnings);
             }
             continue;
         }
@@ -203,14 +214,14 @@ pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
             "two-column line scan (x, height) with {nrows} points: 1-D profiles are not supported"
         )));
     }
-    if ncols == 3
-        && nrows >= 4
-        && let Some(map) = super::xyz::grid(&values, nrows, header.lateral_unit, header.height_unit)?
-    {
-        return Ok(map);
-    }
-    let matrix = Array2::from_shape_vec((nrows, ncols), values).expect("rows have equal length");
-    matrix_map(matrix, &header)
+    let mut map = if ncols == 3 && nrows >= 4 {
+        super::xyz::grid(&values, nrows, header.lateral_unit, header.height_unit)?
+    } else {
+        let matrix = Array2::from_shape_vec((nrows, ncols), values).expect("rows have equal length");
+        matrix_map(matrix, &header)?
+    };
+    map.warnings.extend(warnings);
+    Ok(map)
 }
 
 fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadProblem> {
@@ -226,9 +237,13 @@ fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadPro
     if let Some(c) = &header.channel {
         notes.push(format!("channel '{c}'"));
     }
+    let mut warnings = Vec::new();
     let pixel_size = match (header.size(header.size_x), header.size(header.size_y)) {
         (Some(lx), Some(ly)) => Some((lx / nx as f64, ly / ny as f64)),
-        (Some(lx), None) => Some((lx / nx as f64, lx / nx as f64)),
+        (Some(lx), None) => {
+            warnings.push("the header gives the width only; pixels taken as square".into());
+            Some((lx / nx as f64, lx / nx as f64))
+        }
         _ => None,
     };
     if header.size_x.is_some() && pixel_size.is_none() {
@@ -241,6 +256,7 @@ fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadPro
         integer: false,
         format: Format::AsciiMatrix,
         notes,
+        warnings,
     })
 }
 
@@ -297,6 +313,16 @@ mod tests {
     fn header_pixel_count_must_match_the_data() {
         let e = matrix("# x-pixels: 3\n1 2\n3 4\n").unwrap_err().to_string();
         assert!(e.contains("x-pixels = 3") && e.contains("2"), "{e}");
+    }
+
+    #[test]
+    fn unreadable_header_values_are_ignored_with_a_warning() {
+        let m = matrix("# Width: 512 px\n# rows: y\n1 2\n3 4\n").unwrap();
+        assert_eq!(m.pixel_size, None);
+        assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+        let m = matrix("# Width: 4 um\n1 2\n3 4\n").unwrap();
+        assert_eq!(m.pixel_size, Some((2e-6, 2e-6)));
+        assert!(m.warnings[0].contains("square"));
     }
 
     #[test]

@@ -89,6 +89,7 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         integer: false,
         format: Format::Gsf,
         notes,
+        warnings: Vec::new(),
     })
 }
 

@@ -117,6 +117,8 @@ pub struct HeightMap {
     pub format: Format,
     /// What the reader found worth saying (channel, header fields).
     pub notes: Vec<String>,
+    /// What the reader had to assume; shown to the user.
+    pub warnings: Vec<String>,
 }
 
 /// Options of the readers.

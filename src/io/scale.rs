@@ -89,7 +89,7 @@ fn differs(a: f64, b: f64) -> bool {
 /// Applies the file's scale and the user's overrides to `map`.
 pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
     let (ny, nx) = map.values.dim();
-    let mut warnings = Vec::new();
+    let mut warnings = map.warnings.clone();
     for (name, v) in [
         ("--pixel-size", o.pixel_size),
         ("--height-scale", o.height_scale),
@@ -188,6 +188,7 @@ mod tests {
             integer,
             format: Format::Tiff,
             notes: vec![],
+            warnings: Vec::new(),
         }
     }
 

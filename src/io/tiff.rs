@@ -32,6 +32,8 @@ const PARK_MAGIC_TAG: u16 = 50432;
 const PARK_DATA_TAG: u16 = 50434;
 const PARK_HEADER_TAG: u16 = 50435;
 const GEO_PIXEL_SCALE_TAG: u16 = 33550;
+/// More points than this in one page are refused before decoding.
+const MAX_POINTS: u64 = 1 << 28;
 
 fn tiff_err(e: tiff::TiffError) -> ReadProblem {
     ReadProblem::Tiff(e.to_string())
@@ -53,6 +55,11 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         return Ok(map);
     }
     let (width, height) = decoder.dimensions().map_err(tiff_err)?;
+    if (width as u64) * (height as u64) > MAX_POINTS {
+        return Err(ReadProblem::Unsupported(format!(
+            "TIFF of {width} x {height} points (more than {MAX_POINTS})"
+        )));
+    }
     let colour = decoder.colortype().map_err(tiff_err)?;
     if !matches!(colour, tiff::ColorType::Gray(_)) {
         return Err(ReadProblem::Unsupported(format!(
@@ -92,6 +99,7 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         integer,
         format: Format::Tiff,
         notes: vec![format!("{kind} samples, page {page}")],
+        warnings: Vec::new(),
     };
     let description = match decoder.find_tag(Tag::ImageDescription) {
         Ok(Some(v)) => v.into_string().ok(),
@@ -228,6 +236,7 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
             "Park Systems channel '{}', heights from tag 50434 x data gain {} in {}",
             header.source, header.data_gain, header.z_unit
         )],
+        warnings: Vec::new(),
     }))
 }
 

@@ -29,17 +29,25 @@ fn child_text<'a>(node: roxmltree::Node<'a, 'a>, path: &[&str]) -> Option<&'a st
     Some(n.text().unwrap_or("").trim())
 }
 
+/// Reads at most `limit` bytes of the entry `name`; more is an error. The
+/// size the zip header states is not trusted for the allocation.
 fn read_entry(archive: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, limit: u64) -> Result<Vec<u8>, ReadProblem> {
-    let mut file = archive.by_name(name).map_err(|e| bad(format!("{name}: {e}")))?;
-    if file.size() > limit {
-        return Err(bad(format!(
-            "{name} holds {} bytes, more than the {limit} expected",
-            file.size()
-        )));
+    let file = archive.by_name(name).map_err(|e| bad(format!("{name}: {e}")))?;
+    let mut out = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| bad(format!("{name}: {e}")))?;
+    if out.len() as u64 > limit {
+        return Err(bad(format!("{name} holds more than the {limit} bytes expected")));
     }
-    let mut out = Vec::with_capacity(file.size() as usize);
-    file.read_to_end(&mut out).map_err(|e| bad(format!("{name}: {e}")))?;
     Ok(out)
+}
+
+/// More points than this in one map are refused before anything is allocated.
+const MAX_POINTS: usize = 1 << 28;
+
+fn md5_hex(data: &[u8]) -> String {
+    Md5::digest(data).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
@@ -103,6 +111,11 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
             .ok_or_else(|| bad(format!("MatrixDimension/{f} = '{t}'")))
     };
     let (nx, ny, nz) = (size("SizeX")?, size("SizeY")?, size("SizeZ")?);
+    if nx * ny > MAX_POINTS {
+        return Err(ReadProblem::Unsupported(format!(
+            "X3P of {nx} x {ny} points (more than {MAX_POINTS})"
+        )));
+    }
     if nz != 1 {
         return Err(ReadProblem::Unsupported(format!("X3P with SizeZ = {nz} layers")));
     }
@@ -124,7 +137,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         )));
     }
     if let Some(sum) = child_text(record3, &["DataLink", "MD5ChecksumPointData"]).filter(|s| !s.is_empty()) {
-        let digest: String = Md5::digest(&data).iter().map(|b| format!("{b:02x}")).collect();
+        let digest = md5_hex(&data);
         if !digest.eq_ignore_ascii_case(sum) {
             return Err(bad(format!(
                 "MD5 checksum of {link} is {digest}, main.xml says {sum}: the data are damaged"
@@ -155,14 +168,27 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         }
     });
     let mut notes = vec![format!("X3P, z type {z_type}, {nx} x {ny} points")];
-    if let Some(valid) = child_text(record3, &["ValidPointsLink"]).filter(|s| !s.is_empty()) {
-        let bits = read_entry(&mut archive, &format!("{folder}{valid}"), n.div_ceil(8) as u64)?;
-        if bits.len() < n.div_ceil(8) {
+    // The valid-points file sits in DataLink (ISO 5436-2); also looked for
+    // directly in Record3, where some writers put it.
+    let valid = child_text(record3, &["DataLink", "ValidPointsLink"])
+        .or_else(|| child_text(record3, &["ValidPointsLink"]))
+        .filter(|s| !s.is_empty());
+    if let Some(valid) = valid {
+        let need = n.div_ceil(8);
+        let bits = read_entry(&mut archive, &format!("{folder}{valid}"), need as u64)?;
+        if bits.len() != need {
             return Err(bad(format!(
-                "{valid} holds {} bytes, {n} points need {}",
-                bits.len(),
-                n.div_ceil(8)
+                "{valid} holds {} bytes, {n} points need {need}",
+                bits.len()
             )));
+        }
+        if let Some(sum) = child_text(record3, &["DataLink", "MD5ChecksumValidPoints"]).filter(|s| !s.is_empty()) {
+            let digest = md5_hex(&bits);
+            if !digest.eq_ignore_ascii_case(sum) {
+                return Err(bad(format!(
+                    "MD5 checksum of {valid} is {digest}, main.xml says {sum}: the mask is damaged"
+                )));
+            }
         }
         for (k, v) in values.iter_mut().enumerate() {
             if bits[k / 8] & (1 << (k % 8)) == 0 {
@@ -178,6 +204,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         integer: false,
         format: Format::X3p,
         notes,
+        warnings: Vec::new(),
     })
 }
 
@@ -226,10 +253,12 @@ mod tests {
         let digest: String = checksum
             .map(str::to_string)
             .unwrap_or_else(|| Md5::digest(data).iter().map(|b| format!("{b:02x}")).collect());
-        let valid_link = if valid.is_some() {
-            "<ValidPointsLink>bindata/valid.bin</ValidPointsLink>"
-        } else {
-            ""
+        let valid_link = match valid {
+            Some(v) => format!(
+                "<ValidPointsLink>bindata/valid.bin</ValidPointsLink><MD5ChecksumValidPoints>{}</MD5ChecksumValidPoints>",
+                md5_hex(v)
+            ),
+            None => String::new(),
         };
         let xml = format!(
             r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -240,7 +269,7 @@ mod tests {
 <CZ><AxisType>A</AxisType><DataType>{z_type}</DataType><Increment>1e-9</Increment>{offset}</CZ>
 </Axes></Record1>
 <Record3><MatrixDimension><SizeX>{nx}</SizeX><SizeY>{ny}</SizeY><SizeZ>1</SizeZ></MatrixDimension>
-<DataLink><PointDataLink>bindata/data.bin</PointDataLink><MD5ChecksumPointData>{digest}</MD5ChecksumPointData></DataLink>{valid_link}</Record3>
+<DataLink><PointDataLink>bindata/data.bin</PointDataLink><MD5ChecksumPointData>{digest}</MD5ChecksumPointData>{valid_link}</DataLink></Record3>
 </p:ISO5436_2>"#
         );
         let mut buf = Cursor::new(Vec::new());

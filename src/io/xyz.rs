@@ -38,37 +38,26 @@ fn axis(coords: &[f64]) -> Option<(Vec<usize>, usize, f64)> {
     Some((indices, n, step))
 }
 
-/// Grids three columns `x y z` (`values` row-major, `nrows` points) when
-/// they form a complete regular grid. `Ok(None)` when the columns do not
-/// look like coordinates at all (a three-column height matrix); an error
-/// when they are coordinates of an irregular point cloud.
+/// Grids three columns `x y z` (`values` row-major, `nrows` points); an
+/// error when they are not a complete regular grid.
 pub(super) fn grid(
     values: &[f64],
     nrows: usize,
     lateral_unit: Option<f64>,
     height_unit: Option<f64>,
-) -> Result<Option<HeightMap>, ReadProblem> {
+) -> Result<HeightMap, ReadProblem> {
     let x: Vec<f64> = values.chunks_exact(3).map(|r| r[0]).collect();
     let y: Vec<f64> = values.chunks_exact(3).map(|r| r[1]).collect();
-    if x.iter().chain(&y).any(|v| v.is_nan()) {
-        return Ok(None);
+    if let Some(k) = x.iter().zip(&y).position(|(a, b)| a.is_nan() || b.is_nan()) {
+        return Err(ReadProblem::Unsupported(format!(
+            "three columns are read as an x y z list, and point {} has no x or y",
+            k + 1
+        )));
     }
-    let (ax, ay) = (axis(&x), axis(&y));
-    // A height matrix has few repeated values in its first two columns;
-    // coordinates repeat: nx * ny = points with both axes regular.
-    let repeated = |c: &[f64]| {
-        let mut s = c.to_vec();
-        s.sort_by(f64::total_cmp);
-        s.dedup();
-        s.len() * 2 <= c.len()
-    };
-    if !(repeated(&x) || repeated(&y)) {
-        return Ok(None);
-    }
-    let (Some((ix, nx, dx)), Some((iy, ny, dy))) = (ax, ay) else {
+    let (Some((ix, nx, dx)), Some((iy, ny, dy))) = (axis(&x), axis(&y)) else {
         return Err(ReadProblem::Unsupported(format!(
             "irregular XYZ point cloud ({nrows} points whose x or y values are not evenly spaced): \
-             only points on a regular grid can be read"
+             only points on a regular grid can be read (three columns are always read as x y z)"
         )));
     };
     if nx * ny != nrows {
@@ -99,14 +88,15 @@ pub(super) fn grid(
     if pixel_size.is_none() {
         notes.push("the file states no unit for x and y".into());
     }
-    Ok(Some(HeightMap {
+    Ok(HeightMap {
         values: heights,
         height_scale: height_unit,
         pixel_size,
         integer: false,
         format: Format::Xyz,
         notes,
-    }))
+        warnings: Vec::new(),
+    })
 }
 
 #[cfg(test)]
@@ -165,9 +155,13 @@ mod tests {
     }
 
     #[test]
-    fn three_column_height_matrix_is_not_mistaken_for_xyz() {
-        let m = parse_text("0.1 0.7 0.3\n0.5 0.2 0.9\n0.4 0.8 0.6\n0.15 0.25 0.35\n").unwrap();
-        assert_eq!(m.format, Format::AsciiMatrix);
-        assert_eq!(m.values.dim(), (4, 3));
+    fn three_columns_that_are_no_grid_are_refused_not_read_as_a_matrix() {
+        let e = parse_text("0.1 0.7 0.3\n0.5 0.2 0.9\n0.4 0.8 0.6\n0.15 0.25 0.35\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("irregular XYZ point cloud") && e.contains("always read as x y z"),
+            "{e}"
+        );
     }
 }

@@ -80,6 +80,20 @@ pub enum SolverError {
         /// Yield pressure (Pa).
         pmax: f64,
     },
+    /// With nodes kept out of contact, the others cannot carry the load even
+    /// all at `p_max`.
+    #[error(
+        "mean pressure {mean_pressure} Pa exceeds p_max {pmax} Pa times the share {share} of points that may touch \
+         (the others are undefined and kept out of contact): the load cannot be carried"
+    )]
+    InfeasibleOnContactable {
+        /// Requested mean pressure (Pa).
+        mean_pressure: f64,
+        /// Yield pressure (Pa).
+        pmax: f64,
+        /// Fraction of the nodes that may touch.
+        share: f64,
+    },
     /// Every node is excluded from contact.
     #[error("no node can touch: every point is undefined")]
     NothingToTouch,
@@ -165,7 +179,8 @@ pub struct ContactSolution {
     pub error_history: Vec<f64>,
     /// The last relative error.
     pub error: f64,
-    /// True when the error reached the tolerance within the iteration limit.
+    /// True when the error reached the tolerance within the iteration limit
+    /// and the load is carried to 1e-9.
     pub converged: bool,
     /// Complementarity residuals of the final state.
     pub residuals: Complementarity,
@@ -353,12 +368,34 @@ impl Solver {
         options: &SolverOptions,
         initial: InitialPressure,
     ) -> Result<ContactSolution, SolverError> {
+        self.solve_observed(mean_pressure, pmax, options, initial, &mut |_, _| {})
+    }
+
+    /// As [`Solver::solve`], calling `observer(iteration, error)` after every
+    /// iteration (for progress reports; the solver itself prints nothing).
+    pub fn solve_observed(
+        &mut self,
+        mean_pressure: f64,
+        pmax: Option<f64>,
+        options: &SolverOptions,
+        initial: InitialPressure,
+        observer: &mut dyn FnMut(usize, f64),
+    ) -> Result<ContactSolution, SolverError> {
         check_positive("mean pressure", mean_pressure)?;
         if let Some(c) = pmax {
             check_positive("p_max", c)?;
             // Full contact at the cap carries p_max on the contactable share.
             if mean_pressure * self.work.p.len() as f64 > c * self.contactable as f64 {
-                return Err(SolverError::InfeasibleLoad { mean_pressure, pmax: c });
+                let share = self.contactable as f64 / self.work.p.len() as f64;
+                return Err(if mean_pressure > c {
+                    SolverError::InfeasibleLoad { mean_pressure, pmax: c }
+                } else {
+                    SolverError::InfeasibleOnContactable {
+                        mean_pressure,
+                        pmax: c,
+                        share,
+                    }
+                });
             }
         }
         if !(options.tol.is_finite() && options.tol > 0.0) {
@@ -382,12 +419,17 @@ impl Solver {
                 .work
                 .iterate(&mut self.op, &self.separation, cap, target, &mut state);
             history.push(error);
+            observer(history.len(), error);
             if error <= options.tol {
                 converged = true;
                 break;
             }
         }
         let mut solution = self.finish(mean_pressure, pmax, history, converged);
+        // A load the projection could not meet is not a converged answer.
+        if solution.load_error.abs() > 1e-9 {
+            solution.converged = false;
+        }
         solution.timings = Timings {
             total_seconds: started.elapsed().as_secs_f64(),
             convolution_seconds: state.convolution_seconds,
