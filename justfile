@@ -25,10 +25,13 @@ compare *ARGS:
 sweep N="128" SEEDS="6":
     cargo run --release --example robustness_sweep -- {{N}} {{SEEDS}}
 
-# The README's main command.
+# The README's main command: a batch over the example surfaces.
 demo:
-    cargo run --release -- solve data/rough-256.tiff --modulus 100GPa --pmax 3GPa --pressure 10MPa --pressure 100MPa --pressure 1GPa --periodic
+    cargo run --release -- batch data/example.toml -o results
 
-# Regenerate the example surfaces in data/.
+# Regenerate the example surfaces in data/ (data/README.md).
 data:
-    cargo run --release --example make_data
+    cargo run --release -- generate -o data/rough-256.tiff --grid 256 --pixel-size 0.4um --hurst 0.8 --rms-slope 0.1 --seed 2024
+    cargo run --release -- generate -o data/rough-256-h05.tiff --grid 256 --pixel-size 0.4um --hurst 0.5 --rms-slope 0.2 --seed 11
+    cargo run --release -- generate -o data/rough-128-h08.tiff --grid 128 --pixel-size 0.8um --hurst 0.8 --rms-slope 0.1 --seed 5
+    cargo run --release -- generate -o data/rough-64.txt --grid 64 --pixel-size 1um --hurst 0.8 --rms-slope 0.1 --seed 7

@@ -5,6 +5,7 @@
 //! units), [`solver`] solves the elastic-perfectly plastic contact on it with
 //! the FFT operator of [`elastic`], and the CLI reports the result.
 
+pub mod batch;
 pub mod elastic;
 pub mod io;
 pub mod material;

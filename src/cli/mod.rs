@@ -1,5 +1,7 @@
 //! Command-line parsing, error reporting and exit codes. No science here.
 
+mod batch;
+mod generate;
 mod input;
 mod solve;
 mod stats;
@@ -35,6 +37,12 @@ enum Command {
     Solve(solve::SolveArgs),
     /// Surface texture parameters (ISO 25178-2) and power spectral density.
     Stats(stats::StatsArgs),
+    /// Many surfaces x many loads from a TOML manifest: tables, load-area curves, resumable.
+    Batch(batch::BatchArgs),
+    /// Merge the results folders of sharded batch runs.
+    Merge(batch::MergeArgs),
+    /// Write a synthetic self-affine rough surface.
+    Generate(generate::GenerateArgs),
 }
 
 /// Exit status of a command that ran to its end.
@@ -43,6 +51,8 @@ pub enum Outcome {
     Success,
     /// Results were reported, but some case did not converge.
     NotConverged,
+    /// Results were written, but some surface failed (reported on stderr).
+    Failed,
 }
 
 pub fn main() -> ExitCode {
@@ -50,10 +60,14 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Solve(args) => solve::run(args),
         Command::Stats(args) => stats::run(args),
+        Command::Batch(args) => batch::run_batch(args),
+        Command::Merge(args) => batch::run_merge(args),
+        Command::Generate(args) => generate::run(args),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::NotConverged) => ExitCode::from(EXIT_NOT_CONVERGED),
+        Ok(Outcome::Failed) => ExitCode::FAILURE,
         Err(e) => {
             eprintln!("asperity: error: {e:#}");
             ExitCode::FAILURE

@@ -1,12 +1,12 @@
 //! `asperity stats`: ISO 25178-2 parameters of a surface, and its PSD.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 
+use asperity::batch::write_atomically;
 use asperity::surface::Level;
 use asperity::units::format_length;
 
@@ -131,26 +131,7 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
         };
         text.push_str(&format!("{:e},{c2d},{},{:e}\n", s.q[k], s.modes[k], s.c1d_x[k]));
     }
-    write_atomically(path, text.as_bytes())
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it into place.
-pub(super) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("writing {}", path.display()))
+    write_atomically(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
 fn print_table(r: &Report) {

@@ -1,0 +1,595 @@
+//! The batch manifest (TOML) and the plan it expands to.
+//!
+//! ```toml
+//! [material]            # modulus, or e1, nu1, e2, nu2; pmax, or yield_strength
+//! modulus = "100GPa"
+//! pmax = "3GPa"
+//! [solver]              # periodic = false, tol = 1e-8, max_iter = 5000, warm_start = true
+//! periodic = false
+//! [loads]               # pressures = [...], or from / to / count (log-spaced)
+//! pressures = ["10MPa", "100MPa", "1GPa"]
+//! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
+//! path = "scans/a.tiff" # height_unit, page, level, holes
+//! pixel_size = "0.39um"
+//! ```
+//!
+//! Unknown keys are errors naming the key and its line; relative paths are
+//! taken from the manifest's folder.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use md5::{Digest, Md5};
+use serde::Deserialize;
+use serde::de::{self, Deserializer, Visitor};
+
+use crate::io::Overrides;
+use crate::material::{contact_modulus, yield_pressure};
+use crate::prepare::SurfaceSpec;
+use crate::solver::SolverOptions;
+use crate::surface::{HolePolicy, Level};
+use crate::units::{Dimension, length_unit_factor, parse_quantity};
+
+/// Errors in reading a manifest.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    /// The file could not be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The manifest.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// TOML syntax, an unknown key, a bad value (with its line).
+    #[error("{}: {message}", path.display())]
+    Invalid {
+        /// The manifest.
+        path: PathBuf,
+        /// What and where.
+        message: String,
+    },
+}
+
+/// A quantity in the manifest: a number (SI) or a string with a unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Quantity<const D: u8>(f64);
+
+const LENGTH: u8 = 0;
+const PRESSURE: u8 = 1;
+
+impl<'de, const D: u8> Deserialize<'de> for Quantity<D> {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V<const D: u8>;
+        impl<const D: u8> Visitor<'_> for V<D> {
+            type Value = Quantity<D>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(if D == LENGTH {
+                    "a length such as \"0.39um\""
+                } else {
+                    "a pressure such as \"3GPa\""
+                })
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(Quantity(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(Quantity(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(Quantity(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                let dim = if D == LENGTH {
+                    Dimension::Length
+                } else {
+                    Dimension::Pressure
+                };
+                parse_quantity(v, dim).map(Quantity).map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V::<D>)
+    }
+}
+
+type Length = Quantity<LENGTH>;
+type Pressure = Quantity<PRESSURE>;
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawManifest {
+    material: RawMaterial,
+    #[serde(default)]
+    solver: RawSolver,
+    loads: RawLoads,
+    surface: Vec<toml::Spanned<RawSurface>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawMaterial {
+    modulus: Option<Pressure>,
+    e1: Option<Pressure>,
+    nu1: Option<f64>,
+    e2: Option<Pressure>,
+    nu2: Option<f64>,
+    pmax: Option<Pressure>,
+    yield_strength: Option<Pressure>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSolver {
+    periodic: Option<bool>,
+    tol: Option<f64>,
+    max_iter: Option<usize>,
+    warm_start: Option<bool>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawRange {
+    from: Pressure,
+    to: Pressure,
+    count: usize,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(untagged)]
+enum RawPressures {
+    List(Vec<Pressure>),
+    Range(RawRange),
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawLoads {
+    pressures: Option<RawPressures>,
+    from: Option<Pressure>,
+    to: Option<Pressure>,
+    count: Option<usize>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSurface {
+    path: String,
+    second: Option<String>,
+    name: Option<String>,
+    pixel_size: Option<Length>,
+    size: Option<[Length; 2]>,
+    height_scale: Option<Length>,
+    height_unit: Option<String>,
+    page: Option<usize>,
+    level: Option<String>,
+    holes: Option<String>,
+}
+
+/// One surface of a batch: what to read, and its name in the results.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedSurface {
+    /// Name in the results: `name`, else the path as written (or as a glob
+    /// expanded it), relative to the manifest's folder.
+    pub name: String,
+    /// Name of the second body's map, if any.
+    pub second_name: Option<String>,
+    /// What to read and how.
+    pub spec: SurfaceSpec,
+    /// MD5 of the first map's bytes (and of the second's), hex.
+    pub content: String,
+    /// Line of its `[[surface]]` entry in the manifest.
+    pub line: usize,
+}
+
+/// The material of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Composite contact modulus (Pa).
+    pub modulus: f64,
+    /// Yield pressure (Pa), `None` for elastic contact.
+    pub pmax: Option<f64>,
+}
+
+/// A manifest expanded: every surface, every load, the same material and
+/// solver options for all.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The manifest file.
+    pub manifest: PathBuf,
+    /// The material.
+    pub material: Material,
+    /// Periodic half-space.
+    pub periodic: bool,
+    /// Tolerance and iteration limit.
+    pub options: SolverOptions,
+    /// Start each load from the previous load's solution.
+    pub warm_start: bool,
+    /// Mean pressures (Pa), increasing.
+    pub pressures: Vec<f64>,
+    /// Surfaces in manifest order (globs expanded and sorted).
+    pub surfaces: Vec<PlannedSurface>,
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+fn is_glob(s: &str) -> bool {
+    s.contains(['*', '?', '['])
+}
+
+fn md5_file(path: &Path) -> std::io::Result<String> {
+    let bytes = std::fs::read(path)?;
+    Ok(Md5::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+impl Plan {
+    /// Reads and expands the manifest at `path`.
+    pub fn from_file(path: &Path) -> Result<Plan, ManifestError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Plan::from_str(&text, path)
+    }
+
+    /// Expands manifest `text`; `path` names it in errors and gives the
+    /// folder of relative paths.
+    pub fn from_str(text: &str, path: &Path) -> Result<Plan, ManifestError> {
+        let invalid = |message: String| ManifestError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        let raw: RawManifest =
+            toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', " ")))?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+
+        let m = &raw.material;
+        let modulus = match (m.modulus, m.e1, m.nu1, m.e2, m.nu2) {
+            (Some(e), None, None, None, None) => {
+                if !(e.0.is_finite() && e.0 > 0.0) {
+                    return Err(invalid(format!("[material] modulus must be positive, got {} Pa", e.0)));
+                }
+                e.0
+            }
+            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => {
+                contact_modulus(e1.0, nu1, e2.0, nu2).map_err(|e| invalid(format!("[material]: {e}")))?
+            }
+            _ => {
+                return Err(invalid(
+                    "[material] needs modulus, or all of e1, nu1, e2, nu2 (not both)".into(),
+                ));
+            }
+        };
+        let pmax = match (m.pmax, m.yield_strength) {
+            (Some(p), None) => {
+                if !(p.0.is_finite() && p.0 > 0.0) {
+                    return Err(invalid(format!("[material] pmax must be positive, got {} Pa", p.0)));
+                }
+                Some(p.0)
+            }
+            (None, Some(s)) => Some(yield_pressure(s.0).map_err(|e| invalid(format!("[material]: {e}")))?),
+            (None, None) => None,
+            (Some(_), Some(_)) => return Err(invalid("[material] has both pmax and yield_strength: give one".into())),
+        };
+
+        let mut options = SolverOptions::default();
+        if let Some(t) = raw.solver.tol {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(invalid(format!("[solver] tol must be positive, got {t}")));
+            }
+            options.tol = t;
+        }
+        if let Some(n) = raw.solver.max_iter {
+            if n == 0 {
+                return Err(invalid("[solver] max_iter must be at least 1".into()));
+            }
+            options.max_iter = n;
+        }
+
+        let range = |from: f64, to: f64, count: usize| -> Result<Vec<f64>, ManifestError> {
+            if count == 0 || !(from > 0.0 && to >= from && to.is_finite()) {
+                return Err(invalid(format!(
+                    "[loads] needs 0 < from <= to and count >= 1, got from {from} Pa, to {to} Pa, count {count}"
+                )));
+            }
+            Ok((0..count)
+                .map(|k| {
+                    if count == 1 {
+                        from
+                    } else {
+                        from * (to / from).powf(k as f64 / (count - 1) as f64)
+                    }
+                })
+                .collect())
+        };
+        let l = &raw.loads;
+        let mut pressures = match (&l.pressures, l.from, l.to, l.count) {
+            (Some(RawPressures::List(v)), None, None, None) => v.iter().map(|q| q.0).collect(),
+            (Some(RawPressures::Range(r)), None, None, None) => range(r.from.0, r.to.0, r.count)?,
+            (None, Some(f), Some(t), Some(c)) => range(f.0, t.0, c)?,
+            _ => return Err(invalid("[loads] needs pressures = [...], or from, to and count".into())),
+        };
+        if pressures.is_empty() {
+            return Err(invalid("[loads] lists no pressure".into()));
+        }
+        if let Some(&p) = pressures.iter().find(|p| !(p.is_finite() && **p > 0.0)) {
+            return Err(invalid(format!("[loads] pressure must be positive, got {p} Pa")));
+        }
+        if let Some(&p) = pressures.iter().find(|&&p| pmax.is_some_and(|c| p > c)) {
+            return Err(invalid(format!(
+                "[loads] pressure {p} Pa exceeds p_max {} Pa: the load cannot be carried even in full contact",
+                pmax.unwrap_or_default()
+            )));
+        }
+        pressures.sort_by(f64::total_cmp);
+        pressures.dedup();
+
+        if raw.surface.is_empty() {
+            return Err(invalid("no [[surface]] entry".into()));
+        }
+        let mut surfaces = Vec::new();
+        let mut seen: HashMap<String, usize> = HashMap::new();
+        for entry in &raw.surface {
+            let line = line_of(text, entry.span().start);
+            let s = entry.get_ref();
+            let at = |m: String| invalid(format!("[[surface]] at line {line}: {m}"));
+            let level = match &s.level {
+                Some(l) => l.parse::<Level>().map_err(at)?,
+                None if raw.solver.periodic.unwrap_or(false) => Level::Mean,
+                None => Level::Plane,
+            };
+            let holes = match s.holes.as_deref() {
+                None | Some("fill") => HolePolicy::Fill,
+                Some("low") => HolePolicy::Low,
+                Some("error") => HolePolicy::Error,
+                Some(h) => return Err(at(format!("unknown holes '{h}' (fill, low or error)"))),
+            };
+            let height_unit = match &s.height_unit {
+                Some(u) => Some(length_unit_factor(u).ok_or_else(|| at(format!("'{u}' is not a length unit")))?),
+                None => None,
+            };
+            let overrides = Overrides {
+                pixel_size: s.pixel_size.map(|q| q.0),
+                size: s.size.map(|[w, h]| (w.0, h.0)),
+                height_scale: s.height_scale.map(|q| q.0),
+                height_unit,
+            };
+            let paths: Vec<(String, PathBuf)> = if is_glob(&s.path) {
+                let pattern = base.join(&s.path);
+                let mut found: Vec<PathBuf> = glob::glob(&pattern.to_string_lossy())
+                    .map_err(|e| at(format!("bad pattern '{}': {e}", s.path)))?
+                    .filter_map(Result::ok)
+                    .filter(|p| p.is_file())
+                    .collect();
+                found.sort();
+                if found.is_empty() {
+                    return Err(at(format!("pattern '{}' matches no file", s.path)));
+                }
+                found
+                    .into_iter()
+                    .map(|p| (p.strip_prefix(&base).unwrap_or(&p).to_string_lossy().to_string(), p))
+                    .collect()
+            } else {
+                vec![(s.path.clone(), base.join(&s.path))]
+            };
+            if s.name.is_some() && paths.len() > 1 {
+                return Err(at(format!(
+                    "name is given but pattern '{}' matches {} files",
+                    s.path,
+                    paths.len()
+                )));
+            }
+            let second = s.second.as_ref().map(|p| base.join(p));
+            for (shown, file) in paths {
+                let content_a = md5_file(&file).map_err(|e| at(format!("{}: {e}", file.display())))?;
+                let content_b = match &second {
+                    Some(b) => Some(md5_file(b).map_err(|e| at(format!("{}: {e}", b.display())))?),
+                    None => None,
+                };
+                let name = s.name.clone().unwrap_or(shown);
+                if let Some(first) = seen.insert(name.clone(), line) {
+                    return Err(at(format!(
+                        "duplicate surface '{name}' (also at line {first}); give each entry its own name"
+                    )));
+                }
+                surfaces.push(PlannedSurface {
+                    name,
+                    second_name: s.second.clone(),
+                    spec: SurfaceSpec {
+                        path: file,
+                        second: second.clone(),
+                        overrides,
+                        page: s.page.unwrap_or(0),
+                        level,
+                        holes,
+                    },
+                    content: match content_b {
+                        Some(b) => format!("{content_a}+{b}"),
+                        None => content_a,
+                    },
+                    line,
+                });
+            }
+        }
+        Ok(Plan {
+            manifest: path.to_path_buf(),
+            material: Material { modulus, pmax },
+            periodic: raw.solver.periodic.unwrap_or(false),
+            options,
+            warm_start: raw.solver.warm_start.unwrap_or(true),
+            pressures,
+            surfaces,
+        })
+    }
+
+    /// The key of the case (surface `s`, pressure `p`): MD5 of the surface
+    /// files' content and of every parameter that changes the answer.
+    pub fn case_key(&self, s: &PlannedSurface, pressure: f64) -> String {
+        let o = &s.spec.overrides;
+        let bits = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:016x}", x.to_bits()));
+        let text = format!(
+            "asperity-case-1\n{}\n{} {} {} {} {}\n{} {} {}\n{} {} {} {} {}\n{}",
+            s.content,
+            bits(o.pixel_size),
+            bits(o.size.map(|v| v.0)),
+            bits(o.size.map(|v| v.1)),
+            bits(o.height_scale),
+            bits(o.height_unit),
+            s.spec.page,
+            s.spec.level.name(),
+            s.spec.holes.name(),
+            bits(Some(self.material.modulus)),
+            bits(self.material.pmax),
+            self.periodic,
+            bits(Some(self.options.tol)),
+            self.options.max_iter,
+            bits(Some(pressure))
+        );
+        Md5::digest(text.as_bytes())
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_files(names: &[&str]) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        for n in names {
+            let p = dir.path().join(n);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, format!("1 2\n3 4 # {n}\n").replace(" # ", "\n# ")).unwrap();
+        }
+        dir
+    }
+
+    fn plan(dir: &Path, text: &str) -> Result<Plan, ManifestError> {
+        Plan::from_str(text, &dir.join("m.toml"))
+    }
+
+    const BASE: &str =
+        "[material]\nmodulus = \"100GPa\"\npmax = \"3GPa\"\n[loads]\npressures = [\"1GPa\", \"10MPa\"]\n";
+
+    #[test]
+    fn manifest_expands_to_a_plan() {
+        let d = with_files(&["scans/a.txt", "scans/b.txt", "c.txt"]);
+        let p = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"scans/*.txt\"\npixel_size = \"0.5um\"\n[[surface]]\npath = \"c.txt\"\nlevel = \"none\"\n")).unwrap();
+        assert_eq!(
+            p.material,
+            Material {
+                modulus: 100e9,
+                pmax: Some(3e9)
+            }
+        );
+        assert_eq!(p.pressures, vec![10e6, 1e9]);
+        let names: Vec<&str> = p.surfaces.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, vec!["scans/a.txt", "scans/b.txt", "c.txt"]);
+        assert_eq!(p.surfaces[0].spec.overrides.pixel_size, Some(0.5e-6));
+        assert_eq!(p.surfaces[0].spec.level, Level::Plane);
+        assert_eq!(p.surfaces[2].spec.level, Level::None);
+        assert_eq!(p.surfaces[2].line, 9);
+        assert!(p.warm_start && !p.periodic);
+    }
+
+    #[test]
+    fn log_spaced_loads_and_materials_from_two_bodies() {
+        let d = with_files(&["a.txt"]);
+        let text = "[material]\ne1 = \"210GPa\"\nnu1 = 0.3\ne2 = \"210GPa\"\nnu2 = 0.3\nyield_strength = \"1GPa\"\n\
+                    [loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = 4\n[[surface]]\npath = \"a.txt\"\n";
+        let p = plan(d.path(), text).unwrap();
+        assert!((p.material.modulus / (210e9 / 1.82) - 1.0).abs() < 1e-15);
+        assert_eq!(p.material.pmax, Some(3e9));
+        let expect = [1e6, 1e7, 1e8, 1e9];
+        assert!(
+            p.pressures.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12),
+            "{:?}",
+            p.pressures
+        );
+        let inline = "[material]\nmodulus = 1e11\n[loads]\npressures = { from = \"1MPa\", to = \"1GPa\", count = 4 }\n[[surface]]\npath = \"a.txt\"\n";
+        assert_eq!(plan(d.path(), inline).unwrap().pressures.len(), 4);
+    }
+
+    #[test]
+    fn unknown_keys_name_the_key_and_line() {
+        let d = with_files(&["a.txt"]);
+        let e = plan(
+            d.path(),
+            &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixelsize = \"1um\"\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("pixelsize") && e.contains("line 8"), "{e}");
+        let e = plan(
+            d.path(),
+            &format!("[solver]\nperiodc = true\n{BASE}[[surface]]\npath = \"a.txt\"\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("periodc") && e.contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_missing_files_and_duplicates_are_errors() {
+        let d = with_files(&["a.txt"]);
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"nope.txt\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 6") && e.contains("nope.txt"), "{e}");
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"*.tif\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("matches no file"), "{e}");
+        let e = plan(
+            d.path(),
+            &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"a.txt\"\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("duplicate surface 'a.txt'") && e.contains("line 6"), "{e}");
+        let e = plan(
+            d.path(),
+            &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixel_size = \"3GPa\"\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("unknown length unit"), "{e}");
+        let e = plan(d.path(), "[material]\nmodulus = \"100GPa\"\npmax = \"1MPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"a.txt\"\n").unwrap_err().to_string();
+        assert!(e.contains("exceeds p_max"), "{e}");
+        let e = plan(
+            d.path(),
+            "[material]\nmodulus = \"100GPa\"\n[loads]\n[[surface]]\npath = \"a.txt\"\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("[loads] needs"), "{e}");
+        let e = plan(
+            d.path(),
+            "[material]\n[loads]\npressures = [1]\n[[surface]]\npath = \"a.txt\"\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("[material] needs"), "{e}");
+    }
+
+    #[test]
+    fn case_keys_change_with_content_and_parameters() {
+        let d = with_files(&["a.txt", "b.txt"]);
+        let p = plan(
+            d.path(),
+            &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"b.txt\"\n"),
+        )
+        .unwrap();
+        let (a, b) = (&p.surfaces[0], &p.surfaces[1]);
+        assert_ne!(p.case_key(a, 10e6), p.case_key(b, 10e6));
+        assert_ne!(p.case_key(a, 10e6), p.case_key(a, 1e9));
+        assert_eq!(p.case_key(a, 10e6), p.case_key(a, 10e6));
+        let mut q = p.clone();
+        q.material.pmax = None;
+        assert_ne!(q.case_key(a, 10e6), p.case_key(a, 10e6));
+    }
+}

@@ -1,0 +1,404 @@
+//! Running a plan: one task per surface (its load-area curve, loads in
+//! increasing order, each warm-started from the previous), tasks in parallel
+//! on a rayon pool, as many at once as the memory budget allows.
+
+use std::sync::{Condvar, Mutex};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::manifest::{Plan, PlannedSurface};
+use super::sink::{ResultRow, ResultsDir, SinkError};
+use crate::elastic::Boundary;
+use crate::prepare::prepare;
+use crate::solver::{ContactSolution, InitialPressure, Solver};
+
+/// A share of the cases for one process of a cluster job: the tasks whose
+/// index (in manifest order) is `index` modulo `count`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard, from 0.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Every task.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `I/N` (`0 <= I < N`), or `auto`: `SLURM_ARRAY_TASK_ID` minus
+    /// `SLURM_ARRAY_TASK_MIN` of `SLURM_ARRAY_TASK_COUNT` (a Slurm job array),
+    /// else `JOB_COMPLETION_INDEX` (a Kubernetes indexed job) of
+    /// `ASPERITY_SHARD_COUNT`.
+    pub fn parse(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<Shard, String> {
+        let number = |name: &str, v: &str| {
+            v.trim()
+                .parse::<usize>()
+                .map_err(|_| format!("{name} = '{v}' is not a number"))
+        };
+        let (index, count) = if text == "auto" {
+            if let (Some(id), Some(n)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
+                let id = number("SLURM_ARRAY_TASK_ID", &id)?;
+                let min = env("SLURM_ARRAY_TASK_MIN")
+                    .map(|m| number("SLURM_ARRAY_TASK_MIN", &m))
+                    .transpose()?
+                    .unwrap_or(0);
+                (
+                    id.checked_sub(min)
+                        .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
+                    number("SLURM_ARRAY_TASK_COUNT", &n)?,
+                )
+            } else if let Some(id) = env("JOB_COMPLETION_INDEX") {
+                let n =
+                    env("ASPERITY_SHARD_COUNT").ok_or("JOB_COMPLETION_INDEX is set but ASPERITY_SHARD_COUNT is not")?;
+                (
+                    number("JOB_COMPLETION_INDEX", &id)?,
+                    number("ASPERITY_SHARD_COUNT", &n)?,
+                )
+            } else {
+                return Err(
+                    "--shard auto needs SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (a Slurm job array), \
+                            or JOB_COMPLETION_INDEX and ASPERITY_SHARD_COUNT"
+                        .into(),
+                );
+            }
+        } else {
+            let (i, n) = text
+                .split_once('/')
+                .ok_or_else(|| format!("'{text}' is not I/N or auto"))?;
+            (number("shard index", i)?, number("shard count", n)?)
+        };
+        if count == 0 || index >= count {
+            return Err(format!("shard {index}/{count}: need 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// True when task `task` belongs to this shard.
+    pub fn owns(&self, task: usize) -> bool {
+        task % self.count == self.index
+    }
+}
+
+/// What a run reports as it goes (the library prints nothing itself).
+pub trait Observer: Sync {
+    /// A solve of `surface` at `pressure` reached iteration `iteration`.
+    fn iteration(&self, _surface: &str, _pressure: f64, _iteration: usize) {}
+    /// A case finished (or was found done).
+    fn case_done(&self, _row: &ResultRow, _skipped: bool) {}
+    /// A surface could not be read or solved; its remaining cases are lost.
+    fn task_failed(&self, _surface: &str, _error: &str) {}
+    /// Something the user should know (overrides, assumptions).
+    fn warning(&self, _message: &str) {}
+}
+
+/// An observer that ignores everything.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// How to run a plan.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions {
+    /// Threads of the pool (0: all cores).
+    pub jobs: usize,
+    /// The share of the tasks to run.
+    pub shard: Shard,
+    /// Bytes the solves may hold at once (`None`: 3/4 of the available memory).
+    pub memory_budget: Option<u64>,
+}
+
+/// Counts of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunSummary {
+    /// Cases in this shard.
+    pub cases: usize,
+    /// Solved now.
+    pub solved: usize,
+    /// Found done in the results folder.
+    pub skipped: usize,
+    /// Solved but not converged.
+    pub not_converged: usize,
+    /// Cases lost because their surface failed.
+    pub failed: usize,
+    /// Surfaces that failed.
+    pub failed_surfaces: usize,
+}
+
+/// Errors that stop a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The results folder failed.
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+    /// The thread pool could not be built.
+    #[error("thread pool: {0}")]
+    Pool(String),
+}
+
+/// Memory a solve of `nodes` nodes holds (bytes): the operator's spectrum and
+/// kernel, the working arrays, the solution's copies and the surface.
+pub fn solve_memory(nodes: u64, periodic: bool) -> u64 {
+    // Per node: 4 working f64 arrays + state (33 B), separation (8), solution
+    // pressure, gap, deflection (24), previous solution (8), heights and
+    // mask (9), spectrum (16 or 32 B), kernel (4 or 16 B).
+    nodes * if periodic { 82 + 16 + 4 } else { 82 + 32 + 16 }
+}
+
+/// Memory available to the process (bytes), from /proc/meminfo.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// A counting semaphore over bytes.
+struct Budget {
+    free: Mutex<u64>,
+    released: Condvar,
+    total: u64,
+}
+
+impl Budget {
+    /// Waits until `want` bytes (at most the whole budget) are free.
+    fn acquire(&self, want: u64) -> u64 {
+        let want = want.min(self.total);
+        let mut free = self.free.lock().expect("budget lock");
+        while *free < want {
+            free = self.released.wait(free).expect("budget lock");
+        }
+        *free -= want;
+        want
+    }
+
+    fn release(&self, got: u64) {
+        *self.free.lock().expect("budget lock") += got;
+        self.released.notify_all();
+    }
+}
+
+/// Runs the cases of `plan` in this shard that `sink` does not hold yet.
+pub fn run(
+    plan: &Plan,
+    sink: &Mutex<ResultsDir>,
+    options: &RunOptions,
+    observer: &dyn Observer,
+) -> Result<RunSummary, RunError> {
+    let threads = if options.jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        options.jobs
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RunError::Pool(e.to_string()))?;
+    let total = options
+        .memory_budget
+        .or_else(|| available_memory().map(|m| m / 4 * 3))
+        .unwrap_or(4 << 30);
+    let budget = Budget {
+        free: Mutex::new(total),
+        released: Condvar::new(),
+        total,
+    };
+    let tasks: Vec<(usize, &PlannedSurface)> = plan
+        .surfaces
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| options.shard.owns(*i))
+        .collect();
+    let summary = Mutex::new(RunSummary {
+        cases: tasks.len() * plan.pressures.len(),
+        ..Default::default()
+    });
+    let first_error: Mutex<Option<SinkError>> = Mutex::new(None);
+    pool.install(|| {
+        tasks.par_iter().with_max_len(1).for_each(|&(_, surface)| {
+            let outcome = run_task(plan, surface, sink, &budget, observer, &summary);
+            match outcome {
+                Ok(()) => {}
+                Err(TaskError::Sink(e)) => {
+                    first_error.lock().expect("lock").get_or_insert(e);
+                }
+                Err(TaskError::Case(message, lost)) => {
+                    observer.task_failed(&surface.name, &message);
+                    let mut s = summary.lock().expect("lock");
+                    s.failed += lost;
+                    s.failed_surfaces += 1;
+                }
+            }
+        });
+    });
+    if let Some(e) = first_error.into_inner().expect("lock") {
+        return Err(e.into());
+    }
+    Ok(summary.into_inner().expect("lock"))
+}
+
+enum TaskError {
+    Sink(SinkError),
+    /// The message and the number of cases lost.
+    Case(String, usize),
+}
+
+fn run_task(
+    plan: &Plan,
+    surface: &PlannedSurface,
+    sink: &Mutex<ResultsDir>,
+    budget: &Budget,
+    observer: &dyn Observer,
+    summary: &Mutex<RunSummary>,
+) -> Result<(), TaskError> {
+    let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
+    let todo: Vec<bool> = {
+        let s = sink.lock().expect("sink lock");
+        keys.iter().map(|k| !s.contains(k)).collect()
+    };
+    let skipped = todo.iter().filter(|t| !**t).count();
+    if skipped > 0 {
+        summary.lock().expect("lock").skipped += skipped;
+        let s = sink.lock().expect("sink lock");
+        for row in s.rows().iter().filter(|r| keys.contains(&r.key)) {
+            observer.case_done(row, true);
+        }
+    }
+    if skipped == keys.len() {
+        return Ok(());
+    }
+    let lost = |done_before: usize| keys.len() - skipped - done_before;
+    let prepared = prepare(&surface.spec).map_err(|e| TaskError::Case(e.to_string(), lost(0)))?;
+    for w in &prepared.warnings {
+        observer.warning(w);
+    }
+    let grid = prepared.grid;
+    let boundary = if plan.periodic {
+        Boundary::Periodic
+    } else {
+        Boundary::NonPeriodic
+    };
+    let got = budget.acquire(solve_memory(grid.len() as u64, plan.periodic));
+    let result = (|| {
+        let mut solver = Solver::with_excluded(
+            prepared.heights.view(),
+            prepared.excluded.as_ref(),
+            grid,
+            plan.material.modulus,
+            boundary,
+        )
+        .map_err(|e| TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)))?;
+        let mut previous: Option<ContactSolution> = None;
+        let (lx, ly) = grid.size();
+        for (k, (&pressure, key)) in plan.pressures.iter().zip(&keys).enumerate() {
+            if !todo[k] {
+                previous = None;
+                continue;
+            }
+            let initial = match (&previous, plan.warm_start) {
+                (Some(p), true) => InitialPressure::Given(p.pressure.view()),
+                _ => InitialPressure::Uniform,
+            };
+            let started = Instant::now();
+            let solution = solver
+                .solve_observed(pressure, plan.material.pmax, &plan.options, initial, &mut |it, _| {
+                    observer.iteration(&surface.name, pressure, it)
+                })
+                .map_err(|e| {
+                    let done = todo[..k].iter().filter(|t| **t).count();
+                    TaskError::Case(format!("{} at {pressure} Pa: {e}", surface.name), lost(done))
+                })?;
+            let row = ResultRow {
+                surface: surface.name.clone(),
+                second: surface.second_name.clone(),
+                nx: grid.nx,
+                ny: grid.ny,
+                pixel_size_m: [grid.dx, grid.dy],
+                modulus_pa: plan.material.modulus,
+                pmax_pa: plan.material.pmax,
+                periodic: plan.periodic,
+                mean_pressure_pa: pressure,
+                load_n: pressure * lx * ly,
+                area_fraction: solution.area_fraction(),
+                plastic_fraction: solution.plastic_fraction(),
+                contact_nodes: solution.contact_nodes,
+                plastic_nodes: solution.plastic_nodes,
+                approach_m: solution.approach,
+                mean_gap_m: solution.mean_gap(),
+                iterations: solution.iterations,
+                converged: solution.converged,
+                seconds: started.elapsed().as_secs_f64(),
+                max_pressure_pa: solution.max_pressure(),
+                error: solution.error,
+                residual: solution.residuals.max(),
+                edge_contact_nodes: solution.edge_contact_nodes,
+                levelling: surface.spec.level.name().to_string(),
+                holes: surface.spec.holes.name().to_string(),
+                undefined_points: prepared.undefined_points,
+                key: key.clone(),
+            };
+            sink.lock()
+                .expect("sink lock")
+                .append(row.clone())
+                .map_err(TaskError::Sink)?;
+            {
+                let mut s = summary.lock().expect("lock");
+                s.solved += 1;
+                if !row.converged {
+                    s.not_converged += 1;
+                }
+            }
+            observer.case_done(&row, false);
+            previous = Some(solution);
+        }
+        Ok(())
+    })();
+    budget.release(got);
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |k| vars.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
+    }
+
+    #[test]
+    fn shards_parse_from_text_and_from_cluster_variables() {
+        assert_eq!(Shard::parse("1/3", env(&[])), Ok(Shard { index: 1, count: 3 }));
+        assert!(Shard::parse("3/3", env(&[])).is_err());
+        assert!(Shard::parse("x", env(&[])).is_err());
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "3"),
+        ];
+        assert_eq!(Shard::parse("auto", env(&slurm)), Ok(Shard { index: 2, count: 4 }));
+        let k8s = [("JOB_COMPLETION_INDEX", "1"), ("ASPERITY_SHARD_COUNT", "2")];
+        assert_eq!(Shard::parse("auto", env(&k8s)), Ok(Shard { index: 1, count: 2 }));
+        let e = Shard::parse("auto", env(&[])).unwrap_err();
+        assert!(e.contains("SLURM_ARRAY_TASK_ID"), "{e}");
+        assert!(Shard { index: 1, count: 2 }.owns(3) && !Shard { index: 1, count: 2 }.owns(2));
+    }
+
+    #[test]
+    fn budget_lets_a_task_larger_than_the_total_run_alone() {
+        let b = Budget {
+            free: Mutex::new(100),
+            released: Condvar::new(),
+            total: 100,
+        };
+        let got = b.acquire(1000);
+        assert_eq!(got, 100);
+        b.release(got);
+        assert_eq!(*b.free.lock().unwrap(), 100);
+    }
+
+    #[test]
+    fn memory_estimate_grows_with_the_grid() {
+        assert!(solve_memory(2048 * 2048, false) > 500 << 20);
+        assert!(solve_memory(2048 * 2048, false) < 1 << 30);
+    }
+}

@@ -1,0 +1,588 @@
+//! Results of a batch on disk: `results.jsonl` (the record, one JSON object
+//! per case), `results.csv` (the same rows as a table) and
+//! `curves/<surface>.csv` (one load-area curve per surface).
+//!
+//! Rows are appended and flushed as cases finish, so a killed run loses no
+//! finished case. When a folder is opened again its `results.jsonl` is read
+//! back (a torn last line, from a kill in the middle of a write, is dropped;
+//! damage elsewhere is an error), `results.csv` is rebuilt from it, and
+//! finished cases are skipped. At the end both files are rewritten sorted by
+//! surface, then pressure, through a temporary file and a rename; so is each
+//! curve. The same writer serves `merge`, so merging shards gives the bytes
+//! an unsharded run gives.
+
+use std::collections::HashSet;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// Errors of the results folder.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// A file could not be created, read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A line of results.jsonl other than the last does not parse.
+    #[error("{}: line {line} is damaged ({message}); move the file away to start afresh", path.display())]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// Line number, from 1.
+        line: usize,
+        /// The parse error.
+        message: String,
+    },
+}
+
+/// One case of a batch: its inputs and its answer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResultRow {
+    /// Surface name (as in the manifest).
+    pub surface: String,
+    /// Second body's map, if any.
+    pub second: Option<String>,
+    /// Grid.
+    pub nx: usize,
+    /// Grid.
+    pub ny: usize,
+    /// Pixel size `[dx, dy]` (m).
+    pub pixel_size_m: [f64; 2],
+    /// Contact modulus (Pa).
+    pub modulus_pa: f64,
+    /// Yield pressure (Pa), null when elastic.
+    pub pmax_pa: Option<f64>,
+    /// Periodic half-space.
+    pub periodic: bool,
+    /// Mean nominal pressure (Pa).
+    pub mean_pressure_pa: f64,
+    /// Load `W = p Lx Ly` (N).
+    pub load_n: f64,
+    /// `|A| / |D|`.
+    pub area_fraction: f64,
+    /// `|P| / |A|`.
+    pub plastic_fraction: f64,
+    /// Nodes in contact.
+    pub contact_nodes: usize,
+    /// Nodes at the cap.
+    pub plastic_nodes: usize,
+    /// Rigid approach (m).
+    pub approach_m: f64,
+    /// Mean gap (m).
+    pub mean_gap_m: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Converged within the iteration limit.
+    pub converged: bool,
+    /// Wall time of the solve (s).
+    pub seconds: f64,
+    /// Largest pressure (Pa).
+    pub max_pressure_pa: f64,
+    /// Last relative error (paper eq. 17).
+    pub error: f64,
+    /// Largest complementarity residual (relative to the height range).
+    pub residual: f64,
+    /// Contact nodes on the border of a non-periodic scan.
+    pub edge_contact_nodes: usize,
+    /// Levelling applied.
+    pub levelling: String,
+    /// Hole policy.
+    pub holes: String,
+    /// Undefined points of the scan.
+    pub undefined_points: usize,
+    /// Case key (content and parameters).
+    pub key: String,
+}
+
+const CSV_HEADER: &str = "surface,second,nx,ny,pixel_size_m,pixel_size_y_m,modulus_pa,pmax_pa,periodic,\
+mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,approach_m,mean_gap_m,\
+iterations,converged,seconds,max_pressure_pa,error,residual,edge_contact_nodes,levelling,holes,undefined_points,key";
+
+const CURVE_HEADER: &str = "mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,\
+approach_m,mean_gap_m,iterations,converged";
+
+/// A float as JSON writes it: shortest round-trip digits; empty when not finite.
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        serde_json::to_string(&v).expect("finite float")
+    } else {
+        String::new()
+    }
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+fn text(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+impl ResultRow {
+    /// The row in `results.csv`.
+    pub fn csv_line(&self) -> String {
+        [
+            text(&self.surface),
+            self.second.as_deref().map(text).unwrap_or_default(),
+            self.nx.to_string(),
+            self.ny.to_string(),
+            num(self.pixel_size_m[0]),
+            num(self.pixel_size_m[1]),
+            num(self.modulus_pa),
+            self.pmax_pa.map(num).unwrap_or_default(),
+            self.periodic.to_string(),
+            num(self.mean_pressure_pa),
+            num(self.load_n),
+            num(self.area_fraction),
+            num(self.plastic_fraction),
+            self.contact_nodes.to_string(),
+            self.plastic_nodes.to_string(),
+            num(self.approach_m),
+            num(self.mean_gap_m),
+            self.iterations.to_string(),
+            self.converged.to_string(),
+            num(self.seconds),
+            num(self.max_pressure_pa),
+            num(self.error),
+            num(self.residual),
+            self.edge_contact_nodes.to_string(),
+            text(&self.levelling),
+            text(&self.holes),
+            self.undefined_points.to_string(),
+            self.key.clone(),
+        ]
+        .join(",")
+    }
+
+    fn curve_line(&self) -> String {
+        [
+            num(self.mean_pressure_pa),
+            num(self.load_n),
+            num(self.area_fraction),
+            num(self.plastic_fraction),
+            self.contact_nodes.to_string(),
+            self.plastic_nodes.to_string(),
+            num(self.approach_m),
+            num(self.mean_gap_m),
+            self.iterations.to_string(),
+            self.converged.to_string(),
+        ]
+        .join(",")
+    }
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SinkError + '_ {
+    move |source| SinkError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames
+/// it into place; nothing is left half-written.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(io_err(path))
+}
+
+/// Reads the rows of a `results.jsonl`; a torn last line is reported by its
+/// byte offset so that the caller can cut it off.
+fn read_rows(path: &Path) -> Result<(Vec<ResultRow>, Option<u64>), SinkError> {
+    let file = match File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), None)),
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    let mut reader = BufReader::new(file);
+    let (mut rows, mut offset, mut number) = (Vec::new(), 0u64, 0usize);
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = reader.read_line(&mut line).map_err(io_err(path))?;
+        if n == 0 {
+            return Ok((rows, None));
+        }
+        number += 1;
+        let complete = line.ends_with('\n');
+        match serde_json::from_str::<ResultRow>(line.trim_end()) {
+            Ok(row) if complete => rows.push(row),
+            Ok(_) | Err(_) => {
+                // The last line may be torn; anything before it may not.
+                let mut rest = String::new();
+                let at_end = reader.read_line(&mut rest).map_err(io_err(path))? == 0;
+                if at_end {
+                    return Ok((rows, Some(offset)));
+                }
+                let message = serde_json::from_str::<ResultRow>(line.trim_end())
+                    .err()
+                    .map_or("no line end".into(), |e| e.to_string());
+                return Err(SinkError::Damaged {
+                    path: path.to_path_buf(),
+                    line: number,
+                    message,
+                });
+            }
+        }
+        offset += n as u64;
+    }
+}
+
+/// The results folder of a running batch.
+pub struct ResultsDir {
+    dir: PathBuf,
+    jsonl: File,
+    csv: File,
+    rows: Vec<ResultRow>,
+    keys: HashSet<String>,
+    /// Rows found in the folder when it was opened.
+    pub resumed: usize,
+    /// A torn last line dropped when it was opened.
+    pub torn_line_dropped: bool,
+}
+
+impl ResultsDir {
+    /// Opens (creating it if needed) the results folder `dir` and reads back
+    /// what an earlier run of the same command left there.
+    pub fn open(dir: &Path) -> Result<ResultsDir, SinkError> {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let jsonl_path = dir.join("results.jsonl");
+        let (mut rows, torn) = read_rows(&jsonl_path)?;
+        let mut keys = HashSet::new();
+        rows.retain(|r| keys.insert(r.key.clone()));
+        if let Some(offset) = torn {
+            let f = OpenOptions::new()
+                .write(true)
+                .open(&jsonl_path)
+                .map_err(io_err(&jsonl_path))?;
+            f.set_len(offset).map_err(io_err(&jsonl_path))?;
+        }
+        let mut jsonl = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&jsonl_path)
+            .map_err(io_err(&jsonl_path))?;
+        jsonl.seek(SeekFrom::End(0)).map_err(io_err(&jsonl_path))?;
+        let csv_path = dir.join("results.csv");
+        write_atomically(&csv_path, csv_text(&rows).as_bytes())?;
+        let csv = OpenOptions::new()
+            .append(true)
+            .open(&csv_path)
+            .map_err(io_err(&csv_path))?;
+        Ok(ResultsDir {
+            dir: dir.to_path_buf(),
+            jsonl,
+            csv,
+            resumed: rows.len(),
+            torn_line_dropped: torn.is_some(),
+            rows,
+            keys,
+        })
+    }
+
+    /// True when the case `key` is already in the folder.
+    pub fn contains(&self, key: &str) -> bool {
+        self.keys.contains(key)
+    }
+
+    /// Appends a finished case to both files and flushes them.
+    pub fn append(&mut self, row: ResultRow) -> Result<(), SinkError> {
+        if !self.keys.insert(row.key.clone()) {
+            return Ok(());
+        }
+        let json = serde_json::to_string(&row).expect("rows serialise");
+        let jsonl_path = self.dir.join("results.jsonl");
+        writeln!(self.jsonl, "{json}")
+            .and_then(|_| self.jsonl.flush())
+            .map_err(io_err(&jsonl_path))?;
+        let csv_path = self.dir.join("results.csv");
+        writeln!(self.csv, "{}", row.csv_line())
+            .and_then(|_| self.csv.flush())
+            .map_err(io_err(&csv_path))?;
+        self.rows.push(row);
+        Ok(())
+    }
+
+    /// The rows so far.
+    pub fn rows(&self) -> &[ResultRow] {
+        &self.rows
+    }
+
+    /// Rewrites the results sorted, and the curves; returns the rows.
+    pub fn finish(self) -> Result<Vec<ResultRow>, SinkError> {
+        write_all(&self.dir, self.rows)
+    }
+}
+
+/// Sorts by surface, then pressure, then key.
+fn sort(rows: &mut [ResultRow]) {
+    rows.sort_by(|a, b| {
+        a.surface
+            .cmp(&b.surface)
+            .then(a.mean_pressure_pa.total_cmp(&b.mean_pressure_pa))
+            .then_with(|| a.key.cmp(&b.key))
+    });
+}
+
+fn csv_text(rows: &[ResultRow]) -> String {
+    let mut s = String::with_capacity(256 * (rows.len() + 1));
+    s.push_str(CSV_HEADER);
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.csv_line());
+        s.push('\n');
+    }
+    s
+}
+
+/// A file name for a surface's curve: its name with every character other
+/// than letters, digits, `-`, `_` and `.` replaced by `_`.
+pub fn curve_file_name(surface: &str) -> String {
+    let clean: String = surface
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{clean}.csv")
+}
+
+/// Writes `results.jsonl`, `results.csv` (sorted) and `curves/` into `dir`.
+fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, SinkError> {
+    sort(&mut rows);
+    let mut jsonl = String::new();
+    for r in &rows {
+        jsonl.push_str(&serde_json::to_string(r).expect("rows serialise"));
+        jsonl.push('\n');
+    }
+    write_atomically(&dir.join("results.jsonl"), jsonl.as_bytes())?;
+    write_atomically(&dir.join("results.csv"), csv_text(&rows).as_bytes())?;
+    let curves = dir.join("curves");
+    std::fs::create_dir_all(&curves).map_err(io_err(&curves))?;
+    let mut start = 0;
+    let mut names = HashSet::new();
+    while start < rows.len() {
+        let end = start
+            + rows[start..]
+                .iter()
+                .take_while(|r| r.surface == rows[start].surface)
+                .count();
+        let mut name = curve_file_name(&rows[start].surface);
+        let mut k = 2;
+        while !names.insert(name.clone()) {
+            name = format!(
+                "{}-{k}.csv",
+                curve_file_name(&rows[start].surface).trim_end_matches(".csv")
+            );
+            k += 1;
+        }
+        let mut text = format!("# load-area curve of {}\n{CURVE_HEADER}\n", rows[start].surface);
+        for r in &rows[start..end] {
+            text.push_str(&r.curve_line());
+            text.push('\n');
+        }
+        write_atomically(&curves.join(name), text.as_bytes())?;
+        start = end;
+    }
+    Ok(rows)
+}
+
+/// Merges the results folders `dirs` (shards of one batch) into `out`: the
+/// union of their rows by case key, written as one run writes them.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> {
+    let mut keys = HashSet::new();
+    let mut rows = Vec::new();
+    for d in dirs {
+        let path = d.join("results.jsonl");
+        if !path.is_file() {
+            return Err(SinkError::Io {
+                path,
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no results.jsonl in this folder"),
+            });
+        }
+        let (found, _) = read_rows(&path)?;
+        rows.extend(found.into_iter().filter(|r| keys.insert(r.key.clone())));
+    }
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    write_all(out, rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn row(surface: &str, p: f64) -> ResultRow {
+        ResultRow {
+            surface: surface.into(),
+            second: None,
+            nx: 4,
+            ny: 4,
+            pixel_size_m: [1e-6, 1e-6],
+            modulus_pa: 1e11,
+            pmax_pa: None,
+            periodic: false,
+            mean_pressure_pa: p,
+            load_n: p * 1.6e-11,
+            area_fraction: 0.25,
+            plastic_fraction: 0.0,
+            contact_nodes: 4,
+            plastic_nodes: 0,
+            approach_m: 1e-7,
+            mean_gap_m: 2e-7,
+            iterations: 10,
+            converged: true,
+            seconds: 0.01,
+            max_pressure_pa: 3e9,
+            error: 1e-9,
+            residual: 1e-9,
+            edge_contact_nodes: 0,
+            levelling: "plane".into(),
+            holes: "fill".into(),
+            undefined_points: 0,
+            key: format!("{surface}-{p}"),
+        }
+    }
+
+    #[test]
+    fn rows_are_appended_then_rewritten_sorted_with_curves() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = ResultsDir::open(dir.path()).unwrap();
+        for (s, p) in [("b", 2.0), ("a", 3.0), ("a", 1.0)] {
+            sink.append(row(s, p)).unwrap();
+        }
+        let before = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
+        assert_eq!(before.lines().count(), 4);
+        let rows = sink.finish().unwrap();
+        let order: Vec<(String, f64)> = rows.iter().map(|r| (r.surface.clone(), r.mean_pressure_pa)).collect();
+        assert_eq!(order, vec![("a".into(), 1.0), ("a".into(), 3.0), ("b".into(), 2.0)]);
+        let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
+        assert!(csv.lines().nth(1).unwrap().starts_with("a,,4,4,"), "{csv}");
+        assert!(dir.path().join("curves/a.csv").is_file() && dir.path().join("curves/b.csv").is_file());
+    }
+
+    #[test]
+    fn reopening_resumes_and_a_torn_last_line_is_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = ResultsDir::open(dir.path()).unwrap();
+        sink.append(row("a", 1.0)).unwrap();
+        sink.append(row("a", 2.0)).unwrap();
+        drop(sink);
+        let path = dir.path().join("results.jsonl");
+        let mut f = OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(b"{\"surface\":\"a\",\"nx\":").unwrap();
+        drop(f);
+        let sink = ResultsDir::open(dir.path()).unwrap();
+        assert_eq!(sink.resumed, 2);
+        assert!(sink.torn_line_dropped);
+        assert!(sink.contains("a-1") && sink.contains("a-2") && !sink.contains("a-3"));
+        assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 2);
+        // The CSV is rebuilt from the record.
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("results.csv"))
+                .unwrap()
+                .lines()
+                .count(),
+            3
+        );
+    }
+
+    #[test]
+    fn a_complete_last_line_without_line_end_is_dropped_and_redone() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.jsonl");
+        let json = serde_json::to_string(&row("a", 1.0)).unwrap();
+        std::fs::write(&path, format!("{json}\n{json}")).unwrap();
+        let sink = ResultsDir::open(dir.path()).unwrap();
+        assert_eq!(sink.resumed, 1);
+        assert!(sink.torn_line_dropped);
+    }
+
+    #[test]
+    fn damage_before_the_last_line_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let json = serde_json::to_string(&row("a", 1.0)).unwrap();
+        std::fs::write(dir.path().join("results.jsonl"), format!("{json}\ngarbage\n{json}\n")).unwrap();
+        let e = ResultsDir::open(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("line 2 is damaged"), "{e}");
+    }
+
+    #[test]
+    fn merge_is_the_union_by_key_written_like_a_run() {
+        let (a, b, all, out) = (
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+        );
+        let rows = [row("x", 1.0), row("y", 2.0), row("x", 3.0)];
+        let mut sa = ResultsDir::open(a.path()).unwrap();
+        sa.append(rows[0].clone()).unwrap();
+        sa.append(rows[1].clone()).unwrap();
+        sa.finish().unwrap();
+        let mut sb = ResultsDir::open(b.path()).unwrap();
+        sb.append(rows[2].clone()).unwrap();
+        sb.append(rows[0].clone()).unwrap();
+        sb.finish().unwrap();
+        let mut s = ResultsDir::open(all.path()).unwrap();
+        for r in rows {
+            s.append(r).unwrap();
+        }
+        s.finish().unwrap();
+        merge(&[a.path().to_path_buf(), b.path().to_path_buf()], out.path()).unwrap();
+        for f in ["results.csv", "results.jsonl", "curves/x.csv", "curves/y.csv"] {
+            assert_eq!(
+                std::fs::read(all.path().join(f)).unwrap(),
+                std::fs::read(out.path().join(f)).unwrap(),
+                "{f}"
+            );
+        }
+    }
+
+    #[test]
+    fn rows_round_trip_exactly_through_results_jsonl() {
+        // Values whose shortest decimal form a best-effort parser rounds wrong.
+        let mut r = row("a", 1e9);
+        r.load_n = 1e9 * 2e-5 * 2e-5;
+        r.approach_m = 1.1089222658566388e-7;
+        r.error = 3.0433318288996816e-9;
+        r.plastic_fraction = 0.9046483909415971;
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = ResultsDir::open(dir.path()).unwrap();
+        sink.append(r.clone()).unwrap();
+        drop(sink);
+        let back = ResultsDir::open(dir.path()).unwrap();
+        assert_eq!(back.rows()[0], r);
+    }
+
+    #[test]
+    fn csv_fields_are_quoted_when_needed_and_curve_names_are_safe() {
+        let mut r = row("scans/a,b \"x\".tiff", 1.0);
+        r.second = Some("b.tiff".into());
+        let line = r.csv_line();
+        assert!(line.starts_with("\"scans/a,b \"\"x\"\".tiff\",b.tiff,"), "{line}");
+        assert_eq!(curve_file_name("scans/a b.tiff"), "scans_a_b.tiff.csv");
+    }
+}

@@ -1,0 +1,202 @@
+//! `asperity batch` and `asperity merge`.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use asperity::batch::{Observer, Plan, ResultRow, ResultsDir, RunOptions, Shard, merge, run};
+use asperity::units::format_pressure;
+
+use super::Outcome;
+
+#[derive(Args, Debug)]
+#[command(after_help = super::EXIT_CODES)]
+pub struct BatchArgs {
+    /// The batch manifest (TOML): [material], [solver], [loads], [[surface]].
+    pub manifest: PathBuf,
+    /// Results folder [default: <manifest>-results beside the manifest].
+    #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
+    pub out: Option<PathBuf>,
+    /// Threads (0: every core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub jobs: usize,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Run the share I/N of the surfaces (those whose index is I mod N), or `auto` for a
+    /// Slurm job array (SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_COUNT) or a Kubernetes
+    /// indexed job (JOB_COMPLETION_INDEX, ASPERITY_SHARD_COUNT).
+    #[arg(long, value_name = "I/N|auto")]
+    pub shard: Option<String>,
+    /// Memory the solves may hold at once, in GiB [default: 3/4 of the available memory].
+    #[arg(long, value_name = "GIB")]
+    pub memory_gib: Option<f64>,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// Results folders of the shards.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The merged results folder.
+    #[arg(short = 'o', long = "out", value_name = "OUTDIR", required = true)]
+    pub out: PathBuf,
+}
+
+/// Progress on stderr: hidden when stderr is not a terminal, or with --quiet.
+struct Progress {
+    bar: ProgressBar,
+}
+
+impl Observer for Progress {
+    fn iteration(&self, surface: &str, pressure: f64, iteration: usize) {
+        if iteration.is_multiple_of(10) {
+            self.bar.set_message(format!(
+                "{surface} at {}: iteration {iteration}",
+                format_pressure(pressure)
+            ));
+        }
+    }
+    fn case_done(&self, row: &ResultRow, _skipped: bool) {
+        self.bar.inc(1);
+        if !row.converged {
+            self.bar.suspend(|| {
+                eprintln!(
+                    "asperity: warning: {} at {} did not converge in {} iterations (error {:.2e})",
+                    row.surface,
+                    format_pressure(row.mean_pressure_pa),
+                    row.iterations,
+                    row.error
+                )
+            });
+        }
+    }
+    fn task_failed(&self, surface: &str, error: &str) {
+        self.bar
+            .suspend(|| eprintln!("asperity: error: {surface}: {error}; going on with the other surfaces"));
+    }
+    fn warning(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("asperity: warning: {message}"));
+    }
+}
+
+pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
+    let plan = Plan::from_file(&args.manifest)?;
+    let shard = match &args.shard {
+        Some(s) => Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("--shard: {e}"))?,
+        None => Shard::ALL,
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stem = args
+            .manifest
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "batch".into());
+        args.manifest.with_file_name(format!("{stem}-results"))
+    });
+    let memory_budget = match args.memory_gib {
+        Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
+        Some(g) => anyhow::bail!("--memory-gib must be positive, got {g}"),
+        None => None,
+    };
+    let sink = ResultsDir::open(&out).context("results folder")?;
+    if sink.torn_line_dropped {
+        eprintln!(
+            "asperity: note: {}: a torn last line (an interrupted write) was dropped; its case is solved again",
+            out.join("results.jsonl").display()
+        );
+    }
+    let owned = plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).count();
+    let total = (owned * plan.pressures.len()) as u64;
+    let bar = ProgressBar::with_draw_target(
+        Some(total),
+        if args.quiet {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} cases, {per_sec}, ETA {eta} {msg}").expect("valid template"),
+    );
+    bar.enable_steady_tick(Duration::from_millis(250));
+    let sink = Mutex::new(sink);
+    let progress = Progress { bar };
+    let summary = run(
+        &plan,
+        &sink,
+        &RunOptions {
+            jobs: args.jobs,
+            shard,
+            memory_budget,
+        },
+        &progress,
+    )?;
+    progress.bar.finish_and_clear();
+    let rows = sink
+        .into_inner()
+        .expect("sink lock")
+        .finish()
+        .context("writing the results")?;
+
+    print_rows(&rows);
+    println!(
+        "\n{} cases in this run{}: {} solved, {} already done, {} not converged, {} lost with {} failed surfaces",
+        summary.cases,
+        if shard.count > 1 {
+            format!(" (shard {}/{})", shard.index, shard.count)
+        } else {
+            String::new()
+        },
+        summary.solved,
+        summary.skipped,
+        summary.not_converged,
+        summary.failed,
+        summary.failed_surfaces
+    );
+    println!("results: {} (results.csv, results.jsonl, curves/)", out.display());
+    Ok(if summary.failed_surfaces > 0 {
+        Outcome::Failed
+    } else if summary.not_converged > 0 {
+        Outcome::NotConverged
+    } else {
+        Outcome::Success
+    })
+}
+
+pub fn run_merge(args: MergeArgs) -> Result<Outcome> {
+    let rows = merge(&args.dirs, &args.out)?;
+    println!(
+        "{} cases from {} folders merged into {}",
+        rows.len(),
+        args.dirs.len(),
+        args.out.display()
+    );
+    Ok(Outcome::Success)
+}
+
+fn print_rows(rows: &[ResultRow]) {
+    const MAX_ROWS: usize = 60;
+    println!(
+        "{:<28} {:>14} {:>13} {:>16} {:>6} {:>5}",
+        "surface", "mean pressure", "area fraction", "plastic fraction", "iter", "conv"
+    );
+    for r in rows.iter().take(MAX_ROWS) {
+        println!(
+            "{:<28} {:>14} {:>13.6} {:>16.6} {:>6} {:>5}",
+            r.surface,
+            format_pressure(r.mean_pressure_pa),
+            r.area_fraction,
+            r.plastic_fraction,
+            r.iterations,
+            if r.converged { "yes" } else { "NO" }
+        );
+    }
+    if rows.len() > MAX_ROWS {
+        println!("... and {} more rows in results.csv", rows.len() - MAX_ROWS);
+    }
+}

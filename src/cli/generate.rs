@@ -1,0 +1,136 @@
+//! `asperity generate`: synthetic surfaces written as height maps.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use asperity::batch::write_atomically;
+use asperity::io::{write_float_tiff, write_gsf};
+use asperity::surface::Surface;
+use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
+use asperity::units::format_length;
+
+use super::{Outcome, length};
+
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    /// Output file: .tif/.tiff (float32 with the pixel size), .gsf, or .txt (ASCII matrix with header).
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    pub out: PathBuf,
+    /// Points, N (square) or NXxNY.
+    #[arg(long, value_name = "N|NXxNY", default_value = "256", value_parser = grid)]
+    pub grid: (usize, usize),
+    /// Pixel size.
+    #[arg(long, value_name = "LEN", value_parser = length, default_value = "1um")]
+    pub pixel_size: f64,
+    /// Hurst exponent H of the self-affine spectrum C(q) ~ q^(-2(1+H)).
+    #[arg(long, value_name = "H", default_value_t = 0.8)]
+    pub hurst: f64,
+    /// Root-mean-square slope (forward differences, periodic) [default: 0.1 unless --rms-height].
+    #[arg(long, value_name = "X", conflicts_with = "rms_height")]
+    pub rms_slope: Option<f64>,
+    /// Root-mean-square height.
+    #[arg(long, value_name = "LEN", value_parser = length)]
+    pub rms_height: Option<f64>,
+    /// Roll-off wavelength: the spectrum is flat at longer wavelengths [default: half the width].
+    #[arg(long, value_name = "LEN", value_parser = length)]
+    pub rolloff: Option<f64>,
+    /// Shortest wavelength [default: 4 pixels].
+    #[arg(long, value_name = "LEN", value_parser = length)]
+    pub cutoff: Option<f64>,
+    /// Seed of the random phases.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+}
+
+fn grid(text: &str) -> Result<(usize, usize), String> {
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("'{text}' is not N or NXxNY"))
+    };
+    let (nx, ny) = match text.split_once(['x', 'X']) {
+        Some((a, b)) => (parse(a)?, parse(b)?),
+        None => (parse(text)?, parse(text)?),
+    };
+    if nx < 2 || ny < 2 || nx * ny > 1 << 28 {
+        return Err(format!("grid {nx} x {ny}: need at least 2 x 2 and at most 2^28 points"));
+    }
+    Ok((nx, ny))
+}
+
+pub fn run(args: GenerateArgs) -> Result<Outcome> {
+    let (nx, ny) = args.grid;
+    let dx = args.pixel_size;
+    if !(dx.is_finite() && dx > 0.0) {
+        bail!("--pixel-size must be positive, got {dx} m");
+    }
+    if !(args.hurst > 0.0 && args.hurst < 1.0) {
+        bail!("--hurst must lie in (0, 1), got {}", args.hurst);
+    }
+    let width = nx.max(ny) as f64 * dx;
+    let rolloff = args.rolloff.unwrap_or(width / 2.0);
+    let cutoff = args.cutoff.unwrap_or(4.0 * dx);
+    if !(rolloff > 0.0 && cutoff > 0.0 && cutoff <= rolloff) {
+        bail!(
+            "need 0 < --cutoff <= --rolloff, got {} and {}",
+            format_length(cutoff),
+            format_length(rolloff)
+        );
+    }
+    let params = SelfAffine {
+        nx,
+        ny,
+        hurst: args.hurst,
+        rolloff_waves: width / rolloff,
+        cutoff_waves: width / cutoff,
+        seed: args.seed,
+    };
+    let unit = self_affine(&params);
+    let heights = match (args.rms_height, args.rms_slope) {
+        (Some(h), _) if h.is_finite() && h > 0.0 => unit * h,
+        (Some(h), _) => bail!("--rms-height must be positive, got {h} m"),
+        (None, Some(s)) if s.is_finite() && s > 0.0 => with_rms_slope(unit, dx, dx, s),
+        (None, Some(s)) => bail!("--rms-slope must be positive, got {s}"),
+        (None, None) => with_rms_slope(unit, dx, dx, 0.1),
+    };
+    let surface = Surface::new(heights, dx, dx)?;
+    let ext = args
+        .out
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let mut bytes = Vec::new();
+    match ext.as_str() {
+        "tif" | "tiff" => write_float_tiff(std::io::Cursor::new(&mut bytes), surface.heights(), Some((dx, dx)))
+            .map_err(|e| anyhow::anyhow!("TIFF: {e}"))?,
+        "gsf" => write_gsf(&mut bytes, surface.heights(), dx, dx)?,
+        "txt" | "asc" => {
+            let (lx, ly) = surface.size();
+            writeln!(
+                bytes,
+                "# asperity generate: self-affine, H {}, seed {}",
+                args.hurst, args.seed
+            )?;
+            writeln!(bytes, "# Width: {lx:e} m\n# Height: {ly:e} m\n# Value units: m")?;
+            for row in surface.heights().rows() {
+                let line: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
+                writeln!(bytes, "{}", line.join(" "))?;
+            }
+        }
+        _ => bail!("{}: give a .tif, .tiff, .gsf or .txt file name", args.out.display()),
+    }
+    write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
+    let stats = surface.stats();
+    println!(
+        "{}: {nx} x {ny} points, pixel {}, Sq {}, rms slope {:.4} (periodic), seed {}",
+        args.out.display(),
+        format_length(dx),
+        format_length(stats.moments.sq),
+        asperity::surface::synthetic::rms_slope_periodic(surface.heights(), dx, dx),
+        args.seed
+    );
+    Ok(Outcome::Success)
+}
