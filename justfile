@@ -35,3 +35,13 @@ data:
     cargo run --release -- generate -o data/rough-256-h05.tiff --grid 256 --pixel-size 0.4um --hurst 0.5 --rms-slope 0.2 --seed 11
     cargo run --release -- generate -o data/rough-128-h08.tiff --grid 128 --pixel-size 0.8um --hurst 0.8 --rms-slope 0.1 --seed 5
     cargo run --release -- generate -o data/rough-64.txt --grid 64 --pixel-size 1um --hurst 0.8 --rms-slope 0.1 --seed 7
+
+# The paper's four figures (docs/figures/, docs/paper-figures.md).
+paper-figures:
+    cargo run --release --example paper_figures
+
+# The two pictures the README shows, from the example batch.
+readme-pictures:
+    cargo run --release -- batch data/example.toml -o results
+    cp results/plots/area.png docs/figures/example-area.png
+    cp results/maps/rough-256.tiff/100MPa/contact.png docs/figures/example-contact.png

@@ -7,9 +7,11 @@
 
 pub mod batch;
 pub mod elastic;
+pub mod export;
 pub mod io;
 pub mod material;
 pub mod prepare;
+pub mod reference;
 pub mod solver;
 pub mod surface;
 pub mod units;

@@ -86,6 +86,8 @@ pub struct Loaded {
     pub height_source: Source,
     /// Contradicting overrides and assumptions, each naming the file.
     pub warnings: Vec<String>,
+    /// What the values are (heights, or the pressures of a map).
+    pub quantity: crate::io::Quantity,
 }
 
 /// Reads `path`, applies the overrides and levels it.
@@ -111,6 +113,7 @@ pub fn load_levelled(path: &Path, overrides: &Overrides, page: usize, level: Lev
         pixel_source: scaled.pixel_source,
         height_source: scaled.height_source,
         warnings,
+        quantity: scaled.quantity,
     })
 }
 

@@ -8,6 +8,7 @@
 //! periodic = false
 //! [loads]               # pressures = [...], or from / to / count (log-spaced)
 //! pressures = ["10MPa", "100MPa", "1GPa"]
+//! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
 //! path = "scans/a.tiff" # height_unit, page, level, holes
 //! pixel_size = "0.39um"
@@ -99,6 +100,8 @@ type Pressure = Quantity<PRESSURE>;
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawManifest {
+    /// Write the maps of every case under `OUTDIR/maps/<surface>/<load>/`.
+    maps: Option<bool>,
     material: RawMaterial,
     #[serde(default)]
     solver: RawSolver,
@@ -209,6 +212,8 @@ pub struct Plan {
     pub pressures: Vec<f64>,
     /// Surfaces in manifest order (globs expanded and sorted).
     pub surfaces: Vec<PlannedSurface>,
+    /// Write the maps of every case.
+    pub maps: bool,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -421,6 +426,7 @@ impl Plan {
             warm_start: raw.solver.warm_start.unwrap_or(true),
             pressures,
             surfaces,
+            maps: raw.maps.unwrap_or(false),
         })
     }
 

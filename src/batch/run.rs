@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::elastic::Boundary;
+use crate::export::{CaseLabel, load_folder, write_case_maps};
 use crate::prepare::prepare;
 use crate::solver::{ContactSolution, InitialPressure, Solver};
 
@@ -337,6 +338,22 @@ fn run_task(
                 undefined_points: prepared.undefined_points,
                 key: key.clone(),
             };
+            // Maps first: the row is the record that the case is done.
+            if plan.maps {
+                let root = sink.lock().expect("sink lock").dir().join("maps");
+                let dir = root
+                    .join(super::sink::surface_folder(&surface.name))
+                    .join(load_folder(pressure));
+                let label = CaseLabel {
+                    surface: surface.name.clone(),
+                    mean_pressure: pressure,
+                    load: row.load_n,
+                    pmax: plan.material.pmax,
+                };
+                if let Err(e) = write_case_maps(&dir, &solution, grid, &label) {
+                    observer.warning(&format!("maps of {} at {pressure} Pa not written: {e}", surface.name));
+                }
+            }
             sink.lock()
                 .expect("sink lock")
                 .append(row.clone())

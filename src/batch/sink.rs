@@ -1,6 +1,7 @@
 //! Results of a batch on disk: `results.jsonl` (the record, one JSON object
 //! per case), `results.csv` (the same rows as a table) and
-//! `curves/<surface>.csv` (one load-area curve per surface).
+//! `curves/<surface>.csv` (one load-area curve per surface), and
+//! `plots/area.svg`, `plots/area.png`, `plots/<surface>.png`.
 //!
 //! Rows are appended and flushed as cases finish, so a killed run loses no
 //! finished case. When a folder is opened again its `results.jsonl` is read
@@ -185,24 +186,9 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SinkError + '_ {
     }
 }
 
-/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames
-/// it into place; nothing is left half-written.
+/// Writes `bytes` atomically (`io::write_atomically`), naming the file in errors.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io_err(path))
+    crate::io::write_atomically(path, bytes).map_err(io_err(path))
 }
 
 /// Reads the rows of a `results.jsonl`; a torn last line is reported by its
@@ -322,6 +308,11 @@ impl ResultsDir {
         Ok(())
     }
 
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// The rows so far.
     pub fn rows(&self) -> &[ResultRow] {
         &self.rows
@@ -407,7 +398,39 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
         write_atomically(&curves.join(name), text.as_bytes())?;
         start = end;
     }
+    let points: Vec<crate::export::CurvePoint> = rows
+        .iter()
+        .map(|r| crate::export::CurvePoint {
+            surface: r.surface.clone(),
+            mean_pressure: r.mean_pressure_pa,
+            area_fraction: r.area_fraction,
+            plastic_fraction: r.plastic_fraction,
+        })
+        .collect();
+    if !points.is_empty() {
+        crate::export::write_load_area_plots(&dir.join("plots"), &points, surface_folder).map_err(|e| {
+            SinkError::Io {
+                path: e.path,
+                source: e.source,
+            }
+        })?;
+    }
     Ok(rows)
+}
+
+/// A folder or file stem for a surface: its name with every character other
+/// than letters, digits, `-`, `_` and `.` replaced by `_`.
+pub fn surface_folder(surface: &str) -> String {
+    surface
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// Merges the results folders `dirs` (shards of one batch) into `out`: the

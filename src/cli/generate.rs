@@ -8,6 +8,7 @@ use clap::Args;
 
 use asperity::batch::write_atomically;
 use asperity::io::{write_float_tiff, write_gsf};
+use asperity::reference::{Profile, RoundedCone, RoundedPunch, Sphere};
 use asperity::surface::Surface;
 use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use asperity::units::format_length;
@@ -43,6 +44,19 @@ pub struct GenerateArgs {
     /// Seed of the random phases.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
+    /// Shape: self-affine (rough), sphere, cone (with a rounded tip), punch (flat-ended, with
+    /// a rounded edge); the shapes are centred, highest at the centre.
+    #[arg(long, value_name = "SHAPE", default_value = "self-affine")]
+    pub shape: String,
+    /// Sphere radius; the cone's tip radius; the punch's edge rounding radius.
+    #[arg(long, value_name = "LEN", value_parser = length)]
+    pub radius: Option<f64>,
+    /// Surface slope of the cone (tan of the angle between its surface and the plane).
+    #[arg(long, value_name = "X")]
+    pub slope: Option<f64>,
+    /// Radius of the punch's flat end.
+    #[arg(long, value_name = "LEN", value_parser = length)]
+    pub flat_radius: Option<f64>,
 }
 
 fn grid(text: &str) -> Result<(usize, usize), String> {
@@ -70,6 +84,39 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     if !(args.hurst > 0.0 && args.hurst < 1.0) {
         bail!("--hurst must lie in (0, 1), got {}", args.hurst);
     }
+    let positive = |name: &str, v: Option<f64>| -> Result<f64> {
+        match v {
+            Some(x) if x.is_finite() && x > 0.0 => Ok(x),
+            Some(x) => bail!("--{name} must be positive, got {x}"),
+            None => bail!("--shape {} needs --{name}", args.shape),
+        }
+    };
+    let shape: Option<Box<dyn Profile>> = match args.shape.as_str() {
+        "self-affine" => None,
+        "sphere" => Some(Box::new(Sphere {
+            radius: positive("radius", args.radius)?,
+        })),
+        "cone" => Some(Box::new(RoundedCone {
+            slope: positive("slope", args.slope)?,
+            tip_radius: positive("radius", args.radius)?,
+        })),
+        "punch" => Some(Box::new(RoundedPunch {
+            flat_radius: positive("flat-radius", args.flat_radius)?,
+            edge_radius: positive("radius", args.radius)?,
+        })),
+        s => bail!("unknown --shape '{s}' (self-affine, sphere, cone or punch)"),
+    };
+    if let Some(profile) = shape {
+        let (cx, cy) = ((nx as f64 - 1.0) / 2.0, (ny as f64 - 1.0) / 2.0);
+        let z = ndarray::Array2::from_shape_fn((ny, nx), |(i, j)| {
+            -profile.height(((j as f64 - cx) * dx).hypot((i as f64 - cy) * dx))
+        });
+        return write_surface(
+            &args,
+            Surface::new(z, dx, dx)?,
+            format!("{} centred on the grid", args.shape),
+        );
+    }
     let width = nx.max(ny) as f64 * dx;
     let rolloff = args.rolloff.unwrap_or(width / 2.0);
     let cutoff = args.cutoff.unwrap_or(4.0 * dx);
@@ -96,7 +143,13 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
         (None, Some(s)) => bail!("--rms-slope must be positive, got {s}"),
         (None, None) => with_rms_slope(unit, dx, dx, 0.1),
     };
-    let surface = Surface::new(heights, dx, dx)?;
+    let what = format!("self-affine, H {}, seed {}", args.hurst, args.seed);
+    write_surface(&args, Surface::new(heights, dx, dx)?, what)
+}
+
+fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<Outcome> {
+    let g = surface.grid();
+    let (nx, ny, dx) = (g.nx, g.ny, g.dx);
     let ext = args
         .out
         .extension()
@@ -109,11 +162,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
         "gsf" => write_gsf(&mut bytes, surface.heights(), dx, dx)?,
         "txt" | "asc" => {
             let (lx, ly) = surface.size();
-            writeln!(
-                bytes,
-                "# asperity generate: self-affine, H {}, seed {}",
-                args.hurst, args.seed
-            )?;
+            writeln!(bytes, "# asperity generate: {what}")?;
             writeln!(bytes, "# Width: {lx:e} m\n# Height: {ly:e} m\n# Value units: m")?;
             for row in surface.heights().rows() {
                 let line: Vec<String> = row.iter().map(|v| format!("{v:e}")).collect();
@@ -125,12 +174,11 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
     let stats = surface.stats();
     println!(
-        "{}: {nx} x {ny} points, pixel {}, Sq {}, rms slope {:.4} (periodic), seed {}",
+        "{}: {nx} x {ny} points, pixel {}, Sq {}, rms slope {:.4} (periodic), {what}",
         args.out.display(),
         format_length(dx),
         format_length(stats.moments.sq),
         asperity::surface::synthetic::rms_slope_periodic(surface.heights(), dx, dx),
-        args.seed
     );
     Ok(Outcome::Success)
 }

@@ -3,6 +3,7 @@
 mod batch;
 mod generate;
 mod input;
+mod render;
 mod solve;
 mod stats;
 
@@ -41,8 +42,10 @@ enum Command {
     Batch(batch::BatchArgs),
     /// Merge the results folders of sharded batch runs.
     Merge(batch::MergeArgs),
-    /// Write a synthetic self-affine rough surface.
+    /// Write a synthetic surface: self-affine rough, or a sphere, cone or punch.
     Generate(generate::GenerateArgs),
+    /// Draw any surface or map as a PNG with a colour bar and a scale bar.
+    Render(render::RenderArgs),
 }
 
 /// Exit status of a command that ran to its end.
@@ -63,6 +66,7 @@ pub fn main() -> ExitCode {
         Command::Batch(args) => batch::run_batch(args),
         Command::Merge(args) => batch::run_merge(args),
         Command::Generate(args) => generate::run(args),
+        Command::Render(args) => render::run(args),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

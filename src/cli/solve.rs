@@ -13,6 +13,7 @@ use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
+use asperity::export::{CaseLabel, load_folder, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
@@ -75,6 +76,10 @@ pub struct SolveArgs {
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
+    /// pressure.tiff (Pa), gap.tiff (m).
+    #[arg(long, value_name = "DIR")]
+    pub maps: Option<PathBuf>,
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
@@ -305,6 +310,21 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
                 c.error,
                 args.tol
             );
+        }
+    }
+    if let Some(dir) = &args.maps {
+        let name = args.surface.file_name().map_or_else(
+            || args.surface.display().to_string(),
+            |n| n.to_string_lossy().to_string(),
+        );
+        for (s, _) in &results {
+            let label = CaseLabel {
+                surface: name.clone(),
+                mean_pressure: s.mean_pressure,
+                load: s.mean_pressure * lx * ly,
+                pmax,
+            };
+            write_case_maps(&dir.join(load_folder(s.mean_pressure)), s, grid, &label)?;
         }
     }
     let all_converged = cases.iter().all(|c| c.converged);

@@ -257,6 +257,7 @@ fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadPro
         format: Format::AsciiMatrix,
         notes,
         warnings,
+        quantity: Default::default(),
     })
 }
 

@@ -90,6 +90,7 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         format: Format::Gsf,
         notes,
         warnings: Vec::new(),
+        quantity: Default::default(),
     })
 }
 

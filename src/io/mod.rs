@@ -25,7 +25,7 @@ use ndarray::Array2;
 
 pub use self::gsf::write_gsf;
 pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
-pub use self::tiff::write_float_tiff;
+pub use self::tiff::{write_float_tiff, write_float_tiff_with_unit};
 
 /// Formats asperity reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -119,6 +119,28 @@ pub struct HeightMap {
     pub notes: Vec<String>,
     /// What the reader had to assume; shown to the user.
     pub warnings: Vec<String>,
+    /// What the values are: heights, or (for maps asperity wrote) pressures.
+    pub quantity: Quantity,
+}
+
+/// What the values of a map are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Quantity {
+    /// Heights or gaps (m).
+    #[default]
+    Length,
+    /// Pressures (Pa).
+    Pressure,
+}
+
+impl Quantity {
+    /// The SI unit.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Quantity::Length => "m",
+            Quantity::Pressure => "Pa",
+        }
+    }
 }
 
 /// Options of the readers.
@@ -170,6 +192,28 @@ fn detect(bytes: &[u8]) -> Detected {
             }
         }
     }
+}
+
+/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames
+/// it into place: a reader sees the old file or the new one, never half of
+/// one, and a failed write leaves no temporary file behind.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 /// Reads the height map in `path`, detecting its format from the content.

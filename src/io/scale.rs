@@ -60,6 +60,8 @@ pub struct Scaled {
     pub height_scale: f64,
     /// Overrides that contradict the file, and assumptions made.
     pub warnings: Vec<String>,
+    /// What the values are.
+    pub quantity: super::Quantity,
 }
 
 /// Why a height map cannot become a surface.
@@ -89,6 +91,7 @@ fn differs(a: f64, b: f64) -> bool {
 /// Applies the file's scale and the user's overrides to `map`.
 pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
     let (ny, nx) = map.values.dim();
+    let quantity = map.quantity;
     let mut warnings = map.warnings.clone();
     for (name, v) in [
         ("--pixel-size", o.pixel_size),
@@ -171,6 +174,7 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
         height_source,
         height_scale: scale,
         warnings,
+        quantity,
     })
 }
 
@@ -189,6 +193,7 @@ mod tests {
             format: Format::Tiff,
             notes: vec![],
             warnings: Vec::new(),
+            quantity: Default::default(),
         }
     }
 

@@ -23,7 +23,7 @@ use tiff::decoder::{Decoder, DecodingResult, Limits};
 use tiff::encoder::{Rational, TiffEncoder, colortype};
 use tiff::tags::{ResolutionUnit, Tag};
 
-use super::{Format, HeightMap, ReadProblem};
+use super::{Format, HeightMap, Quantity, ReadProblem};
 use crate::units::length_unit_factor;
 
 /// Park Systems magic number in tag 50432.
@@ -100,6 +100,7 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         format: Format::Tiff,
         notes: vec![format!("{kind} samples, page {page}")],
         warnings: Vec::new(),
+        quantity: Default::default(),
     };
     let description = match decoder.find_tag(Tag::ImageDescription) {
         Ok(Some(v)) => v.into_string().ok(),
@@ -146,7 +147,11 @@ fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut 
     if let (Some(dx), Some(dy)) = (number("asperity_dx")?, number("asperity_dy")?) {
         map.pixel_size = Some((dx, dy));
         map.notes.push("pixel size from the asperity ImageDescription".into());
-        if let Some(unit) = value("asperity_height_unit") {
+        if value("asperity_value_unit") == Some("Pa") {
+            map.quantity = Quantity::Pressure;
+            map.height_scale = Some(1.0);
+            map.notes.push("values are pressures (Pa)".into());
+        } else if let Some(unit) = value("asperity_height_unit") {
             let f = length_unit_factor(unit)
                 .ok_or_else(|| ReadProblem::Tiff(format!("ImageDescription: unknown height unit '{unit}'")))?;
             map.height_scale = Some(f);
@@ -237,6 +242,7 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
             header.source, header.data_gain, header.z_unit
         )],
         warnings: Vec::new(),
+        quantity: Default::default(),
     }))
 }
 
@@ -315,23 +321,39 @@ impl ParkHeader {
     }
 }
 
-/// Writes `values` (m) as a single-page 32-bit float grey TIFF (rows = y).
-/// With `pixel_size = Some((dx, dy))` (m) the ImageDescription carries the
-/// exact pixel size and the height unit (`asperity_dx=`, `asperity_dy=`,
-/// `asperity_height_unit=m`) and, for ImageJ and other readers, `unit=um`
-/// with `XResolution`, `YResolution` in pixels per um. NaN values are kept
-/// (undefined points).
+/// Writes heights `values` (m) as a single-page 32-bit float grey TIFF (rows
+/// = y); see [`write_float_tiff_with_unit`].
 pub fn write_float_tiff<W: std::io::Write + std::io::Seek>(
     out: W,
     values: &Array2<f64>,
     pixel_size: Option<(f64, f64)>,
+) -> Result<(), tiff::TiffError> {
+    write_float_tiff_with_unit(out, values, pixel_size, Quantity::Length)
+}
+
+/// Writes `values` (SI: m for lengths, Pa for pressures) as a single-page
+/// 32-bit float grey TIFF (rows = y). With `pixel_size = Some((dx, dy))`
+/// (m) the ImageDescription carries the exact pixel size and the unit of
+/// the values (`asperity_dx=`, `asperity_dy=`, `asperity_height_unit=m` or
+/// `asperity_value_unit=Pa`) and, for ImageJ and other readers, `unit=um`
+/// with `XResolution`, `YResolution` in pixels per um. NaN values are kept
+/// (undefined points).
+pub fn write_float_tiff_with_unit<W: std::io::Write + std::io::Seek>(
+    out: W,
+    values: &Array2<f64>,
+    pixel_size: Option<(f64, f64)>,
+    quantity: Quantity,
 ) -> Result<(), tiff::TiffError> {
     let (ny, nx) = values.dim();
     let data: Vec<f32> = values.iter().map(|&v| v as f32).collect();
     let mut encoder = TiffEncoder::new(out)?;
     let mut image = encoder.new_image::<colortype::Gray32Float>(nx as u32, ny as u32)?;
     if let Some((dx, dy)) = pixel_size {
-        let text = format!("ImageJ=1.54f\nunit=um\nasperity_dx={dx:e}\nasperity_dy={dy:e}\nasperity_height_unit=m\n");
+        let unit = match quantity {
+            Quantity::Length => "asperity_height_unit=m",
+            Quantity::Pressure => "asperity_value_unit=Pa",
+        };
+        let text = format!("ImageJ=1.54f\nunit=um\nasperity_dx={dx:e}\nasperity_dy={dy:e}\n{unit}\n");
         image.encoder().write_tag(Tag::ImageDescription, text.as_str())?;
         image.resolution_unit(ResolutionUnit::None);
         image.x_resolution(per_micron(dx));
@@ -376,6 +398,22 @@ mod tests {
         assert_eq!(map.pixel_size, Some((3.90625e-7, 4.1e-7)));
         assert_eq!(map.height_scale, Some(1.0));
         assert!(!map.integer);
+    }
+
+    #[test]
+    fn pressure_map_round_trips_as_pressure() {
+        let values = Array2::from_shape_fn((4, 3), |(i, j)| (i * 3 + j) as f64 * 1.25e8);
+        let mut buf = Cursor::new(Vec::new());
+        write_float_tiff_with_unit(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure).unwrap();
+        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        assert_eq!(map.quantity, Quantity::Pressure);
+        assert_eq!(map.height_scale, Some(1.0));
+        assert!(
+            map.values
+                .iter()
+                .zip(values.iter())
+                .all(|(a, b)| *a == *b as f32 as f64)
+        );
     }
 
     #[test]

@@ -205,6 +205,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         format: Format::X3p,
         notes,
         warnings: Vec::new(),
+        quantity: Default::default(),
     })
 }
 

@@ -96,6 +96,7 @@ pub(super) fn grid(
         format: Format::Xyz,
         notes,
         warnings: Vec::new(),
+        quantity: Default::default(),
     })
 }
 

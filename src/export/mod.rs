@@ -1,0 +1,235 @@
+//! Pictures and data out: maps of a solution (PNG with colour scales, float
+//! TIFF in SI units) and load-area plots (SVG and PNG). Export reads
+//! solutions; it never looks into the solver.
+
+pub mod canvas;
+pub mod maps;
+pub mod plots;
+pub mod scale;
+
+use std::path::{Path, PathBuf};
+
+use crate::elastic::Grid;
+use crate::io::{Quantity, write_atomically, write_float_tiff_with_unit};
+use crate::solver::ContactSolution;
+use maps::{FieldStyle, contact_map, field_map};
+use plots::{Axis, Plot, Series, palette};
+use scale::{Colormap, si};
+
+/// An error writing pictures or maps, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {source}", path.display())]
+pub struct ExportError {
+    /// The file or folder.
+    pub path: PathBuf,
+    /// Why.
+    pub source: std::io::Error,
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+    write_atomically(path, bytes).map_err(|source| ExportError {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity) -> Vec<u8> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    write_float_tiff_with_unit(&mut buf, values, Some((grid.dx, grid.dy)), quantity).expect("TIFF into memory");
+    buf.into_inner()
+}
+
+/// What the titles of a case's pictures say.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseLabel {
+    /// Surface name.
+    pub surface: String,
+    /// Mean nominal pressure (Pa).
+    pub mean_pressure: f64,
+    /// Load (N).
+    pub load: f64,
+    /// Yield pressure (Pa), if capped.
+    pub pmax: Option<f64>,
+}
+
+impl CaseLabel {
+    fn line(&self) -> String {
+        let cap = self
+            .pmax
+            .map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
+        format!(
+            "p = {} (W = {}), {cap}",
+            si(self.mean_pressure, "Pa", " "),
+            si(self.load, "N", " ")
+        )
+    }
+}
+
+/// The folder name of a load: `100MPa`, `31.62MPa`.
+pub fn load_folder(mean_pressure: f64) -> String {
+    si(mean_pressure, "Pa", "").replace('µ', "u")
+}
+
+/// Writes the maps of one case into `dir` (created if needed):
+/// `pressure.png`, `contact.png`, `gap.png` and the data `pressure.tiff`
+/// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
+/// contact), float32 with the pixel size stored.
+pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ExportError {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let undefined = s.gap.mapv(f64::is_nan);
+    let line = label.line();
+    let pressure = field_map(
+        &s.pressure,
+        grid.dx,
+        &FieldStyle {
+            colormap: Colormap::Inferno,
+            range: Some((
+                0.0,
+                label.pmax.unwrap_or_else(|| s.max_pressure()).max(f64::MIN_POSITIVE),
+            )),
+            log: false,
+            unit: "Pa".into(),
+            title: vec![format!("pressure: {}", label.surface), line.clone()],
+        },
+    );
+    write(&dir.join("pressure.png"), &pressure.canvas.png())?;
+    let contact = contact_map(
+        &s.pressure,
+        s.pmax,
+        Some(&undefined),
+        grid.dx,
+        &[
+            format!("contact: {}", label.surface),
+            line.clone(),
+            format!(
+                "area {:.4}, plastic {:.4} of the contact",
+                s.area_fraction(),
+                s.plastic_fraction()
+            ),
+        ],
+    );
+    write(&dir.join("contact.png"), &contact.canvas.png())?;
+    let open = s.gap.mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
+    let gap = field_map(
+        &open,
+        grid.dx,
+        &FieldStyle {
+            colormap: Colormap::Viridis,
+            range: None,
+            log: false,
+            unit: "m".into(),
+            title: vec![format!("gap: {}", label.surface), line],
+        },
+    );
+    write(&dir.join("gap.png"), &gap.canvas.png())?;
+    write(
+        &dir.join("pressure.tiff"),
+        &tiff_bytes(&s.pressure, grid, Quantity::Pressure),
+    )?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Length))?;
+    Ok(())
+}
+
+/// One point of a load-area curve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CurvePoint {
+    /// Surface name.
+    pub surface: String,
+    /// Mean nominal pressure (Pa).
+    pub mean_pressure: f64,
+    /// `|A| / |D|`.
+    pub area_fraction: f64,
+    /// `|P| / |A|`.
+    pub plastic_fraction: f64,
+}
+
+fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
+    let mut series = Vec::new();
+    for (k, (name, points)) in curves.iter().enumerate() {
+        let colour = palette(k);
+        series.push(Series {
+            label: format!("{name}: area"),
+            points: points.iter().map(|p| (p.mean_pressure, p.area_fraction)).collect(),
+            colour,
+            dashed: false,
+            markers: true,
+        });
+        if points.iter().any(|p| p.plastic_fraction > 0.0) {
+            series.push(Series {
+                label: format!("{name}: plastic"),
+                points: points.iter().map(|p| (p.mean_pressure, p.plastic_fraction)).collect(),
+                colour,
+                dashed: true,
+                markers: false,
+            });
+        }
+    }
+    Plot {
+        title,
+        x: Axis {
+            label: "mean nominal pressure W / (Lx Ly) (Pa)".into(),
+            unit: Some("Pa".into()),
+            log: true,
+            range: None,
+        },
+        y: Axis {
+            label: "area fraction |A|/|D|, plastic fraction |P|/|A|".into(),
+            unit: None,
+            log: true,
+            range: None,
+        },
+        series,
+    }
+}
+
+/// Writes `dir/area.svg`, `dir/area.png` (every surface: area fraction,
+/// solid, and plastic fraction, dashed, against the mean pressure, log-log)
+/// and `dir/<name>.png` for each surface, `name` from `file_name`.
+pub fn write_load_area_plots(
+    dir: &Path,
+    points: &[CurvePoint],
+    file_name: impl Fn(&str) -> String,
+) -> Result<(), ExportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ExportError {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut names: Vec<&str> = points.iter().map(|p| p.surface.as_str()).collect();
+    names.dedup();
+    names.sort();
+    names.dedup();
+    let curves: Vec<(&str, Vec<&CurvePoint>)> = names
+        .iter()
+        .map(|n| {
+            let mut c: Vec<&CurvePoint> = points.iter().filter(|p| p.surface == *n).collect();
+            c.sort_by(|a, b| a.mean_pressure.total_cmp(&b.mean_pressure));
+            (*n, c)
+        })
+        .collect();
+    let all = curve_plot("real contact area against load".into(), &curves);
+    write(&dir.join("area.svg"), plots::to_svg(&all).as_bytes())?;
+    write(&dir.join("area.png"), &plots::to_canvas(&all).png())?;
+    for (name, c) in &curves {
+        let one = curve_plot(format!("real contact area against load: {name}"), &[(name, c.clone())]);
+        write(
+            &dir.join(format!("{}.png", file_name(name))),
+            &plots::to_canvas(&one).png(),
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn load_folders_are_short_and_safe() {
+        assert_eq!(load_folder(1e8), "100MPa");
+        assert_eq!(load_folder(31622776.6), "31.62MPa");
+        assert_eq!(load_folder(5e-6), "5uPa");
+    }
+}
