@@ -54,7 +54,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
                 .with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
             let lo = parse_quantity(lo, dimension).with_context(|| format!("--range minimum '{lo}'"))?;
             let hi = parse_quantity(hi, dimension).with_context(|| format!("--range maximum '{hi}'"))?;
-            if !(hi > lo) || (args.log && lo <= 0.0) {
+            if hi <= lo || (args.log && lo <= 0.0) {
                 bail!(
                     "--range {text}: need MIN < MAX{}",
                     if args.log { ", and MIN > 0 with --log" } else { "" }
