@@ -18,23 +18,11 @@ fn main() {
 fn surface(n: usize) -> (Array2<f64>, Grid) {
     let dx = 1e-4 / n as f64;
     let z = self_affine(&SelfAffine::square(n, 0.8, 1));
-    (
-        with_rms_slope(z, dx, dx, 0.1),
-        Grid {
-            nx: n,
-            ny: n,
-            dx,
-            dy: dx,
-        },
-    )
+    (with_rms_slope(z, dx, dx, 0.1), Grid { nx: n, ny: n, dx, dy: dx })
 }
 
 fn boundary(periodic: bool) -> Boundary {
-    if periodic {
-        Boundary::Periodic
-    } else {
-        Boundary::NonPeriodic
-    }
+    if periodic { Boundary::Periodic } else { Boundary::NonPeriodic }
 }
 
 fn convolution(bencher: Bencher, n: usize, periodic: bool) {
@@ -50,9 +38,7 @@ fn solve(bencher: Bencher, n: usize, periodic: bool, pmax: Option<f64>) {
     let mut solver = Solver::new(z.view(), grid, MODULUS, boundary(periodic)).unwrap();
     let options = SolverOptions::default();
     bencher.bench_local(|| {
-        let s = solver
-            .solve(MODULUS / 1000.0, pmax, &options, InitialPressure::Uniform)
-            .unwrap();
+        let s = solver.solve(MODULUS / 1000.0, pmax, &options, InitialPressure::Uniform).unwrap();
         assert!(s.converged);
         s.iterations
     });

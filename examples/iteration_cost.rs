@@ -28,23 +28,12 @@ fn main() {
         let params = SelfAffine::square(n, 0.8, 1);
         let z = self_affine(&params);
         let z = with_rms_slope(z, dx, dx, 0.1);
-        let grid = Grid {
-            nx: n,
-            ny: n,
-            dx,
-            dy: dx,
-        };
+        let grid = Grid { nx: n, ny: n, dx, dy: dx };
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
             let mut solver = Solver::new(z.view(), grid, modulus, boundary).unwrap();
             for (label, pmax) in [("elastic", None), ("capped", Some(3e9))] {
-                let s = solver
-                    .solve(
-                        modulus / 1000.0,
-                        pmax,
-                        &SolverOptions::default(),
-                        InitialPressure::Uniform,
-                    )
-                    .unwrap();
+                let s =
+                    solver.solve(modulus / 1000.0, pmax, &SolverOptions::default(), InitialPressure::Uniform).unwrap();
                 let t = s.timings;
                 println!(
                     "{n:>6} {:>12} {label:>8} {:>10.3} {:>6} {:>9.3} {:>10.3} {:>10.0}% {:>18.2}",

@@ -45,18 +45,8 @@ fn main() {
         }
         let plot = Plot {
             title: case.title.clone(),
-            x: Axis {
-                label: "x through the centre (mm)".into(),
-                unit: None,
-                log: false,
-                range: None,
-            },
-            y: Axis {
-                label: "pressure (Pa)".into(),
-                unit: Some("Pa".into()),
-                log: false,
-                range: None,
-            },
+            x: Axis { label: "x through the centre (mm)".into(), unit: None, log: false, range: None },
+            y: Axis { label: "pressure (Pa)".into(), unit: Some("Pa".into()), log: false, range: None },
             series,
         };
         std::fs::write(out.join(format!("{}.svg", case.name)), to_svg(&plot)).expect("svg");
@@ -67,21 +57,9 @@ fn main() {
             println!(
                 "| {} | {w} | {} | {} | {} | {:.3} | {:.3} |",
                 case.name,
-                if last {
-                    fmt(p.reference_radius, &|x| format!("{:.4}", mm(x)))
-                } else {
-                    String::new()
-                },
-                if last {
-                    fmt(p.elastic_radius, &|x| format!("{:.4}", mm(x)))
-                } else {
-                    String::new()
-                },
-                if last {
-                    fmt(p.deviation, &|x| format!("{:.2} %", 100.0 * x))
-                } else {
-                    String::new()
-                },
+                if last { fmt(p.reference_radius, &|x| format!("{:.4}", mm(x))) } else { String::new() },
+                if last { fmt(p.elastic_radius, &|x| format!("{:.4}", mm(x))) } else { String::new() },
+                if last { fmt(p.deviation, &|x| format!("{:.2} %", 100.0 * x)) } else { String::new() },
                 mm(p.capped_radius[k]),
                 c.iter().cloned().fold(0.0, f64::max) / 1e9
             );

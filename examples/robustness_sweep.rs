@@ -15,22 +15,12 @@ fn main() {
     let n: usize = args.get(1).map_or(128, |s| s.parse().expect("N"));
     let seeds: u64 = args.get(2).map_or(6, |s| s.parse().expect("SEEDS"));
     let dx = 1e-4 / n as f64;
-    let options = SolverOptions {
-        tol: 1e-10,
-        max_iter: 5000,
-    };
+    let options = SolverOptions { tol: 1e-10, max_iter: 5000 };
     let (mut total, mut failures, mut worst) = (0, 0, 0.0f64);
     let (mut iterations_elastic, mut iterations_capped) = (0, 0);
     for seed in 0..seeds {
         for hurst in [0.3, 0.8] {
-            let params = SelfAffine {
-                nx: n,
-                ny: n,
-                hurst,
-                rolloff_waves: 2.0,
-                cutoff_waves: n as f64 / 4.0,
-                seed,
-            };
+            let params = SelfAffine { nx: n, ny: n, hurst, rolloff_waves: 2.0, cutoff_waves: n as f64 / 4.0, seed };
             let z = self_affine(&params);
             let slope = if seed % 2 == 0 { 0.1 } else { 0.3 };
             let z = with_rms_slope(z, dx, dx, slope);
@@ -42,9 +32,7 @@ fn main() {
                         if pmax.is_some_and(|c| mean > c) {
                             continue;
                         }
-                        let s = solver
-                            .solve(mean, pmax, &options, InitialPressure::Uniform)
-                            .expect("solve");
+                        let s = solver.solve(mean, pmax, &options, InitialPressure::Uniform).expect("solve");
                         total += 1;
                         worst = worst.max(s.residuals.max());
                         if pmax.is_some() {

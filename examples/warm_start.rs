@@ -11,12 +11,7 @@ use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
 fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/rough-256-h08-s1.tiff");
     let map = read_height_map(&path, &ReadOptions::default()).expect("reference surface");
-    let grid = Grid {
-        nx: 256,
-        ny: 256,
-        dx: 1e-4 / 256.0,
-        dy: 1e-4 / 256.0,
-    };
+    let grid = Grid { nx: 256, ny: 256, dx: 1e-4 / 256.0, dy: 1e-4 / 256.0 };
     let loads: Vec<f64> = (0..10).map(|i| 1e7 * 100f64.powf(i as f64 / 9.0)).collect();
     let options = SolverOptions::default();
     for pmax in [None, Some(3e9)] {
@@ -25,12 +20,9 @@ fn main() {
             let (mut cold, mut warm) = (0, 0);
             let mut previous: Option<ContactSolution> = None;
             for &load in &loads {
-                let c = solver
-                    .solve(load, pmax, &options, InitialPressure::Uniform)
-                    .expect("cold");
-                let init = previous
-                    .as_ref()
-                    .map_or(InitialPressure::Uniform, |p| InitialPressure::Given(p.pressure.view()));
+                let c = solver.solve(load, pmax, &options, InitialPressure::Uniform).expect("cold");
+                let init =
+                    previous.as_ref().map_or(InitialPressure::Uniform, |p| InitialPressure::Given(p.pressure.view()));
                 let w = solver.solve(load, pmax, &options, init).expect("warm");
                 assert_eq!(c.contact_nodes, w.contact_nodes, "cold and warm disagree at {load}");
                 cold += c.iterations;

@@ -62,18 +62,9 @@ mod tests {
 
     #[test]
     fn bad_materials_are_refused() {
-        assert!(matches!(
-            contact_modulus(0.0, 0.3, 1e9, 0.3),
-            Err(MaterialError::NotPositive("E1", _))
-        ));
-        assert!(matches!(
-            contact_modulus(1e9, 0.6, 1e9, 0.3),
-            Err(MaterialError::Poisson("nu1", _))
-        ));
-        assert!(matches!(
-            contact_modulus(1e9, 0.3, f64::NAN, 0.3),
-            Err(MaterialError::NotPositive("E2", _))
-        ));
+        assert!(matches!(contact_modulus(0.0, 0.3, 1e9, 0.3), Err(MaterialError::NotPositive("E1", _))));
+        assert!(matches!(contact_modulus(1e9, 0.6, 1e9, 0.3), Err(MaterialError::Poisson("nu1", _))));
+        assert!(matches!(contact_modulus(1e9, 0.3, f64::NAN, 0.3), Err(MaterialError::NotPositive("E2", _))));
         assert!(contact_modulus(f64::INFINITY, 0.3, f64::INFINITY, 0.3).is_err());
         assert_eq!(yield_pressure(1e9), Ok(3e9));
         assert!(yield_pressure(-1.0).is_err());

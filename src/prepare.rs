@@ -94,19 +94,11 @@ pub struct Loaded {
 pub fn load_levelled(path: &Path, overrides: &Overrides, page: usize, level: Level) -> Result<Loaded, PrepareError> {
     let map = read_height_map(path, &ReadOptions { page })?;
     let format = map.format;
-    let scaled = to_surface(map, overrides).map_err(|source| PrepareError::Scale {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let warnings = scaled
-        .warnings
-        .iter()
-        .map(|w| format!("{}: {w}", path.display()))
-        .collect();
-    let levelled = scaled.surface.level(level).map_err(|source| PrepareError::Surface {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let scaled =
+        to_surface(map, overrides).map_err(|source| PrepareError::Scale { path: path.to_path_buf(), source })?;
+    let warnings = scaled.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect();
+    let levelled =
+        scaled.surface.level(level).map_err(|source| PrepareError::Surface { path: path.to_path_buf(), source })?;
     Ok(Loaded {
         surface: levelled.surface,
         format,
@@ -127,20 +119,14 @@ pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
         let other = load_levelled(second, &spec.overrides, spec.page, spec.level)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
-        surface = surface
-            .composite(&other.surface)
-            .map_err(|source| PrepareError::Surface {
-                path: PathBuf::from(format!("{} with {}", spec.path.display(), second.display())),
-                source,
-            })?;
-    }
-    let undefined_points = surface.undefined_points();
-    let (heights, excluded) = surface
-        .for_contact(spec.holes)
-        .map_err(|source| PrepareError::Surface {
-            path: spec.path.clone(),
+        surface = surface.composite(&other.surface).map_err(|source| PrepareError::Surface {
+            path: PathBuf::from(format!("{} with {}", spec.path.display(), second.display())),
             source,
         })?;
+    }
+    let undefined_points = surface.undefined_points();
+    let (heights, excluded) =
+        surface.for_contact(spec.holes).map_err(|source| PrepareError::Surface { path: spec.path.clone(), source })?;
     Ok(Prepared {
         heights,
         excluded,

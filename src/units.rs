@@ -48,17 +48,8 @@ pub enum UnitError {
 
 /// Units as decimal exponents of their SI factor, so that `0.39um` parses to
 /// exactly the same `f64` as `0.39e-6`.
-const LENGTH_UNITS: &[(&str, i32)] = &[
-    ("m", 0),
-    ("mm", -3),
-    ("um", -6),
-    ("µm", -6),
-    ("μm", -6),
-    ("nm", -9),
-    ("pm", -12),
-    ("A", -10),
-    ("Å", -10),
-];
+const LENGTH_UNITS: &[(&str, i32)] =
+    &[("m", 0), ("mm", -3), ("um", -6), ("µm", -6), ("μm", -6), ("nm", -9), ("pm", -12), ("A", -10), ("Å", -10)];
 
 const PRESSURE_UNITS: &[(&str, i32)] = &[("Pa", 0), ("kPa", 3), ("MPa", 6), ("GPa", 9), ("TPa", 12)];
 
@@ -76,11 +67,7 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError
     let (number, unit) = trimmed.split_at(split);
     let value: f64 = number.parse().map_err(|_| UnitError::NotANumber(text.to_string()))?;
     let finite = |v: f64| {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(UnitError::OutOfRange(text.to_string()))
-        }
+        if v.is_finite() { Ok(v) } else { Err(UnitError::OutOfRange(text.to_string())) }
     };
     let unit = unit.trim();
     if unit.is_empty() {
@@ -90,31 +77,22 @@ pub fn parse_quantity(text: &str, dimension: Dimension) -> Result<f64, UnitError
         Dimension::Length => (LENGTH_UNITS, "m, mm, um, nm, pm or A"),
         Dimension::Pressure => (PRESSURE_UNITS, "Pa, kPa, MPa, GPa or TPa"),
     };
-    let &(_, exponent) = table
-        .iter()
-        .find(|(name, _)| *name == unit)
-        .ok_or_else(|| UnitError::UnknownUnit {
-            text: text.to_string(),
-            unit: unit.to_string(),
-            dimension,
-            known,
-        })?;
+    let &(_, exponent) = table.iter().find(|(name, _)| *name == unit).ok_or_else(|| UnitError::UnknownUnit {
+        text: text.to_string(),
+        unit: unit.to_string(),
+        dimension,
+        known,
+    })?;
     // Shift the decimal exponent in the text and parse once: correctly rounded.
     let (mantissa, own_exponent) = match number.find(['e', 'E']) {
         Some(i) => {
-            let e = number[i + 1..]
-                .parse::<i32>()
-                .map_err(|_| UnitError::OutOfRange(text.to_string()))?;
+            let e = number[i + 1..].parse::<i32>().map_err(|_| UnitError::OutOfRange(text.to_string()))?;
             (&number[..i], e)
         }
         None => (number, 0),
     };
-    let total = own_exponent
-        .checked_add(exponent)
-        .ok_or_else(|| UnitError::OutOfRange(text.to_string()))?;
-    let shifted: f64 = format!("{mantissa}e{total}")
-        .parse()
-        .map_err(|_| UnitError::NotANumber(text.to_string()))?;
+    let total = own_exponent.checked_add(exponent).ok_or_else(|| UnitError::OutOfRange(text.to_string()))?;
+    let shifted: f64 = format!("{mantissa}e{total}").parse().map_err(|_| UnitError::NotANumber(text.to_string()))?;
     finite(shifted)
 }
 
@@ -187,11 +165,7 @@ fn format_si(value: f64, unit: &str) -> String {
         return format!("{value} {unit}");
     }
     let a = value.abs();
-    let (factor, prefix) = PREFIXES
-        .iter()
-        .find(|(f, _)| a >= *f * 0.9995)
-        .copied()
-        .unwrap_or((1e-15, "f"));
+    let (factor, prefix) = PREFIXES.iter().find(|(f, _)| a >= *f * 0.9995).copied().unwrap_or((1e-15, "f"));
     format!("{:.3} {prefix}{unit}", value / factor)
 }
 
@@ -233,10 +207,7 @@ mod tests {
     #[test]
     fn garbage_is_not_a_number() {
         for s in ["", "GPa", "abc", "e5", "."] {
-            assert!(
-                matches!(parse_quantity(s, Dimension::Pressure), Err(UnitError::NotANumber(_))),
-                "{s}"
-            );
+            assert!(matches!(parse_quantity(s, Dimension::Pressure), Err(UnitError::NotANumber(_))), "{s}");
         }
     }
 

@@ -17,12 +17,7 @@ fn run(args: &[&str]) -> Output {
 }
 
 fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "exit {:?}: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).to_string()
 }
 
@@ -70,33 +65,16 @@ fn batch_rows_equal_solve_case_by_case() {
     let dir = tempfile::tempdir().unwrap();
     surfaces(dir.path(), 3, 48);
     let loads = ["5MPa", "20MPa", "80MPa", "300MPa", "1GPa"];
-    let list = format!(
-        "[{}]",
-        loads.iter().map(|l| format!("\"{l}\"")).collect::<Vec<_>>().join(", ")
-    );
+    let list = format!("[{}]", loads.iter().map(|l| format!("\"{l}\"")).collect::<Vec<_>>().join(", "));
     let m = manifest(dir.path(), &list, "");
     let out = dir.path().join("out");
-    ok(&run(&[
-        "batch",
-        m.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
     let rows = jsonl(&out);
     assert_eq!(rows.len(), 15);
     for k in 0..3 {
         let name = format!("s{k}.tiff");
         let path = dir.path().join(&name);
-        let mut args = vec![
-            "solve",
-            path.to_str().unwrap(),
-            "--modulus",
-            "100GPa",
-            "--pmax",
-            "2GPa",
-            "--json",
-        ];
+        let mut args = vec!["solve", path.to_str().unwrap(), "--modulus", "100GPa", "--pmax", "2GPa", "--json"];
         for l in &loads {
             args.extend(["--pressure", l]);
         }
@@ -105,13 +83,7 @@ fn batch_rows_equal_solve_case_by_case() {
         assert_eq!(from_batch.len(), 5);
         for (case, row) in v["cases"].as_array().unwrap().iter().zip(from_batch) {
             assert_eq!(case["mean_pressure_pa"], row["mean_pressure_pa"]);
-            for key in [
-                "area_fraction",
-                "plastic_fraction",
-                "contact_nodes",
-                "plastic_nodes",
-                "iterations",
-            ] {
+            for key in ["area_fraction", "plastic_fraction", "contact_nodes", "plastic_nodes", "iterations"] {
                 assert_eq!(case[key], row[key], "{name} {key} at {}", row["mean_pressure_pa"]);
             }
         }
@@ -120,13 +92,7 @@ fn batch_rows_equal_solve_case_by_case() {
     let curve = std::fs::read_to_string(out.join("curves/s1.tiff.csv")).unwrap();
     assert_eq!(curve.lines().count(), 2 + 5);
     // A second run finds everything done.
-    let again = ok(&run(&[
-        "batch",
-        m.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    let again = ok(&run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
     assert!(again.contains("0 solved, 15 already done"), "{again}");
 }
 
@@ -136,48 +102,24 @@ fn a_batch_killed_with_sigkill_resumes_without_losing_or_repeating_a_row() {
     surfaces(dir.path(), 4, 160);
     let m = manifest(dir.path(), "{ from = \"5MPa\", to = \"1GPa\", count = 10 }", "");
     let out = dir.path().join("out");
-    let args = [
-        "batch",
-        m.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--jobs",
-        "1",
-    ];
-    let mut child = asperity()
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "1"];
+    let mut child = asperity().args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
     let start = Instant::now();
     let results = out.join("results.jsonl");
     loop {
-        let lines = std::fs::read_to_string(&results)
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
+        let lines = std::fs::read_to_string(&results).map(|t| t.lines().count()).unwrap_or(0);
         if lines >= 3 {
             break;
         }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the batch ended before it could be killed"
-        );
+        assert!(child.try_wait().unwrap().is_none(), "the batch ended before it could be killed");
         assert!(start.elapsed() < Duration::from_secs(120), "no results after 2 minutes");
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the batch ended before it could be killed"
-    );
+    assert!(child.try_wait().unwrap().is_none(), "the batch ended before it could be killed");
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let before = std::fs::read_to_string(&results).unwrap();
-    let finished_before = before
-        .lines()
-        .filter(|l| serde_json::from_str::<Value>(l).is_ok())
-        .count();
+    let finished_before = before.lines().filter(|l| serde_json::from_str::<Value>(l).is_ok()).count();
     assert!(finished_before < 40, "killed after the end");
 
     let summary = ok(&run(&args));
@@ -185,21 +127,13 @@ fn a_batch_killed_with_sigkill_resumes_without_losing_or_repeating_a_row() {
     assert_eq!(rows.len(), 40);
     let keys: HashSet<&str> = rows.iter().map(|r| r["key"].as_str().unwrap()).collect();
     assert_eq!(keys.len(), 40, "a case appears twice");
-    assert!(
-        summary.contains(&format!("{} solved", 40 - finished_before)),
-        "{summary}"
-    );
+    assert!(summary.contains(&format!("{} solved", 40 - finished_before)), "{summary}");
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 41);
     // Rows are sorted by surface, then pressure.
     let order: Vec<(String, f64)> = rows
         .iter()
-        .map(|r| {
-            (
-                r["surface"].as_str().unwrap().to_string(),
-                r["mean_pressure_pa"].as_f64().unwrap(),
-            )
-        })
+        .map(|r| (r["surface"].as_str().unwrap().to_string(), r["mean_pressure_pa"].as_f64().unwrap()))
         .collect();
     let mut sorted = order.clone();
     sorted.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
@@ -229,55 +163,21 @@ fn two_shards_merged_equal_the_unsharded_run() {
     let ms = m.to_str().unwrap();
     let d = |n: &str| dir.path().join(n);
     ok(&run(&["batch", ms, "-o", d("all").to_str().unwrap(), "--quiet"]));
-    let s0 = ok(&run(&[
-        "batch",
-        ms,
-        "-o",
-        d("s0").to_str().unwrap(),
-        "--quiet",
-        "--shard",
-        "0/2",
-    ]));
-    let s1 = ok(&run(&[
-        "batch",
-        ms,
-        "-o",
-        d("s1").to_str().unwrap(),
-        "--quiet",
-        "--shard",
-        "1/2",
-    ]));
+    let s0 = ok(&run(&["batch", ms, "-o", d("s0").to_str().unwrap(), "--quiet", "--shard", "0/2"]));
+    let s1 = ok(&run(&["batch", ms, "-o", d("s1").to_str().unwrap(), "--quiet", "--shard", "1/2"]));
     assert!(
         s0.contains("6 cases in this run (shard 0/2)") && s1.contains("3 cases in this run (shard 1/2)"),
         "{s0}{s1}"
     );
-    ok(&run(&[
-        "merge",
-        d("s0").to_str().unwrap(),
-        d("s1").to_str().unwrap(),
-        "-o",
-        d("merged").to_str().unwrap(),
-    ]));
+    ok(&run(&["merge", d("s0").to_str().unwrap(), d("s1").to_str().unwrap(), "-o", d("merged").to_str().unwrap()]));
     let read = |p: PathBuf| std::fs::read_to_string(p).unwrap();
-    assert_eq!(
-        without_seconds(&read(d("all/results.csv"))),
-        without_seconds(&read(d("merged/results.csv")))
-    );
+    assert_eq!(without_seconds(&read(d("all/results.csv"))), without_seconds(&read(d("merged/results.csv"))));
     for k in 0..3 {
         let f = format!("curves/s{k}.tiff.csv");
-        assert_eq!(
-            std::fs::read(d("all").join(&f)).unwrap(),
-            std::fs::read(d("merged").join(&f)).unwrap(),
-            "{f}"
-        );
+        assert_eq!(std::fs::read(d("all").join(&f)).unwrap(), std::fs::read(d("merged").join(&f)).unwrap(), "{f}");
     }
     // Merging is idempotent: merging the merged folder again changes nothing.
-    ok(&run(&[
-        "merge",
-        d("merged").to_str().unwrap(),
-        "-o",
-        d("again").to_str().unwrap(),
-    ]));
+    ok(&run(&["merge", d("merged").to_str().unwrap(), "-o", d("again").to_str().unwrap()]));
     assert_eq!(read(d("merged/results.csv")), read(d("again/results.csv")));
 }
 
@@ -288,15 +188,7 @@ fn shard_auto_reads_the_slurm_array_variables() {
     let m = manifest(dir.path(), "[\"50MPa\"]", "");
     let out = dir.path().join("out");
     let o = asperity()
-        .args([
-            "batch",
-            m.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--shard",
-            "auto",
-        ])
+        .args(["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--shard", "auto"])
         .env("SLURM_ARRAY_TASK_ID", "2")
         .env("SLURM_ARRAY_TASK_MIN", "1")
         .env("SLURM_ARRAY_TASK_COUNT", "2")
@@ -324,10 +216,7 @@ fn manifest_errors_name_the_key_and_line() {
     let o = run(&["batch", m.to_str().unwrap(), "--quiet"]);
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        e.contains("periodc") && e.contains("line 7") && e.contains("batch.toml"),
-        "{e}"
-    );
+    assert!(e.contains("periodc") && e.contains("line 7") && e.contains("batch.toml"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
 }
 
@@ -352,16 +241,9 @@ fn generated_surfaces_read_back_with_their_scale_in_every_format() {
         ]));
         let v: Value = serde_json::from_str(&ok(&run(&["stats", p, "--level", "none", "--json"]))).unwrap();
         assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(64), Some(48)), "{ext}");
-        assert!(
-            (v["pixel_size_m"][0].as_f64().unwrap() / 0.25e-6 - 1.0).abs() < 1e-12,
-            "{ext}"
-        );
+        assert!((v["pixel_size_m"][0].as_f64().unwrap() / 0.25e-6 - 1.0).abs() < 1e-12, "{ext}");
         assert_eq!(v["height_scale_source"], "file", "{ext}");
-        assert!(
-            (v["sq_m"].as_f64().unwrap() / 50e-9 - 1.0).abs() < 1e-6,
-            "{ext}: {}",
-            v["sq_m"]
-        );
+        assert!((v["sq_m"].as_f64().unwrap() / 50e-9 - 1.0).abs() < 1e-6, "{ext}: {}", v["sq_m"]);
     }
     let o = run(&["generate", "-o", dir.path().join("g.png").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));

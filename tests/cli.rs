@@ -14,22 +14,12 @@ use serde_json::Value;
 const PIXEL: f64 = 0.5e-6;
 
 fn asperity(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_asperity"))
-        .args(args)
-        .output()
-        .expect("run asperity")
+    std::process::Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
 }
 
 /// A 48 x 40 rough surface with rms slope 0.1, heights rounded to f32.
 fn rough() -> Array2<f64> {
-    let z = self_affine(&SelfAffine {
-        nx: 48,
-        ny: 40,
-        hurst: 0.8,
-        rolloff_waves: 2.0,
-        cutoff_waves: 12.0,
-        seed: 9,
-    });
+    let z = self_affine(&SelfAffine { nx: 48, ny: 40, hurst: 0.8, rolloff_waves: 2.0, cutoff_waves: 12.0, seed: 9 });
     with_rms_slope(z, PIXEL, PIXEL, 0.1).mapv(|v| v as f32 as f64)
 }
 
@@ -88,11 +78,7 @@ fn expect_error(args: &[&str], needles: &[&str]) {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("asperity: error:")).collect();
     assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
-    assert_eq!(
-        stderr.trim_end().lines().last(),
-        Some(errors[0]),
-        "the error comes last: {stderr}"
-    );
+    assert_eq!(stderr.trim_end().lines().last(), Some(errors[0]), "the error comes last: {stderr}");
     for n in needles {
         assert!(errors[0].contains(n), "'{n}' not in: {stderr}");
     }
@@ -103,16 +89,7 @@ fn json_document_has_every_contract_field() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let v = solve_json(&path, &["--pmax", "3GPa", "--pressure", "100MPa"]);
-    for key in [
-        "surface",
-        "nx",
-        "ny",
-        "pixel_size_m",
-        "periodic",
-        "modulus_pa",
-        "pmax_pa",
-        "cases",
-    ] {
+    for key in ["surface", "nx", "ny", "pixel_size_m", "periodic", "modulus_pa", "pmax_pa", "cases"] {
         assert!(v.get(key).is_some(), "missing top-level {key}");
     }
     for key in ["second", "levelling", "holes", "undefined_points", "format"] {
@@ -146,10 +123,7 @@ fn json_document_has_every_contract_field() {
     }
     assert_eq!(case["converged"], true);
     let nodes = (48 * 40) as f64;
-    assert_eq!(
-        case["area_fraction"].as_f64().unwrap(),
-        case["contact_nodes"].as_f64().unwrap() / nodes
-    );
+    assert_eq!(case["area_fraction"].as_f64().unwrap(), case["contact_nodes"].as_f64().unwrap() / nodes);
     assert!(case["max_pressure_pa"].as_f64().unwrap() <= 3e9);
 }
 
@@ -177,18 +151,11 @@ fn cases_are_reported_in_the_order_given_and_match_the_library() {
     let cases = v["cases"].as_array().unwrap();
     let order: Vec<f64> = cases.iter().map(|c| c["mean_pressure_pa"].as_f64().unwrap()).collect();
     assert_eq!(order, vec![100e6, 10e6, 1e9]);
-    let grid = Grid {
-        nx: 48,
-        ny: 40,
-        dx: PIXEL,
-        dy: PIXEL,
-    };
+    let grid = Grid { nx: 48, ny: 40, dx: PIXEL, dy: PIXEL };
     let mut solver = Solver::new(z.view(), grid, 100e9, Boundary::NonPeriodic).unwrap();
     for c in cases {
         let p = c["mean_pressure_pa"].as_f64().unwrap();
-        let s = solver
-            .solve(p, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform)
-            .unwrap();
+        let s = solver.solve(p, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform).unwrap();
         assert_eq!(c["contact_nodes"].as_u64().unwrap() as usize, s.contact_nodes);
         assert_eq!(c["plastic_nodes"].as_u64().unwrap() as usize, s.plastic_nodes);
     }
@@ -198,9 +165,7 @@ fn cases_are_reported_in_the_order_given_and_match_the_library() {
 fn plane_levelling_removes_an_added_tilt() {
     let dir = tempfile::tempdir().unwrap();
     let z = rough();
-    let tilted = Array2::from_shape_fn(z.dim(), |(i, j)| {
-        z[[i, j]] + 0.05 * PIXEL * (3.0 * j as f64 - 2.0 * i as f64)
-    });
+    let tilted = Array2::from_shape_fn(z.dim(), |(i, j)| z[[i, j]] + 0.05 * PIXEL * (3.0 * j as f64 - 2.0 * i as f64));
     let a = write_tiff(dir.path(), "a.tiff", &z);
     let b = write_tiff(dir.path(), "b.tiff", &tilted);
     let va = solve_json(&a, &["--pressure", "30MPa"]);
@@ -277,18 +242,7 @@ fn materials_and_yield_strength_give_modulus_and_pmax() {
     assert_eq!(v["yield_strength_pa"].as_f64(), Some(1e9));
     assert_eq!(v["materials"]["e1_pa"].as_f64(), Some(210e9));
     // --modulus and --e1 together are a usage error.
-    let out = asperity(&[
-        "solve",
-        p,
-        "--pixel-size",
-        "1um",
-        "--modulus",
-        "1GPa",
-        "--e1",
-        "1GPa",
-        "--pressure",
-        "1MPa",
-    ]);
+    let out = asperity(&["solve", p, "--pixel-size", "1um", "--modulus", "1GPa", "--e1", "1GPa", "--pressure", "1MPa"]);
     assert_eq!(out.status.code(), Some(2));
     // A Poisson's ratio out of range.
     let mut bad = args.to_vec();
@@ -302,35 +256,14 @@ fn file_scale_is_used_and_a_contradicting_override_is_reported() {
     let path = dir.path().join("scaled.gsf");
     write_gsf(std::fs::File::create(&path).unwrap(), &rough(), 0.5e-6, 0.5e-6).unwrap();
     let p = path.to_str().unwrap();
-    let v = json(&asperity(&[
-        "solve",
-        p,
-        "--modulus",
-        "100GPa",
-        "--pressure",
-        "10MPa",
-        "--json",
-    ]));
+    let v = json(&asperity(&["solve", p, "--modulus", "100GPa", "--pressure", "10MPa", "--json"]));
     assert_eq!(v["format"], "gsf");
     assert_eq!(v["pixel_size_source"], "file");
     assert!((v["pixel_size_m"][0].as_f64().unwrap() / 0.5e-6 - 1.0).abs() < 1e-12);
-    let out = asperity(&[
-        "solve",
-        p,
-        "--pixel-size",
-        "1um",
-        "--modulus",
-        "100GPa",
-        "--pressure",
-        "10MPa",
-        "--json",
-    ]);
+    let out = asperity(&["solve", p, "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10MPa", "--json"]);
     assert!(out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("the file states a pixel size of 500.000 nm x 500.000 nm; using 1.000 um"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("the file states a pixel size of 500.000 nm x 500.000 nm; using 1.000 um"), "{stderr}");
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["pixel_size_source"], "user");
     assert_eq!(v["pixel_size_m"][0].as_f64(), Some(1e-6));
@@ -363,15 +296,7 @@ fn stats_json_has_every_contract_field_and_writes_a_psd() {
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let psd = dir.path().join("psd.csv");
     let p = path.to_str().unwrap();
-    let v = json(&asperity(&[
-        "stats",
-        p,
-        "--pixel-size",
-        "0.5um",
-        "--json",
-        "--psd",
-        psd.to_str().unwrap(),
-    ]));
+    let v = json(&asperity(&["stats", p, "--pixel-size", "0.5um", "--json", "--psd", psd.to_str().unwrap()]));
     for key in [
         "surface",
         "format",
@@ -398,10 +323,7 @@ fn stats_json_has_every_contract_field_and_writes_a_psd() {
     let csv = std::fs::read_to_string(&psd).unwrap();
     assert!(csv.contains("q_per_m,c2d_m4,modes,c1d_x_m3"), "{csv}");
     assert!(csv.contains("(m^4)") && csv.contains("(m^3)") && csv.contains("(1/m)"));
-    let rows = csv
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('q'))
-        .count();
+    let rows = csv.lines().filter(|l| !l.starts_with('#') && !l.starts_with('q')).count();
     assert_eq!(rows, 24);
     // No temporary file is left beside it.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
@@ -421,10 +343,7 @@ fn table_output_is_readable() {
     );
     let out = asperity(&["stats", p, "--pixel-size", "1um"]);
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        text.contains("Sq") && text.contains("Sdq") && text.contains("levelling plane"),
-        "{text}"
-    );
+    assert!(text.contains("Sq") && text.contains("Sdq") && text.contains("levelling plane"), "{text}");
 }
 
 #[test]
@@ -458,46 +377,25 @@ fn unreadable_inputs_give_one_line_errors_naming_the_file() {
     expect_error(&solve_args(d, &[]), &[d]);
     let binary = dir.path().join("noise.bin");
     std::fs::write(&binary, [0u8, 159, 146, 150, 255, 1, 2]).unwrap();
-    expect_error(
-        &solve_args(binary.to_str().unwrap(), &[]),
-        &["noise.bin", "unsupported format: binary data"],
-    );
+    expect_error(&solve_args(binary.to_str().unwrap(), &[]), &["noise.bin", "unsupported format: binary data"]);
     let sur = dir.path().join("scan.sur");
     std::fs::write(&sur, b"DIGITAL SURF\0\0\0\0").unwrap();
-    expect_error(
-        &solve_args(sur.to_str().unwrap(), &[]),
-        &["scan.sur", "unsupported format: Digital Surf SUR"],
-    );
+    expect_error(&solve_args(sur.to_str().unwrap(), &[]), &["scan.sur", "unsupported format: Digital Surf SUR"]);
 }
 
 #[test]
 fn malformed_ascii_names_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let ragged = write_text(dir.path(), "ragged.txt", "0 1e-7 0\n0 0 0\n0 0\n");
-    expect_error(
-        &solve_args(ragged.to_str().unwrap(), &[]),
-        &["ragged.txt", "line 3", "ragged"],
-    );
+    expect_error(&solve_args(ragged.to_str().unwrap(), &[]), &["ragged.txt", "line 3", "ragged"]);
     let token = write_text(dir.path(), "token.txt", "# c\n0 1e-7\n0 x1\n");
-    expect_error(
-        &solve_args(token.to_str().unwrap(), &[]),
-        &["token.txt", "line 3", "'x1'"],
-    );
+    expect_error(&solve_args(token.to_str().unwrap(), &[]), &["token.txt", "line 3", "'x1'"]);
     let nan = write_text(dir.path(), "nan.txt", "0 1e-7 0\nNaN 0 0\n0 0 0\n");
-    expect_error(
-        &solve_args(nan.to_str().unwrap(), &["--holes", "error"]),
-        &["nan.txt", "undefined points"],
-    );
+    expect_error(&solve_args(nan.to_str().unwrap(), &["--holes", "error"]), &["nan.txt", "undefined points"]);
     let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
-    expect_error(
-        &solve_args(all.to_str().unwrap(), &[]),
-        &["all.txt", "no point of the surface is defined"],
-    );
+    expect_error(&solve_args(all.to_str().unwrap(), &[]), &["all.txt", "no point of the surface is defined"]);
     let line = write_text(dir.path(), "line.txt", "0 1e-7 0 0\n");
-    expect_error(
-        &solve_args(line.to_str().unwrap(), &[]),
-        &["line.txt", "at least 2 x 2"],
-    );
+    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "at least 2 x 2"]);
     let header = write_text(dir.path(), "header.txt", "# Width: 10 um\n# Height: 10 um\n");
     expect_error(&solve_args(header.to_str().unwrap(), &[]), &["header.txt", "no data"]);
 }
@@ -509,10 +407,7 @@ fn holes_are_refused_with_holes_error_and_filled_by_default() {
     z[[3, 4]] = f64::NAN;
     let path = write_tiff(dir.path(), "hole.tiff", &z);
     let p = path.to_str().unwrap();
-    expect_error(
-        &solve_args(p, &["--holes", "error"]),
-        &["hole.tiff", "1 undefined points", "row 3, column 4"],
-    );
+    expect_error(&solve_args(p, &["--holes", "error"]), &["hole.tiff", "1 undefined points", "row 3, column 4"]);
     let v = json(&asperity(&solve_args(p, &["--json"])));
     assert_eq!(v["undefined_points"], 1);
     assert_eq!(v["holes"], "fill");
@@ -531,37 +426,12 @@ fn non_positive_parameters_are_refused_before_solving() {
         a.extend_from_slice(more);
         expect_error(&a, needles);
     };
-    run(
-        "0",
-        "100GPa",
-        &["--pressure", "1MPa"],
-        &["--pixel-size must be positive"],
-    );
-    run(
-        "-1um",
-        "100GPa",
-        &["--pressure", "1MPa"],
-        &["--pixel-size must be positive"],
-    );
+    run("0", "100GPa", &["--pressure", "1MPa"], &["--pixel-size must be positive"]);
+    run("-1um", "100GPa", &["--pressure", "1MPa"], &["--pixel-size must be positive"]);
     run("1um", "0GPa", &["--pressure", "1MPa"], &["--modulus must be positive"]);
-    run(
-        "1um",
-        "100GPa",
-        &["--pressure", "1MPa", "--pmax", "-3GPa"],
-        &["--pmax must be positive"],
-    );
-    run(
-        "1um",
-        "100GPa",
-        &["--pressure", "0MPa"],
-        &["--pressure must be positive"],
-    );
-    run(
-        "1um",
-        "100GPa",
-        &["--pressure", "1MPa", "--yield-strength", "0"],
-        &["yield strength must be positive"],
-    );
+    run("1um", "100GPa", &["--pressure", "1MPa", "--pmax", "-3GPa"], &["--pmax must be positive"]);
+    run("1um", "100GPa", &["--pressure", "0MPa"], &["--pressure must be positive"]);
+    run("1um", "100GPa", &["--pressure", "1MPa", "--yield-strength", "0"], &["yield strength must be positive"]);
     run(
         "1um",
         "100GPa",
@@ -572,16 +442,7 @@ fn non_positive_parameters_are_refused_before_solving() {
 
 #[test]
 fn unknown_units_are_usage_errors() {
-    let out = asperity(&[
-        "solve",
-        "x.tiff",
-        "--pixel-size",
-        "1um",
-        "--modulus",
-        "100GPa",
-        "--pressure",
-        "10psi",
-    ]);
+    let out = asperity(&["solve", "x.tiff", "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10psi"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("unknown pressure unit 'psi'"), "{stderr}");
@@ -594,16 +455,10 @@ fn integer_tiff_needs_a_height_scale() {
     let path = dir.path().join("int.tiff");
     let mut f = std::fs::File::create(&path).unwrap();
     let counts: Vec<u16> = (0..64).map(|k| (k * 37 % 101) as u16).collect();
-    TiffEncoder::new(&mut f)
-        .unwrap()
-        .write_image::<colortype::Gray16>(8, 8, &counts)
-        .unwrap();
+    TiffEncoder::new(&mut f).unwrap().write_image::<colortype::Gray16>(8, 8, &counts).unwrap();
     drop(f);
     let p = path.to_str().unwrap();
-    expect_error(
-        &solve_args(p, &[]),
-        &["int.tiff", "integer heights need a height scale"],
-    );
+    expect_error(&solve_args(p, &[]), &["int.tiff", "integer heights need a height scale"]);
     let v = json(&asperity(&solve_args(p, &["--height-scale", "1nm", "--json"])));
     assert_eq!(v["height_scale_source"], "user");
 }

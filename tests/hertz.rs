@@ -20,22 +20,12 @@ fn hertz_load(a: f64) -> f64 {
 }
 
 fn solve(load: f64, pmax: Option<f64>) -> ContactSolution {
-    let grid = Grid {
-        nx: N,
-        ny: N,
-        dx: DX,
-        dy: DX,
-    };
+    let grid = Grid { nx: N, ny: N, dx: DX, dy: DX };
     let z = paraboloid(N, N, DX, DX, RADIUS);
     let mut solver = Solver::new(z.view(), grid, MODULUS, Boundary::NonPeriodic).unwrap();
     let (lx, ly) = grid.size();
-    let options = SolverOptions {
-        tol: 1e-12,
-        max_iter: 2000,
-    };
-    solver
-        .solve(load / (lx * ly), pmax, &options, InitialPressure::Uniform)
-        .unwrap()
+    let options = SolverOptions { tol: 1e-12, max_iter: 2000 };
+    solver.solve(load / (lx * ly), pmax, &options, InitialPressure::Uniform).unwrap()
 }
 
 /// Contact radius from the counted contact area, `sqrt(|A| dx^2 / pi)`.
@@ -77,9 +67,7 @@ fn pmax_above_peak_pressure_leaves_solution_unchanged() {
     let capped = solve(load, Some(1.5 * elastic.max_pressure()));
     assert_eq!(capped.plastic_nodes, 0);
     assert_eq!(capped.contact_nodes, elastic.contact_nodes);
-    let dp = (&capped.pressure - &elastic.pressure)
-        .iter()
-        .fold(0.0f64, |m, d| m.max(d.abs()));
+    let dp = (&capped.pressure - &elastic.pressure).iter().fold(0.0f64, |m, d| m.max(d.abs()));
     assert!(dp < 1e-8 * elastic.max_pressure(), "pressures differ by {dp} Pa");
 }
 
@@ -91,11 +79,7 @@ fn capped_hertz_respects_pmax_and_complementarity() {
     let pmax = 0.7 * elastic.max_pressure();
     let s = solve(load, Some(pmax));
     assert!(s.converged);
-    assert!(
-        s.max_pressure() <= pmax * (1.0 + 1e-9),
-        "max {} > cap {pmax}",
-        s.max_pressure()
-    );
+    assert!(s.max_pressure() <= pmax * (1.0 + 1e-9), "max {} > cap {pmax}", s.max_pressure());
     assert!(s.plastic_nodes > 0);
     assert!(s.residuals.max() < 1e-9, "{:?}", s.residuals);
     assert!(common::rel(s.pressure.sum() * DX * DX, load).abs() < 1e-10);

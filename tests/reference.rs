@@ -17,22 +17,12 @@ use serde_json::Value;
 fn check_surface(shared: &Path, name: &str) {
     let refs: Value =
         serde_json::from_str(&std::fs::read_to_string(shared.join("reference/reference.json")).unwrap()).unwrap();
-    let rows: Vec<&Value> = refs["results"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|r| r["surface"] == name)
-        .collect();
+    let rows: Vec<&Value> = refs["results"].as_array().unwrap().iter().filter(|r| r["surface"] == name).collect();
     assert!(!rows.is_empty(), "no rows for {name}");
     let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
     let (ny, nx) = map.values.dim();
     let size = &rows[0]["size_m"];
-    let grid = Grid {
-        nx,
-        ny,
-        dx: size[0].as_f64().unwrap() / nx as f64,
-        dy: size[1].as_f64().unwrap() / ny as f64,
-    };
+    let grid = Grid { nx, ny, dx: size[0].as_f64().unwrap() / nx as f64, dy: size[1].as_f64().unwrap() / ny as f64 };
     let modulus = refs["estar_pa"].as_f64().unwrap();
     let mut failures = Vec::new();
     for (boundary, key) in [(Boundary::Periodic, "periodic"), (Boundary::NonPeriodic, "free")] {
@@ -42,9 +32,7 @@ fn check_surface(shared: &Path, name: &str) {
             assert_eq!(expected["certified"], Value::Bool(true));
             let mean_pressure = row["mean_pressure_pa"].as_f64().unwrap();
             let pmax = row["pmax_pa"].as_f64();
-            let s = solver
-                .solve(mean_pressure, pmax, &SolverOptions::default(), InitialPressure::Uniform)
-                .unwrap();
+            let s = solver.solve(mean_pressure, pmax, &SolverOptions::default(), InitialPressure::Uniform).unwrap();
             let area = expected["area_fraction"].as_f64().unwrap();
             let area_tol = 0.005 * area + 2.0 / (nx * ny) as f64;
             let plastic = expected["plastic_fraction"].as_f64().unwrap_or(0.0);
@@ -56,10 +44,7 @@ fn check_surface(shared: &Path, name: &str) {
                 failures.push(format!("{case}: area fraction {} vs {area}", s.area_fraction()));
             }
             if (s.plastic_fraction() - plastic).abs() > 0.002 {
-                failures.push(format!(
-                    "{case}: plastic fraction {} vs {plastic}",
-                    s.plastic_fraction()
-                ));
+                failures.push(format!("{case}: plastic fraction {} vs {plastic}", s.plastic_fraction()));
             }
             if s.residuals.max() > 1e-6 {
                 failures.push(format!("{case}: residuals {:?}", s.residuals));
@@ -102,37 +87,18 @@ fn rows_where_contact_mechanics_does_not_converge_converge_here() {
         .iter()
         .filter(|r| r["cm_free"]["converged"] == Value::Bool(false))
         .collect();
-    assert!(
-        !stuck.is_empty(),
-        "the reference lists rows on which ContactMechanics does not converge"
-    );
+    assert!(!stuck.is_empty(), "the reference lists rows on which ContactMechanics does not converge");
     for row in stuck {
         let name = row["surface"].as_str().unwrap();
         let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
         let (ny, nx) = map.values.dim();
         let dx = row["size_m"][0].as_f64().unwrap() / nx as f64;
         let grid = Grid { nx, ny, dx, dy: dx };
-        let mut solver = Solver::new(
-            map.values.view(),
-            grid,
-            refs["estar_pa"].as_f64().unwrap(),
-            Boundary::NonPeriodic,
-        )
-        .unwrap();
+        let mut solver =
+            Solver::new(map.values.view(), grid, refs["estar_pa"].as_f64().unwrap(), Boundary::NonPeriodic).unwrap();
         let p = row["mean_pressure_pa"].as_f64().unwrap();
-        let s = solver
-            .solve(
-                p,
-                row["pmax_pa"].as_f64(),
-                &SolverOptions::default(),
-                InitialPressure::Uniform,
-            )
-            .unwrap();
-        assert!(
-            s.converged && s.iterations < 3000,
-            "{name} at {p}: {} iterations",
-            s.iterations
-        );
+        let s = solver.solve(p, row["pmax_pa"].as_f64(), &SolverOptions::default(), InitialPressure::Uniform).unwrap();
+        assert!(s.converged && s.iterations < 3000, "{name} at {p}: {} iterations", s.iterations);
         assert!(s.residuals.max() < 1e-6, "{:?}", s.residuals);
         let area = row["expected"]["free"]["area_fraction"].as_f64().unwrap();
         assert!((s.area_fraction() - area).abs() < 0.005 * area + 2.0 / (nx * ny) as f64);

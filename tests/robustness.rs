@@ -10,14 +10,7 @@ use ndarray::Array2;
 
 fn surface(n: usize, seed: u64, hurst: f64, slope: f64) -> (Array2<f64>, f64) {
     let dx = 1e-4 / n as f64;
-    let z = self_affine(&SelfAffine {
-        nx: n,
-        ny: n,
-        hurst,
-        rolloff_waves: 2.0,
-        cutoff_waves: n as f64 / 4.0,
-        seed,
-    });
+    let z = self_affine(&SelfAffine { nx: n, ny: n, hurst, rolloff_waves: 2.0, cutoff_waves: n as f64 / 4.0, seed });
     (with_rms_slope(z, dx, dx, slope), dx)
 }
 
@@ -34,27 +27,14 @@ fn check(s: &ContactSolution, pmax: Option<f64>, what: &str) {
 fn capped_solver_converges_on_cases_where_the_rescale_cycles() {
     // 128^2 cases that cycled for 5000 iterations with the paper's rescale
     // and the release of capped nodes (docs/algorithm.md).
-    for (seed, hurst, slope, mean, pmax) in [
-        (4, 0.8, 0.1, 1e7, 1e9),
-        (5, 0.3, 0.3, 1e8, 1e9),
-        (5, 0.8, 0.3, 1e6, 3e9),
-    ] {
+    for (seed, hurst, slope, mean, pmax) in [(4, 0.8, 0.1, 1e7, 1e9), (5, 0.3, 0.3, 1e8, 1e9), (5, 0.8, 0.3, 1e6, 3e9)]
+    {
         let (z, dx) = surface(128, seed, hurst, slope);
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-            let grid = asperity::elastic::Grid {
-                nx: 128,
-                ny: 128,
-                dx,
-                dy: dx,
-            };
+            let grid = asperity::elastic::Grid { nx: 128, ny: 128, dx, dy: dx };
             let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
-            let options = SolverOptions {
-                tol: 1e-10,
-                max_iter: 1000,
-            };
-            let s = solver
-                .solve(mean, Some(pmax), &options, InitialPressure::Uniform)
-                .unwrap();
+            let options = SolverOptions { tol: 1e-10, max_iter: 1000 };
+            let s = solver.solve(mean, Some(pmax), &options, InitialPressure::Uniform).unwrap();
             check(&s, Some(pmax), &format!("seed {seed} {boundary:?}"));
         }
     }
@@ -62,20 +42,12 @@ fn capped_solver_converges_on_cases_where_the_rescale_cycles() {
 
 #[test]
 fn capped_solver_converges_across_surfaces_loads_and_caps() {
-    let options = SolverOptions {
-        tol: 1e-10,
-        max_iter: 2000,
-    };
+    let options = SolverOptions { tol: 1e-10, max_iter: 2000 };
     for seed in 0..3 {
         for (hurst, slope) in [(0.3, 0.3), (0.8, 0.1)] {
             let (z, dx) = surface(64, seed, hurst, slope);
             for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-                let grid = asperity::elastic::Grid {
-                    nx: 64,
-                    ny: 64,
-                    dx,
-                    dy: dx,
-                };
+                let grid = asperity::elastic::Grid { nx: 64, ny: 64, dx, dy: dx };
                 let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
                 for mean in [1e6, 1e7, 1e8, 1e9] {
                     for pmax in [None, Some(0.3e9), Some(1e9), Some(3e9), Some(10e9)] {
@@ -83,11 +55,7 @@ fn capped_solver_converges_across_surfaces_loads_and_caps() {
                             continue;
                         }
                         let s = solver.solve(mean, pmax, &options, InitialPressure::Uniform).unwrap();
-                        check(
-                            &s,
-                            pmax,
-                            &format!("seed {seed} H {hurst} {boundary:?} p {mean:e} pmax {pmax:?}"),
-                        );
+                        check(&s, pmax, &format!("seed {seed} H {hurst} {boundary:?} p {mean:e} pmax {pmax:?}"));
                     }
                 }
             }
@@ -99,16 +67,9 @@ fn capped_solver_converges_across_surfaces_loads_and_caps() {
 fn mean_pressure_equal_to_pmax_gives_full_plastic_contact() {
     let (z, dx) = surface(32, 1, 0.8, 0.2);
     for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-        let grid = asperity::elastic::Grid {
-            nx: 32,
-            ny: 32,
-            dx,
-            dy: dx,
-        };
+        let grid = asperity::elastic::Grid { nx: 32, ny: 32, dx, dy: dx };
         let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
-        let s = solver
-            .solve(2e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform)
-            .unwrap();
+        let s = solver.solve(2e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform).unwrap();
         assert!(s.converged);
         assert_eq!(s.contact_nodes, 32 * 32);
         assert_eq!(s.plastic_nodes, 32 * 32);
@@ -118,17 +79,10 @@ fn mean_pressure_equal_to_pmax_gives_full_plastic_contact() {
 
 #[test]
 fn flat_surface_periodic_gives_uniform_pressure() {
-    let grid = asperity::elastic::Grid {
-        nx: 16,
-        ny: 8,
-        dx: 1e-6,
-        dy: 1e-6,
-    };
+    let grid = asperity::elastic::Grid { nx: 16, ny: 8, dx: 1e-6, dy: 1e-6 };
     let z = Array2::zeros((8, 16));
     let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::Periodic).unwrap();
-    let s = solver
-        .solve(5e6, None, &SolverOptions::default(), InitialPressure::Uniform)
-        .unwrap();
+    let s = solver.solve(5e6, None, &SolverOptions::default(), InitialPressure::Uniform).unwrap();
     assert!(s.converged);
     assert!(s.pressure.iter().all(|&p| (p - 5e6).abs() < 1e-6));
 }
@@ -136,102 +90,53 @@ fn flat_surface_periodic_gives_uniform_pressure() {
 #[test]
 fn warm_start_reaches_the_same_solution_as_a_cold_start() {
     let (z, dx) = surface(64, 2, 0.8, 0.1);
-    let grid = asperity::elastic::Grid {
-        nx: 64,
-        ny: 64,
-        dx,
-        dy: dx,
-    };
+    let grid = asperity::elastic::Grid { nx: 64, ny: 64, dx, dy: dx };
     let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
     let o = SolverOptions::default();
     let low = solver.solve(1e7, Some(1e9), &o, InitialPressure::Uniform).unwrap();
     let cold = solver.solve(1e8, Some(1e9), &o, InitialPressure::Uniform).unwrap();
-    let warm = solver
-        .solve(1e8, Some(1e9), &o, InitialPressure::Given(low.pressure.view()))
-        .unwrap();
+    let warm = solver.solve(1e8, Some(1e9), &o, InitialPressure::Given(low.pressure.view())).unwrap();
     assert_eq!(cold.contact_nodes, warm.contact_nodes);
     assert_eq!(cold.plastic_nodes, warm.plastic_nodes);
-    let dp = (&cold.pressure - &warm.pressure)
-        .iter()
-        .fold(0.0f64, |m, d| m.max(d.abs()));
+    let dp = (&cold.pressure - &warm.pressure).iter().fold(0.0f64, |m, d| m.max(d.abs()));
     assert!(dp < 1e-6 * 1e9, "max pressure difference {dp}");
 }
 
 #[test]
 fn invalid_parameters_are_errors_not_panics() {
     use asperity::solver::SolverError;
-    let grid = asperity::elastic::Grid {
-        nx: 8,
-        ny: 8,
-        dx: 1e-6,
-        dy: 1e-6,
-    };
+    let grid = asperity::elastic::Grid { nx: 8, ny: 8, dx: 1e-6, dy: 1e-6 };
     let z = Array2::zeros((8, 8));
     let mut solver = Solver::new(z.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
     let o = SolverOptions::default();
     let u = InitialPressure::Uniform;
-    assert!(matches!(
-        solver.solve(0.0, None, &o, u),
-        Err(SolverError::NonPositive { .. })
-    ));
-    assert!(matches!(
-        solver.solve(f64::NAN, None, &o, u),
-        Err(SolverError::NonPositive { .. })
-    ));
-    assert!(matches!(
-        solver.solve(1e6, Some(-1.0), &o, u),
-        Err(SolverError::NonPositive { .. })
-    ));
-    assert!(matches!(
-        solver.solve(2e9, Some(1e9), &o, u),
-        Err(SolverError::InfeasibleLoad { .. })
-    ));
+    assert!(matches!(solver.solve(0.0, None, &o, u), Err(SolverError::NonPositive { .. })));
+    assert!(matches!(solver.solve(f64::NAN, None, &o, u), Err(SolverError::NonPositive { .. })));
+    assert!(matches!(solver.solve(1e6, Some(-1.0), &o, u), Err(SolverError::NonPositive { .. })));
+    assert!(matches!(solver.solve(2e9, Some(1e9), &o, u), Err(SolverError::InfeasibleLoad { .. })));
     let bad = Array2::from_elem((8, 8), -1.0);
     assert!(matches!(
         solver.solve(1e6, None, &o, InitialPressure::Given(bad.view())),
         Err(SolverError::InvalidInitialPressure(_))
     ));
     let small = Array2::zeros((1, 8));
-    let g1 = asperity::elastic::Grid {
-        nx: 8,
-        ny: 1,
-        dx: 1e-6,
-        dy: 1e-6,
-    };
-    assert!(matches!(
-        Solver::new(small.view(), g1, 1e11, Boundary::Periodic),
-        Err(SolverError::GridTooSmall { .. })
-    ));
+    let g1 = asperity::elastic::Grid { nx: 8, ny: 1, dx: 1e-6, dy: 1e-6 };
+    assert!(matches!(Solver::new(small.view(), g1, 1e11, Boundary::Periodic), Err(SolverError::GridTooSmall { .. })));
 }
 
 #[test]
 fn excluded_nodes_carry_no_pressure_and_the_rest_carries_the_load() {
     let (z, dx) = surface(48, 3, 0.8, 0.2);
-    let grid = asperity::elastic::Grid {
-        nx: 48,
-        ny: 48,
-        dx,
-        dy: dx,
-    };
+    let grid = asperity::elastic::Grid { nx: 48, ny: 48, dx, dy: dx };
     // Exclude a block around the highest point: it would touch first.
-    let (imax, _) = z.indexed_iter().fold(
-        ((0, 0), f64::NEG_INFINITY),
-        |b, (ij, &v)| if v > b.1 { (ij, v) } else { b },
-    );
+    let (imax, _) = z.indexed_iter().fold(((0, 0), f64::NEG_INFINITY), |b, (ij, &v)| if v > b.1 { (ij, v) } else { b });
     let excluded = Array2::from_shape_fn((48, 48), |(i, j)| i.abs_diff(imax.0) <= 3 && j.abs_diff(imax.1) <= 3);
     for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
         let mut solver = Solver::with_excluded(z.view(), Some(&excluded), grid, 1e11, boundary).unwrap();
         for pmax in [None, Some(2e9)] {
-            let s = solver
-                .solve(3e8, pmax, &SolverOptions::default(), InitialPressure::Uniform)
-                .unwrap();
+            let s = solver.solve(3e8, pmax, &SolverOptions::default(), InitialPressure::Uniform).unwrap();
             check(&s, pmax, &format!("{boundary:?} {pmax:?}"));
-            assert!(
-                s.pressure
-                    .iter()
-                    .zip(excluded.iter())
-                    .all(|(&p, &out)| !out || p == 0.0)
-            );
+            assert!(s.pressure.iter().zip(excluded.iter()).all(|(&p, &out)| !out || p == 0.0));
             assert!(s.gap.iter().zip(excluded.iter()).all(|(g, &out)| out == g.is_nan()));
             assert!(s.contact_nodes > 0);
         }
@@ -239,8 +144,5 @@ fn excluded_nodes_carry_no_pressure_and_the_rest_carries_the_load() {
     // The load must fit on the nodes left.
     let mut solver = Solver::with_excluded(z.view(), Some(&excluded), grid, 1e11, Boundary::Periodic).unwrap();
     let e = solver.solve(1.99e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform);
-    assert!(
-        matches!(e, Err(asperity::solver::SolverError::InfeasibleOnContactable { .. })),
-        "{e:?}"
-    );
+    assert!(matches!(e, Err(asperity::solver::SolverError::InfeasibleOnContactable { .. })), "{e:?}");
 }

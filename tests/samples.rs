@@ -49,30 +49,21 @@ fn every_sample_reads_right_or_is_refused_as_unsupported() {
                 let nb = &st["nb_grid_pts"];
                 let (nx, ny) = (nb[0].as_u64().unwrap() as usize, nb[1].as_u64().unwrap() as usize);
                 if map.values.dim() != (ny, nx) {
-                    failures.push(format!(
-                        "{name}: grid {:?}, manifest (ny, nx) = ({ny}, {nx})",
-                        map.values.dim()
-                    ));
+                    failures.push(format!("{name}: grid {:?}, manifest (ny, nx) = ({ny}, {nx})", map.values.dim()));
                     continue;
                 }
                 let unit = length_unit_factor(st["unit"].as_str().unwrap()).unwrap();
                 let scaled = to_surface(map, &Overrides::default()).unwrap();
                 let (lx, ly) = scaled.surface.size();
                 let size = &st["physical_sizes"];
-                for (got, want) in [
-                    (lx, size[0].as_f64().unwrap() * unit),
-                    (ly, size[1].as_f64().unwrap() * unit),
-                ] {
+                for (got, want) in [(lx, size[0].as_f64().unwrap() * unit), (ly, size[1].as_f64().unwrap() * unit)] {
                     if (got / want - 1.0).abs() > 1e-6 {
                         failures.push(format!("{name}: size {got} m, manifest {want} m"));
                     }
                 }
                 let holes = scaled.surface.undefined_points();
                 if holes != st["n_undefined"].as_u64().unwrap() as usize {
-                    failures.push(format!(
-                        "{name}: {holes} undefined points, manifest {}",
-                        st["n_undefined"]
-                    ));
+                    failures.push(format!("{name}: {holes} undefined points, manifest {}", st["n_undefined"]));
                 }
                 let stats = scaled.surface.level(Level::Plane).unwrap().surface.stats();
                 let sq = st["rms_height_Sq_plane_detrended"].as_f64().unwrap() * unit;

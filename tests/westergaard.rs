@@ -25,21 +25,11 @@ fn p_star() -> f64 {
 }
 
 fn solve(mean_pressure: f64) -> ContactSolution {
-    let grid = Grid {
-        nx: NX,
-        ny: NY,
-        dx: DX,
-        dy: DX,
-    };
+    let grid = Grid { nx: NX, ny: NY, dx: DX, dy: DX };
     let z = Array2::from_shape_fn((NY, NX), |(_, j)| AMPLITUDE * (2.0 * PI * j as f64 / NX as f64).cos());
     let mut solver = Solver::new(z.view(), grid, MODULUS, Boundary::Periodic).unwrap();
-    let options = SolverOptions {
-        tol: 1e-12,
-        max_iter: 5000,
-    };
-    let s = solver
-        .solve(mean_pressure, None, &options, InitialPressure::Uniform)
-        .unwrap();
+    let options = SolverOptions { tol: 1e-12, max_iter: 5000 };
+    let s = solver.solve(mean_pressure, None, &options, InitialPressure::Uniform).unwrap();
     assert!(s.converged, "not converged at {mean_pressure}");
     s
 }
@@ -67,19 +57,11 @@ fn partial_contact_width_follows_westergaard_within_one_percent() {
         // pbar / p* = sin^2(pi a / lambda), contact width 2a.
         let fraction = 2.0 / PI * ratio.sqrt().asin();
         let rel = common::rel(s.area_fraction(), fraction);
-        assert!(
-            rel.abs() < 0.01,
-            "pbar/p* = {ratio}: area fraction {} vs {fraction}",
-            s.area_fraction()
-        );
+        assert!(rel.abs() < 0.01, "pbar/p* = {ratio}: area fraction {} vs {fraction}", s.area_fraction());
         // p(x) = 2 pbar cos(pi x/lambda) sqrt(sin^2(psi) - sin^2(pi x/lambda)) / sin^2(psi),
         // psi = pi a / lambda: the peak p(0) = 2 pbar / sin(psi).
         let peak = 2.0 * ratio * ps / ratio.sqrt();
         let rp = common::rel(s.max_pressure(), peak);
-        assert!(
-            rp.abs() < 0.01,
-            "pbar/p* = {ratio}: peak {} vs {peak}",
-            s.max_pressure()
-        );
+        assert!(rp.abs() < 0.01, "pbar/p* = {ratio}: peak {} vs {peak}", s.max_pressure());
     }
 }

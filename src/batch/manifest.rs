@@ -66,11 +66,7 @@ impl<'de, const D: u8> Deserialize<'de> for Quantity<D> {
         impl<const D: u8> Visitor<'_> for V<D> {
             type Value = Quantity<D>;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str(if D == LENGTH {
-                    "a length such as \"0.39um\""
-                } else {
-                    "a pressure such as \"3GPa\""
-                })
+                f.write_str(if D == LENGTH { "a length such as \"0.39um\"" } else { "a pressure such as \"3GPa\"" })
             }
             fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
                 Ok(Quantity(v))
@@ -82,11 +78,7 @@ impl<'de, const D: u8> Deserialize<'de> for Quantity<D> {
                 Ok(Quantity(v as f64))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-                let dim = if D == LENGTH {
-                    Dimension::Length
-                } else {
-                    Dimension::Pressure
-                };
+                let dim = if D == LENGTH { Dimension::Length } else { Dimension::Pressure };
                 parse_quantity(v, dim).map(Quantity).map_err(E::custom)
             }
         }
@@ -232,20 +224,15 @@ fn md5_file(path: &Path) -> std::io::Result<String> {
 impl Plan {
     /// Reads and expands the manifest at `path`.
     pub fn from_file(path: &Path) -> Result<Plan, ManifestError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
         Plan::from_str(&text, path)
     }
 
     /// Expands manifest `text`; `path` names it in errors and gives the
     /// folder of relative paths.
     pub fn from_str(text: &str, path: &Path) -> Result<Plan, ManifestError> {
-        let invalid = |message: String| ManifestError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
+        let invalid = |message: String| ManifestError::Invalid { path: path.to_path_buf(), message };
         let raw: RawManifest =
             toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', " ")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -262,9 +249,7 @@ impl Plan {
                 contact_modulus(e1.0, nu1, e2.0, nu2).map_err(|e| invalid(format!("[material]: {e}")))?
             }
             _ => {
-                return Err(invalid(
-                    "[material] needs modulus, or all of e1, nu1, e2, nu2 (not both)".into(),
-                ));
+                return Err(invalid("[material] needs modulus, or all of e1, nu1, e2, nu2 (not both)".into()));
             }
         };
         let pmax = match (m.pmax, m.yield_strength) {
@@ -300,13 +285,7 @@ impl Plan {
                 )));
             }
             Ok((0..count)
-                .map(|k| {
-                    if count == 1 {
-                        from
-                    } else {
-                        from * (to / from).powf(k as f64 / (count - 1) as f64)
-                    }
-                })
+                .map(|k| if count == 1 { from } else { from * (to / from).powf(k as f64 / (count - 1) as f64) })
                 .collect())
         };
         let l = &raw.loads;
@@ -380,11 +359,7 @@ impl Plan {
                 vec![(s.path.clone(), base.join(&s.path))]
             };
             if s.name.is_some() && paths.len() > 1 {
-                return Err(at(format!(
-                    "name is given but pattern '{}' matches {} files",
-                    s.path,
-                    paths.len()
-                )));
+                return Err(at(format!("name is given but pattern '{}' matches {} files", s.path, paths.len())));
             }
             let second = s.second.as_ref().map(|p| base.join(p));
             for (shown, file) in paths {
@@ -453,10 +428,7 @@ impl Plan {
             self.options.max_iter,
             bits(Some(pressure))
         );
-        Md5::digest(text.as_bytes())
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect()
+        Md5::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
     }
 }
 
@@ -485,13 +457,7 @@ mod tests {
     fn manifest_expands_to_a_plan() {
         let d = with_files(&["scans/a.txt", "scans/b.txt", "c.txt"]);
         let p = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"scans/*.txt\"\npixel_size = \"0.5um\"\n[[surface]]\npath = \"c.txt\"\nlevel = \"none\"\n")).unwrap();
-        assert_eq!(
-            p.material,
-            Material {
-                modulus: 100e9,
-                pmax: Some(3e9)
-            }
-        );
+        assert_eq!(p.material, Material { modulus: 100e9, pmax: Some(3e9) });
         assert_eq!(p.pressures, vec![10e6, 1e9]);
         let names: Vec<&str> = p.surfaces.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, vec!["scans/a.txt", "scans/b.txt", "c.txt"]);
@@ -511,11 +477,7 @@ mod tests {
         assert!((p.material.modulus / (210e9 / 1.82) - 1.0).abs() < 1e-15);
         assert_eq!(p.material.pmax, Some(3e9));
         let expect = [1e6, 1e7, 1e8, 1e9];
-        assert!(
-            p.pressures.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12),
-            "{:?}",
-            p.pressures
-        );
+        assert!(p.pressures.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12), "{:?}", p.pressures);
         let inline = "[material]\nmodulus = 1e11\n[loads]\npressures = { from = \"1MPa\", to = \"1GPa\", count = 4 }\n[[surface]]\npath = \"a.txt\"\n";
         assert_eq!(plan(d.path(), inline).unwrap().pressures.len(), 4);
     }
@@ -523,73 +485,48 @@ mod tests {
     #[test]
     fn unknown_keys_name_the_key_and_line() {
         let d = with_files(&["a.txt"]);
-        let e = plan(
-            d.path(),
-            &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixelsize = \"1um\"\n"),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixelsize = \"1um\"\n"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("pixelsize") && e.contains("line 8"), "{e}");
-        let e = plan(
-            d.path(),
-            &format!("[solver]\nperiodc = true\n{BASE}[[surface]]\npath = \"a.txt\"\n"),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = plan(d.path(), &format!("[solver]\nperiodc = true\n{BASE}[[surface]]\npath = \"a.txt\"\n"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("periodc") && e.contains("line 2"), "{e}");
     }
 
     #[test]
     fn bad_values_missing_files_and_duplicates_are_errors() {
         let d = with_files(&["a.txt"]);
-        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"nope.txt\"\n"))
-            .unwrap_err()
-            .to_string();
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"nope.txt\"\n")).unwrap_err().to_string();
         assert!(e.contains("line 6") && e.contains("nope.txt"), "{e}");
-        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"*.tif\"\n"))
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"*.tif\"\n")).unwrap_err().to_string();
+        assert!(e.contains("matches no file"), "{e}");
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"a.txt\"\n"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("matches no file"), "{e}");
-        let e = plan(
-            d.path(),
-            &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"a.txt\"\n"),
-        )
-        .unwrap_err()
-        .to_string();
         assert!(e.contains("duplicate surface 'a.txt'") && e.contains("line 6"), "{e}");
-        let e = plan(
-            d.path(),
-            &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixel_size = \"3GPa\"\n"),
-        )
-        .unwrap_err()
-        .to_string();
+        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"a.txt\"\npixel_size = \"3GPa\"\n"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("unknown length unit"), "{e}");
         let e = plan(d.path(), "[material]\nmodulus = \"100GPa\"\npmax = \"1MPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"a.txt\"\n").unwrap_err().to_string();
         assert!(e.contains("exceeds p_max"), "{e}");
-        let e = plan(
-            d.path(),
-            "[material]\nmodulus = \"100GPa\"\n[loads]\n[[surface]]\npath = \"a.txt\"\n",
-        )
-        .unwrap_err()
-        .to_string();
+        let e = plan(d.path(), "[material]\nmodulus = \"100GPa\"\n[loads]\n[[surface]]\npath = \"a.txt\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[loads] needs"), "{e}");
-        let e = plan(
-            d.path(),
-            "[material]\n[loads]\npressures = [1]\n[[surface]]\npath = \"a.txt\"\n",
-        )
-        .unwrap_err()
-        .to_string();
+        let e = plan(d.path(), "[material]\n[loads]\npressures = [1]\n[[surface]]\npath = \"a.txt\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[material] needs"), "{e}");
     }
 
     #[test]
     fn case_keys_change_with_content_and_parameters() {
         let d = with_files(&["a.txt", "b.txt"]);
-        let p = plan(
-            d.path(),
-            &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"b.txt\"\n"),
-        )
-        .unwrap();
+        let p =
+            plan(d.path(), &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"b.txt\"\n")).unwrap();
         let (a, b) = (&p.surfaces[0], &p.surfaces[1]);
         assert_ne!(p.case_key(a, 10e6), p.case_key(b, 10e6));
         assert_ne!(p.case_key(a, 10e6), p.case_key(a, 1e9));

@@ -33,41 +33,28 @@ impl Shard {
     /// else `JOB_COMPLETION_INDEX` (a Kubernetes indexed job) of
     /// `ASPERITY_SHARD_COUNT`.
     pub fn parse(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<Shard, String> {
-        let number = |name: &str, v: &str| {
-            v.trim()
-                .parse::<usize>()
-                .map_err(|_| format!("{name} = '{v}' is not a number"))
-        };
+        let number =
+            |name: &str, v: &str| v.trim().parse::<usize>().map_err(|_| format!("{name} = '{v}' is not a number"));
         let (index, count) = if text == "auto" {
             if let (Some(id), Some(n)) = (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
                 let id = number("SLURM_ARRAY_TASK_ID", &id)?;
-                let min = env("SLURM_ARRAY_TASK_MIN")
-                    .map(|m| number("SLURM_ARRAY_TASK_MIN", &m))
-                    .transpose()?
-                    .unwrap_or(0);
+                let min =
+                    env("SLURM_ARRAY_TASK_MIN").map(|m| number("SLURM_ARRAY_TASK_MIN", &m)).transpose()?.unwrap_or(0);
                 (
-                    id.checked_sub(min)
-                        .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
+                    id.checked_sub(min).ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
                     number("SLURM_ARRAY_TASK_COUNT", &n)?,
                 )
             } else if let Some(id) = env("JOB_COMPLETION_INDEX") {
                 let n =
                     env("ASPERITY_SHARD_COUNT").ok_or("JOB_COMPLETION_INDEX is set but ASPERITY_SHARD_COUNT is not")?;
-                (
-                    number("JOB_COMPLETION_INDEX", &id)?,
-                    number("ASPERITY_SHARD_COUNT", &n)?,
-                )
+                (number("JOB_COMPLETION_INDEX", &id)?, number("ASPERITY_SHARD_COUNT", &n)?)
             } else {
-                return Err(
-                    "--shard auto needs SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (a Slurm job array), \
+                return Err("--shard auto needs SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (a Slurm job array), \
                             or JOB_COMPLETION_INDEX and ASPERITY_SHARD_COUNT"
-                        .into(),
-                );
+                    .into());
             }
         } else {
-            let (i, n) = text
-                .split_once('/')
-                .ok_or_else(|| format!("'{text}' is not I/N or auto"))?;
+            let (i, n) = text.split_once('/').ok_or_else(|| format!("'{text}' is not I/N or auto"))?;
             (number("shard index", i)?, number("shard count", n)?)
         };
         if count == 0 || index >= count {
@@ -186,34 +173,15 @@ pub fn run(
     options: &RunOptions,
     observer: &dyn Observer,
 ) -> Result<RunSummary, RunError> {
-    let threads = if options.jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        options.jobs
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| RunError::Pool(e.to_string()))?;
-    let total = options
-        .memory_budget
-        .or_else(|| available_memory().map(|m| m / 4 * 3))
-        .unwrap_or(4 << 30);
-    let budget = Budget {
-        free: Mutex::new(total),
-        released: Condvar::new(),
-        total,
-    };
-    let tasks: Vec<(usize, &PlannedSurface)> = plan
-        .surfaces
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| options.shard.owns(*i))
-        .collect();
-    let summary = Mutex::new(RunSummary {
-        cases: tasks.len() * plan.pressures.len(),
-        ..Default::default()
-    });
+    let threads =
+        if options.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { options.jobs };
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| RunError::Pool(e.to_string()))?;
+    let total = options.memory_budget.or_else(|| available_memory().map(|m| m / 4 * 3)).unwrap_or(4 << 30);
+    let budget = Budget { free: Mutex::new(total), released: Condvar::new(), total };
+    let tasks: Vec<(usize, &PlannedSurface)> =
+        plan.surfaces.iter().enumerate().filter(|(i, _)| options.shard.owns(*i)).collect();
+    let summary = Mutex::new(RunSummary { cases: tasks.len() * plan.pressures.len(), ..Default::default() });
     let first_error: Mutex<Option<SinkError>> = Mutex::new(None);
     pool.install(|| {
         tasks.par_iter().with_max_len(1).for_each(|&(_, surface)| {
@@ -274,11 +242,7 @@ fn run_task(
         observer.warning(w);
     }
     let grid = prepared.grid;
-    let boundary = if plan.periodic {
-        Boundary::Periodic
-    } else {
-        Boundary::NonPeriodic
-    };
+    let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     let got = budget.acquire(solve_memory(grid.len() as u64, plan.periodic));
     let result = (|| {
         let mut solver = Solver::with_excluded(
@@ -341,9 +305,7 @@ fn run_task(
             // Maps first: the row is the record that the case is done.
             if plan.maps {
                 let root = sink.lock().expect("sink lock").dir().join("maps");
-                let dir = root
-                    .join(super::sink::surface_folder(&surface.name))
-                    .join(load_folder(pressure));
+                let dir = root.join(super::sink::surface_folder(&surface.name)).join(load_folder(pressure));
                 let label = CaseLabel {
                     surface: surface.name.clone(),
                     mean_pressure: pressure,
@@ -354,10 +316,7 @@ fn run_task(
                     observer.warning(&format!("maps of {} at {pressure} Pa not written: {e}", surface.name));
                 }
             }
-            sink.lock()
-                .expect("sink lock")
-                .append(row.clone())
-                .map_err(TaskError::Sink)?;
+            sink.lock().expect("sink lock").append(row.clone()).map_err(TaskError::Sink)?;
             {
                 let mut s = summary.lock().expect("lock");
                 s.solved += 1;
@@ -387,11 +346,7 @@ mod tests {
         assert_eq!(Shard::parse("1/3", env(&[])), Ok(Shard { index: 1, count: 3 }));
         assert!(Shard::parse("3/3", env(&[])).is_err());
         assert!(Shard::parse("x", env(&[])).is_err());
-        let slurm = [
-            ("SLURM_ARRAY_TASK_ID", "5"),
-            ("SLURM_ARRAY_TASK_COUNT", "4"),
-            ("SLURM_ARRAY_TASK_MIN", "3"),
-        ];
+        let slurm = [("SLURM_ARRAY_TASK_ID", "5"), ("SLURM_ARRAY_TASK_COUNT", "4"), ("SLURM_ARRAY_TASK_MIN", "3")];
         assert_eq!(Shard::parse("auto", env(&slurm)), Ok(Shard { index: 2, count: 4 }));
         let k8s = [("JOB_COMPLETION_INDEX", "1"), ("ASPERITY_SHARD_COUNT", "2")];
         assert_eq!(Shard::parse("auto", env(&k8s)), Ok(Shard { index: 1, count: 2 }));
@@ -402,11 +357,7 @@ mod tests {
 
     #[test]
     fn budget_lets_a_task_larger_than_the_total_run_alone() {
-        let b = Budget {
-            free: Mutex::new(100),
-            released: Condvar::new(),
-            total: 100,
-        };
+        let b = Budget { free: Mutex::new(100), released: Condvar::new(), total: 100 };
         let got = b.acquire(1000);
         assert_eq!(got, 100);
         b.release(got);

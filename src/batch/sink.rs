@@ -110,20 +110,12 @@ approach_m,mean_gap_m,iterations,converged";
 
 /// A float as JSON writes it: shortest round-trip digits; empty when not finite.
 fn num(v: f64) -> String {
-    if v.is_finite() {
-        serde_json::to_string(&v).expect("finite float")
-    } else {
-        String::new()
-    }
+    if v.is_finite() { serde_json::to_string(&v).expect("finite float") } else { String::new() }
 }
 
 /// A CSV field, quoted when it holds a comma, a quote or a line break.
 fn text(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
 impl ResultRow {
@@ -180,10 +172,7 @@ impl ResultRow {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SinkError + '_ {
-    move |source| SinkError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    move |source| SinkError::Io { path: path.to_path_buf(), source }
 }
 
 /// Writes `bytes` atomically (`io::write_atomically`), naming the file in errors.
@@ -222,11 +211,7 @@ fn read_rows(path: &Path) -> Result<(Vec<ResultRow>, Option<u64>), SinkError> {
                 let message = serde_json::from_str::<ResultRow>(line.trim_end())
                     .err()
                     .map_or("no line end".into(), |e| e.to_string());
-                return Err(SinkError::Damaged {
-                    path: path.to_path_buf(),
-                    line: number,
-                    message,
-                });
+                return Err(SinkError::Damaged { path: path.to_path_buf(), line: number, message });
             }
         }
         offset += n as u64;
@@ -256,24 +241,14 @@ impl ResultsDir {
         let mut keys = HashSet::new();
         rows.retain(|r| keys.insert(r.key.clone()));
         if let Some(offset) = torn {
-            let f = OpenOptions::new()
-                .write(true)
-                .open(&jsonl_path)
-                .map_err(io_err(&jsonl_path))?;
+            let f = OpenOptions::new().write(true).open(&jsonl_path).map_err(io_err(&jsonl_path))?;
             f.set_len(offset).map_err(io_err(&jsonl_path))?;
         }
-        let mut jsonl = OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(&jsonl_path)
-            .map_err(io_err(&jsonl_path))?;
+        let mut jsonl = OpenOptions::new().create(true).append(true).open(&jsonl_path).map_err(io_err(&jsonl_path))?;
         jsonl.seek(SeekFrom::End(0)).map_err(io_err(&jsonl_path))?;
         let csv_path = dir.join("results.csv");
         write_atomically(&csv_path, csv_text(&rows).as_bytes())?;
-        let csv = OpenOptions::new()
-            .append(true)
-            .open(&csv_path)
-            .map_err(io_err(&csv_path))?;
+        let csv = OpenOptions::new().append(true).open(&csv_path).map_err(io_err(&csv_path))?;
         Ok(ResultsDir {
             dir: dir.to_path_buf(),
             jsonl,
@@ -297,13 +272,9 @@ impl ResultsDir {
         }
         let json = serde_json::to_string(&row).expect("rows serialise");
         let jsonl_path = self.dir.join("results.jsonl");
-        writeln!(self.jsonl, "{json}")
-            .and_then(|_| self.jsonl.flush())
-            .map_err(io_err(&jsonl_path))?;
+        writeln!(self.jsonl, "{json}").and_then(|_| self.jsonl.flush()).map_err(io_err(&jsonl_path))?;
         let csv_path = self.dir.join("results.csv");
-        writeln!(self.csv, "{}", row.csv_line())
-            .and_then(|_| self.csv.flush())
-            .map_err(io_err(&csv_path))?;
+        writeln!(self.csv, "{}", row.csv_line()).and_then(|_| self.csv.flush()).map_err(io_err(&csv_path))?;
         self.rows.push(row);
         Ok(())
     }
@@ -348,16 +319,8 @@ fn csv_text(rows: &[ResultRow]) -> String {
 /// A file name for a surface's curve: its name with every character other
 /// than letters, digits, `-`, `_` and `.` replaced by `_`.
 pub fn curve_file_name(surface: &str) -> String {
-    let clean: String = surface
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let clean: String =
+        surface.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
     format!("{clean}.csv")
 }
 
@@ -376,18 +339,11 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
     let mut start = 0;
     let mut names = HashSet::new();
     while start < rows.len() {
-        let end = start
-            + rows[start..]
-                .iter()
-                .take_while(|r| r.surface == rows[start].surface)
-                .count();
+        let end = start + rows[start..].iter().take_while(|r| r.surface == rows[start].surface).count();
         let mut name = curve_file_name(&rows[start].surface);
         let mut k = 2;
         while !names.insert(name.clone()) {
-            name = format!(
-                "{}-{k}.csv",
-                curve_file_name(&rows[start].surface).trim_end_matches(".csv")
-            );
+            name = format!("{}-{k}.csv", curve_file_name(&rows[start].surface).trim_end_matches(".csv"));
             k += 1;
         }
         let mut text = format!("# load-area curve of {}\n{CURVE_HEADER}\n", rows[start].surface);
@@ -408,12 +364,8 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
         })
         .collect();
     if !points.is_empty() {
-        crate::export::write_load_area_plots(&dir.join("plots"), &points, surface_folder).map_err(|e| {
-            SinkError::Io {
-                path: e.path,
-                source: e.source,
-            }
-        })?;
+        crate::export::write_load_area_plots(&dir.join("plots"), &points, surface_folder)
+            .map_err(|e| SinkError::Io { path: e.path, source: e.source })?;
     }
     Ok(rows)
 }
@@ -421,16 +373,7 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
 /// A folder or file stem for a surface: its name with every character other
 /// than letters, digits, `-`, `_` and `.` replaced by `_`.
 pub fn surface_folder(surface: &str) -> String {
-    surface
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
+    surface.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect()
 }
 
 /// Merges the results folders `dirs` (shards of one batch) into `out`: the
@@ -523,13 +466,7 @@ mod tests {
         assert!(sink.contains("a-1") && sink.contains("a-2") && !sink.contains("a-3"));
         assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 2);
         // The CSV is rebuilt from the record.
-        assert_eq!(
-            std::fs::read_to_string(dir.path().join("results.csv"))
-                .unwrap()
-                .lines()
-                .count(),
-            3
-        );
+        assert_eq!(std::fs::read_to_string(dir.path().join("results.csv")).unwrap().lines().count(), 3);
     }
 
     #[test]
@@ -576,11 +513,7 @@ mod tests {
         s.finish().unwrap();
         merge(&[a.path().to_path_buf(), b.path().to_path_buf()], out.path()).unwrap();
         for f in ["results.csv", "results.jsonl", "curves/x.csv", "curves/y.csv"] {
-            assert_eq!(
-                std::fs::read(all.path().join(f)).unwrap(),
-                std::fs::read(out.path().join(f)).unwrap(),
-                "{f}"
-            );
+            assert_eq!(std::fs::read(all.path().join(f)).unwrap(), std::fs::read(out.path().join(f)).unwrap(), "{f}");
         }
     }
 

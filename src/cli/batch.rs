@@ -55,10 +55,7 @@ struct Progress {
 impl Observer for Progress {
     fn iteration(&self, surface: &str, pressure: f64, iteration: usize) {
         if iteration.is_multiple_of(10) {
-            self.bar.set_message(format!(
-                "{surface} at {}: iteration {iteration}",
-                format_pressure(pressure)
-            ));
+            self.bar.set_message(format!("{surface} at {}: iteration {iteration}", format_pressure(pressure)));
         }
     }
     fn case_done(&self, row: &ResultRow, _skipped: bool) {
@@ -76,8 +73,7 @@ impl Observer for Progress {
         }
     }
     fn task_failed(&self, surface: &str, error: &str) {
-        self.bar
-            .suspend(|| eprintln!("asperity: error: {surface}: {error}; going on with the other surfaces"));
+        self.bar.suspend(|| eprintln!("asperity: error: {surface}: {error}; going on with the other surfaces"));
     }
     fn warning(&self, message: &str) {
         self.bar.suspend(|| eprintln!("asperity: warning: {message}"));
@@ -91,11 +87,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         None => Shard::ALL,
     };
     let out = args.out.clone().unwrap_or_else(|| {
-        let stem = args
-            .manifest
-            .file_stem()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_else(|| "batch".into());
+        let stem = args.manifest.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "batch".into());
         args.manifest.with_file_name(format!("{stem}-results"))
     });
     let memory_budget = match args.memory_gib {
@@ -114,11 +106,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     let total = (owned * plan.pressures.len()) as u64;
     let bar = ProgressBar::with_draw_target(
         Some(total),
-        if args.quiet {
-            ProgressDrawTarget::hidden()
-        } else {
-            ProgressDrawTarget::stderr()
-        },
+        if args.quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() },
     );
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} cases, {per_sec}, ETA {eta} {msg}").expect("valid template"),
@@ -126,32 +114,15 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     bar.enable_steady_tick(Duration::from_millis(250));
     let sink = Mutex::new(sink);
     let progress = Progress { bar };
-    let summary = run(
-        &plan,
-        &sink,
-        &RunOptions {
-            jobs: args.jobs,
-            shard,
-            memory_budget,
-        },
-        &progress,
-    )?;
+    let summary = run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget }, &progress)?;
     progress.bar.finish_and_clear();
-    let rows = sink
-        .into_inner()
-        .expect("sink lock")
-        .finish()
-        .context("writing the results")?;
+    let rows = sink.into_inner().expect("sink lock").finish().context("writing the results")?;
 
     print_rows(&rows);
     println!(
         "\n{} cases in this run{}: {} solved, {} already done, {} not converged, {} lost with {} failed surfaces",
         summary.cases,
-        if shard.count > 1 {
-            format!(" (shard {}/{})", shard.index, shard.count)
-        } else {
-            String::new()
-        },
+        if shard.count > 1 { format!(" (shard {}/{})", shard.index, shard.count) } else { String::new() },
         summary.solved,
         summary.skipped,
         summary.not_converged,
@@ -170,12 +141,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
 
 pub fn run_merge(args: MergeArgs) -> Result<Outcome> {
     let rows = merge(&args.dirs, &args.out)?;
-    println!(
-        "{} cases from {} folders merged into {}",
-        rows.len(),
-        args.dirs.len(),
-        args.out.display()
-    );
+    println!("{} cases from {} folders merged into {}", rows.len(), args.dirs.len(), args.out.display());
     Ok(Outcome::Success)
 }
 

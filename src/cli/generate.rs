@@ -60,11 +60,7 @@ pub struct GenerateArgs {
 }
 
 fn grid(text: &str) -> Result<(usize, usize), String> {
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<usize>()
-            .map_err(|_| format!("'{text}' is not N or NXxNY"))
-    };
+    let parse = |s: &str| s.trim().parse::<usize>().map_err(|_| format!("'{text}' is not N or NXxNY"));
     let (nx, ny) = match text.split_once(['x', 'X']) {
         Some((a, b)) => (parse(a)?, parse(b)?),
         None => (parse(text)?, parse(text)?),
@@ -93,9 +89,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     };
     let shape: Option<Box<dyn Profile>> = match args.shape.as_str() {
         "self-affine" => None,
-        "sphere" => Some(Box::new(Sphere {
-            radius: positive("radius", args.radius)?,
-        })),
+        "sphere" => Some(Box::new(Sphere { radius: positive("radius", args.radius)? })),
         "cone" => Some(Box::new(RoundedCone {
             slope: positive("slope", args.slope)?,
             tip_radius: positive("radius", args.radius)?,
@@ -111,21 +105,13 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
         let z = ndarray::Array2::from_shape_fn((ny, nx), |(i, j)| {
             -profile.height(((j as f64 - cx) * dx).hypot((i as f64 - cy) * dx))
         });
-        return write_surface(
-            &args,
-            Surface::new(z, dx, dx)?,
-            format!("{} centred on the grid", args.shape),
-        );
+        return write_surface(&args, Surface::new(z, dx, dx)?, format!("{} centred on the grid", args.shape));
     }
     let width = nx.max(ny) as f64 * dx;
     let rolloff = args.rolloff.unwrap_or(width / 2.0);
     let cutoff = args.cutoff.unwrap_or(4.0 * dx);
     if !(rolloff > 0.0 && cutoff > 0.0 && cutoff <= rolloff) {
-        bail!(
-            "need 0 < --cutoff <= --rolloff, got {} and {}",
-            format_length(cutoff),
-            format_length(rolloff)
-        );
+        bail!("need 0 < --cutoff <= --rolloff, got {} and {}", format_length(cutoff), format_length(rolloff));
     }
     let params = SelfAffine {
         nx,
@@ -150,11 +136,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
 fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<Outcome> {
     let g = surface.grid();
     let (nx, ny, dx) = (g.nx, g.ny, g.dx);
-    let ext = args
-        .out
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = args.out.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     let mut bytes = Vec::new();
     match ext.as_str() {
         "tif" | "tiff" => write_float_tiff(std::io::Cursor::new(&mut bytes), surface.heights(), Some((dx, dx)))

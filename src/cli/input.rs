@@ -33,9 +33,8 @@ pub struct InputArgs {
 
 /// `WxH` with lengths, e.g. `100umx80um` or `1e-4x8e-5`.
 fn size(text: &str) -> Result<(f64, f64), String> {
-    let (w, h) = text
-        .split_once(['x', 'X', '×'])
-        .ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT (e.g. 100umx80um)"))?;
+    let (w, h) =
+        text.split_once(['x', 'X', '×']).ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT (e.g. 100umx80um)"))?;
     Ok((length(w)?, length(h)?))
 }
 

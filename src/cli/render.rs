@@ -49,16 +49,11 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let range = match &args.range {
         None => None,
         Some(text) => {
-            let (lo, hi) = text
-                .split_once(':')
-                .with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
+            let (lo, hi) = text.split_once(':').with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
             let lo = parse_quantity(lo, dimension).with_context(|| format!("--range minimum '{lo}'"))?;
             let hi = parse_quantity(hi, dimension).with_context(|| format!("--range maximum '{hi}'"))?;
             if hi <= lo || (args.log && lo <= 0.0) {
-                bail!(
-                    "--range {text}: need MIN < MAX{}",
-                    if args.log { ", and MIN > 0 with --log" } else { "" }
-                );
+                bail!("--range {text}: need MIN < MAX{}", if args.log { ", and MIN > 0 with --log" } else { "" });
             }
             Some((lo, hi))
         }
@@ -69,10 +64,8 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
         Quantity::Length => "heights",
         Quantity::Pressure => "pressure",
     };
-    let name = args
-        .file
-        .file_name()
-        .map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
+    let name =
+        args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
     let style = FieldStyle {
         colormap: args.colormap.unwrap_or(if loaded.quantity == Quantity::Pressure {
             Colormap::Inferno
@@ -84,22 +77,11 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
         unit: loaded.quantity.unit().to_string(),
         title: vec![
             format!("{name}: {what}"),
-            format!(
-                "{} x {} points, levelling {}, {} undefined",
-                g.nx,
-                g.ny,
-                args.level,
-                surface.undefined_points()
-            ),
+            format!("{} x {} points, levelling {}, {} undefined", g.nx, g.ny, args.level, surface.undefined_points()),
         ],
     };
     let picture = field_map(surface.heights(), g.dx, &style);
     write_atomically(&args.out, &picture.canvas.png()).with_context(|| format!("writing {}", args.out.display()))?;
-    println!(
-        "{}: {} x {} px",
-        args.out.display(),
-        picture.canvas.image.width(),
-        picture.canvas.image.height()
-    );
+    println!("{}: {} x {} px", args.out.display(), picture.canvas.image.width(), picture.canvas.image.height());
     Ok(Outcome::Success)
 }

@@ -83,11 +83,7 @@ pub struct SolveArgs {
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
-    if text == "inf" || text == "rigid" {
-        Ok(f64::INFINITY)
-    } else {
-        pressure(text)
-    }
+    if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { pressure(text) }
 }
 
 pub(super) fn holes(text: &str) -> Result<HolePolicy, String> {
@@ -181,15 +177,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         }
         (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => {
             let m = contact_modulus(e1, nu1, e2, nu2).context("materials")?;
-            (
-                m,
-                Some(Materials {
-                    e1_pa: e1,
-                    nu1,
-                    e2_pa: e2.is_finite().then_some(e2),
-                    nu2,
-                }),
-            )
+            (m, Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 }))
         }
         _ => bail!("give --modulus, or all of --e1 --nu1 --e2 --nu2"),
     };
@@ -217,9 +205,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     if args.max_iter == 0 {
         bail!("--max-iter must be at least 1");
     }
-    let level = args
-        .level
-        .unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
+    let level = args.level.unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
 
     let prepared = prepare(&SurfaceSpec {
         path: args.surface.clone(),
@@ -232,19 +218,12 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     let (heights, excluded) = (&prepared.heights, &prepared.excluded);
-    let boundary = if args.periodic {
-        Boundary::Periodic
-    } else {
-        Boundary::NonPeriodic
-    };
+    let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     let started = Instant::now();
     let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)
         .with_context(|| args.surface.display().to_string())?;
     let setup_seconds = started.elapsed().as_secs_f64();
-    let options = SolverOptions {
-        tol: args.tol,
-        max_iter: args.max_iter,
-    };
+    let options = SolverOptions { tol: args.tol, max_iter: args.max_iter };
 
     // Increasing loads, each warm-started from the previous solution.
     let mut order: Vec<usize> = (0..args.pressures.len()).collect();
@@ -313,10 +292,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         }
     }
     if let Some(dir) = &args.maps {
-        let name = args.surface.file_name().map_or_else(
-            || args.surface.display().to_string(),
-            |n| n.to_string_lossy().to_string(),
-        );
+        let name = args
+            .surface
+            .file_name()
+            .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
         for (s, _) in &results {
             let label = CaseLabel {
                 surface: name.clone(),
@@ -357,11 +336,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     } else {
         print_table(&report);
     }
-    Ok(if all_converged {
-        Outcome::Success
-    } else {
-        Outcome::NotConverged
-    })
+    Ok(if all_converged { Outcome::Success } else { Outcome::NotConverged })
 }
 
 fn print_table(r: &Report) {
@@ -375,19 +350,12 @@ fn print_table(r: &Report) {
         format_length(r.pixel_size_m[0]),
         format_length(r.pixel_size_m[1])
     );
-    println!(
-        "          levelling {}, {} undefined points (holes: {})",
-        r.levelling, r.undefined_points, r.holes
-    );
+    println!("          levelling {}, {} undefined points (holes: {})", r.levelling, r.undefined_points, r.holes);
     println!(
         "material  E* = {}, p_max = {}; {} half-space",
         format_pressure(r.modulus_pa),
         r.pmax_pa.map_or("none (elastic)".to_string(), format_pressure),
-        if r.periodic {
-            "periodic"
-        } else {
-            "non-periodic (DC-FFT)"
-        }
+        if r.periodic { "periodic" } else { "non-periodic (DC-FFT)" }
     );
     println!();
     println!(

@@ -97,11 +97,7 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
 
 fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, periodic: bool) -> Result<()> {
     let holes = surface.undefined_points();
-    let filled = if holes > 0 {
-        surface.filled().context("filling holes for the PSD")?
-    } else {
-        surface.clone()
-    };
+    let filled = if holes > 0 { surface.filled().context("filling holes for the PSD")? } else { surface.clone() };
     let s = filled.spectrum(periodic);
     let mut text = String::new();
     text.push_str(&format!("# power spectral density of {}\n", source.display()));
@@ -111,11 +107,7 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
     );
     text.push_str(&format!(
         "# {}; {}\n",
-        if s.windowed {
-            "Hann window (non-periodic surface)"
-        } else {
-            "no window (periodic surface)"
-        },
+        if s.windowed { "Hann window (non-periodic surface)" } else { "no window (periodic surface)" },
         if holes > 0 {
             format!("{holes} undefined points filled by Laplace interpolation")
         } else {
@@ -124,11 +116,7 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
     ));
     text.push_str("q_per_m,c2d_m4,modes,c1d_x_m3\n");
     for k in 0..s.q.len() {
-        let c2d = if s.c2d[k].is_finite() {
-            format!("{:e}", s.c2d[k])
-        } else {
-            String::new()
-        };
+        let c2d = if s.c2d[k].is_finite() { format!("{:e}", s.c2d[k]) } else { String::new() };
         text.push_str(&format!("{:e},{c2d},{},{:e}\n", s.q[k], s.modes[k], s.c1d_x[k]));
     }
     write_atomically(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
@@ -146,18 +134,9 @@ fn print_table(r: &Report) {
         format_length(r.size_m[0]),
         format_length(r.size_m[1])
     );
-    println!(
-        "          levelling {}, {} undefined points",
-        r.levelling, r.undefined_points
-    );
+    println!("          levelling {}, {} undefined points", r.levelling, r.undefined_points);
     println!();
-    for (name, value) in [
-        ("Sa", r.sa_m),
-        ("Sq", r.sq_m),
-        ("Sp", r.sp_m),
-        ("Sv", r.sv_m),
-        ("Sz", r.sz_m),
-    ] {
+    for (name, value) in [("Sa", r.sa_m), ("Sq", r.sq_m), ("Sp", r.sp_m), ("Sv", r.sv_m), ("Sz", r.sz_m)] {
         println!("{name:>4}  {}", format_length(value));
     }
     println!("{:>4}  {:.4}", "Ssk", r.ssk);

@@ -47,11 +47,7 @@ pub fn love_rectangle(x: f64, y: f64, dx: f64, dy: f64, modulus: f64) -> f64 {
 /// Signed index on a wrapped FFT axis of length `n`: `i` for `i <= n/2`,
 /// `i - n` above, so that index `n - i` stands for `-i`.
 pub fn wrapped(i: usize, n: usize) -> isize {
-    if i <= n / 2 {
-        i as isize
-    } else {
-        i as isize - n as isize
-    }
+    if i <= n / 2 { i as isize } else { i as isize - n as isize }
 }
 
 /// Periodic kernel `2 / (E* |q|)` (m/Pa per unit wave amplitude) for the
@@ -120,9 +116,6 @@ mod tests {
         let expect = 2.0 / (e * 2.0 * PI / l);
         assert!((k1 / expect - 1.0).abs() < 1e-14);
         // Negative frequencies wrap: index n-1 is -1.
-        assert_eq!(
-            periodic_fourier(0, n - 1, n, n, l, l, e),
-            periodic_fourier(0, 1, n, n, l, l, e)
-        );
+        assert_eq!(periodic_fourier(0, n - 1, n, n, l, l, e), periodic_fourier(0, 1, n, n, l, l, e));
     }
 }

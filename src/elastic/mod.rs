@@ -49,12 +49,7 @@ mod tests {
     #[test]
     fn dcfft_equals_direct_linear_convolution_with_love_coefficients() {
         for &(nx, ny) in &[(5usize, 4usize), (12, 7), (1, 6), (9, 1)] {
-            let grid = Grid {
-                nx,
-                ny,
-                dx: 1.3e-6,
-                dy: 0.7e-6,
-            };
+            let grid = Grid { nx, ny, dx: 1.3e-6, dy: 0.7e-6 };
             let e = 1.7e11;
             let p = random_field(ny, nx, 7 + nx as u64);
             let mut op = ElasticOperator::new(grid, e, Boundary::NonPeriodic).unwrap();
@@ -79,12 +74,7 @@ mod tests {
     #[test]
     fn dcfft_large_grid_parallel_path_equals_direct_convolution_at_sample_nodes() {
         // 160 x 130 takes the chunked (parallel) path.
-        let grid = Grid {
-            nx: 160,
-            ny: 130,
-            dx: 1e-6,
-            dy: 1e-6,
-        };
+        let grid = Grid { nx: 160, ny: 130, dx: 1e-6, dy: 1e-6 };
         let p = random_field(grid.ny, grid.nx, 3);
         let mut op = ElasticOperator::new(grid, 1e11, Boundary::NonPeriodic).unwrap();
         let mut u = Array2::zeros((grid.ny, grid.nx));
@@ -106,12 +96,7 @@ mod tests {
     fn periodic_operator_reproduces_sinusoid_deflection() {
         // p = p0 cos(2 pi m x / Lx + 2 pi n y / Ly) gives u = 2 p / (E* q).
         for &(nx, ny, m, n) in &[(32usize, 16usize, 3i32, 2i32), (15, 9, 1, -4), (150, 140, 5, 7)] {
-            let grid = Grid {
-                nx,
-                ny,
-                dx: 2e-6,
-                dy: 3e-6,
-            };
+            let grid = Grid { nx, ny, dx: 2e-6, dy: 3e-6 };
             let (lx, ly) = grid.size();
             let e = 2e11;
             let qx = 2.0 * std::f64::consts::PI * m as f64 / lx;
@@ -133,12 +118,7 @@ mod tests {
     fn operator_is_symmetric_positive() {
         // <a, K b> = <K a, b> and <a, K a> > 0 for both boundaries.
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-            let grid = Grid {
-                nx: 20,
-                ny: 14,
-                dx: 1e-6,
-                dy: 2e-6,
-            };
+            let grid = Grid { nx: 20, ny: 14, dx: 1e-6, dy: 2e-6 };
             let a = random_field(14, 20, 1) - 0.5;
             let b = random_field(14, 20, 2) - 0.5;
             let mut op = ElasticOperator::new(grid, 1e11, boundary).unwrap();
@@ -155,32 +135,14 @@ mod tests {
 
     #[test]
     fn invalid_parameters_are_refused() {
-        let grid = Grid {
-            nx: 4,
-            ny: 4,
-            dx: 0.0,
-            dy: 1.0,
-        };
+        let grid = Grid { nx: 4, ny: 4, dx: 0.0, dy: 1.0 };
         assert!(matches!(
             ElasticOperator::new(grid, 1.0, Boundary::Periodic),
             Err(ElasticError::NonPositive { name: "dx", .. })
         ));
-        let grid = Grid {
-            nx: 4,
-            ny: 4,
-            dx: 1.0,
-            dy: 1.0,
-        };
+        let grid = Grid { nx: 4, ny: 4, dx: 1.0, dy: 1.0 };
         assert!(ElasticOperator::new(grid, f64::NAN, Boundary::Periodic).is_err());
-        let grid = Grid {
-            nx: 0,
-            ny: 4,
-            dx: 1.0,
-            dy: 1.0,
-        };
-        assert_eq!(
-            ElasticOperator::new(grid, 1.0, Boundary::Periodic).err(),
-            Some(ElasticError::EmptyGrid)
-        );
+        let grid = Grid { nx: 0, ny: 4, dx: 1.0, dy: 1.0 };
+        assert_eq!(ElasticOperator::new(grid, 1.0, Boundary::Periodic).err(), Some(ElasticError::EmptyGrid));
     }
 }

@@ -138,23 +138,14 @@ impl ElasticOperator {
         let col_forward = planner.plan_fft_forward(nyf);
         let col_inverse = planner.plan_fft_inverse(nyf);
 
-        let chunks = if grid.len() < PARALLEL_MIN_NODES {
-            1
-        } else {
-            2 * rayon::current_num_threads()
-        };
+        let chunks = if grid.len() < PARALLEL_MIN_NODES { 1 } else { 2 * rayon::current_num_threads() };
         let row_chunk = grid.ny.div_ceil(chunks).max(1);
         let col_chunk = nxc.div_ceil(chunks).max(1);
         let row_scratch_len = r2c.get_scratch_len().max(c2r.get_scratch_len());
         let row_scratch = (0..grid.ny.div_ceil(row_chunk))
-            .map(|_| RowScratch {
-                real: vec![0.0; nxf],
-                fft: vec![Complex64::default(); row_scratch_len],
-            })
+            .map(|_| RowScratch { real: vec![0.0; nxf], fft: vec![Complex64::default(); row_scratch_len] })
             .collect();
-        let col_scratch_len = col_forward
-            .get_inplace_scratch_len()
-            .max(col_inverse.get_inplace_scratch_len());
+        let col_scratch_len = col_forward.get_inplace_scratch_len().max(col_inverse.get_inplace_scratch_len());
         let col_scratch = (0..nxc.div_ceil(col_chunk))
             .map(|_| ColumnScratch {
                 columns: vec![Complex64::default(); COLUMN_GROUP * nyf],
@@ -223,8 +214,7 @@ impl ElasticOperator {
                 for (k, v) in line.iter_mut().enumerate() {
                     *v = love_rectangle(wrapped(k, nxf) as f64 * dx, y, dx, dy, modulus);
                 }
-                r2c.process_with_scratch(line, out, scratch)
-                    .expect("kernel row lengths match the plan");
+                r2c.process_with_scratch(line, out, scratch).expect("kernel row lengths match the plan");
                 for (r, c) in row.iter_mut().zip(out.iter()) {
                     *r = c.re;
                 }
@@ -236,20 +226,12 @@ impl ElasticOperator {
         let norm = 1.0 / (nxf * nyf) as f64;
         let mut kernel = Array2::<f64>::zeros((nxc, half_y));
         kernel.axis_iter_mut(Axis(0)).into_par_iter().enumerate().for_each_init(
-            || {
-                (
-                    vec![0.0; nyf],
-                    vec![Complex64::default(); half_y],
-                    col_r2c.make_scratch_vec(),
-                )
-            },
+            || (vec![0.0; nyf], vec![Complex64::default(); half_y], col_r2c.make_scratch_vec()),
             |(line, out, scratch), (k, mut krow)| {
                 for (l, v) in line.iter_mut().enumerate() {
                     *v = rows[[wrapped(l, nyf).unsigned_abs(), k]];
                 }
-                col_r2c
-                    .process_with_scratch(line, out, scratch)
-                    .expect("kernel column lengths match the plan");
+                col_r2c.process_with_scratch(line, out, scratch).expect("kernel column lengths match the plan");
                 for (r, c) in krow.iter_mut().zip(out.iter()) {
                     *r = norm * c.re;
                 }
@@ -280,8 +262,7 @@ impl ElasticOperator {
                     }
                     s.real[nx..].fill(0.0);
                     let out = srow.as_slice_mut().expect("spectrum rows are contiguous");
-                    r2c.process_with_scratch(&mut s.real, out, &mut s.fft)
-                        .expect("row lengths match the plan");
+                    r2c.process_with_scratch(&mut s.real, out, &mut s.fft).expect("row lengths match the plan");
                 }
             });
 
@@ -338,8 +319,7 @@ impl ElasticOperator {
                     if even {
                         input[nxc - 1].im = 0.0;
                     }
-                    c2r.process_with_scratch(input, &mut s.real, &mut s.fft)
-                        .expect("row lengths match the plan");
+                    c2r.process_with_scratch(input, &mut s.real, &mut s.fft).expect("row lengths match the plan");
                     for (dst, &src) in urow.iter_mut().zip(s.real[..nx].iter()) {
                         *dst = src;
                     }

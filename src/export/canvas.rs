@@ -78,9 +78,7 @@ pub struct Canvas {
 impl Canvas {
     /// A `width x height` canvas filled with white.
     pub fn new(width: u32, height: u32) -> Self {
-        Canvas {
-            image: RgbImage::from_pixel(width.max(1), height.max(1), Rgb(WHITE)),
-        }
+        Canvas { image: RgbImage::from_pixel(width.max(1), height.max(1), Rgb(WHITE)) }
     }
 
     /// Sets one pixel (clipped to the canvas).
@@ -161,9 +159,7 @@ impl Canvas {
     /// Encodes the canvas as PNG.
     pub fn png(&self) -> Vec<u8> {
         let mut out = std::io::Cursor::new(Vec::new());
-        self.image
-            .write_to(&mut out, image::ImageFormat::Png)
-            .expect("PNG encoding into memory");
+        self.image.write_to(&mut out, image::ImageFormat::Png).expect("PNG encoding into memory");
         out.into_inner()
     }
 }
@@ -203,12 +199,7 @@ mod tests {
     fn vertical_text_fits_in_its_rotated_box() {
         let mut c = Canvas::new(40, 100);
         c.text_vertical(20, 50, "area", Size::Normal, BLACK);
-        let ys: Vec<u32> = c
-            .image
-            .enumerate_pixels()
-            .filter(|p| p.2.0 == BLACK)
-            .map(|p| p.1)
-            .collect();
+        let ys: Vec<u32> = c.image.enumerate_pixels().filter(|p| p.2.0 == BLACK).map(|p| p.1).collect();
         assert!(!ys.is_empty());
         let span = ys.iter().max().unwrap() - ys.iter().min().unwrap();
         assert!(span > 20 && span <= 28, "{span}");

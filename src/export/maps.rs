@@ -69,11 +69,7 @@ pub const LEGEND_SWATCH: i32 = 16;
 /// `(enlarge, reduce)`: pixels per node and nodes per pixel for a grid.
 pub fn geometry(nx: usize, ny: usize) -> (u32, u32) {
     let side = nx.max(ny);
-    if side > MAX_SIDE {
-        (1, side.div_ceil(MAX_SIDE) as u32)
-    } else {
-        ((MIN_SIDE / side).max(1) as u32, 1)
-    }
+    if side > MAX_SIDE { (1, side.div_ceil(MAX_SIDE) as u32) } else { ((MIN_SIDE / side).max(1) as u32, 1) }
 }
 
 /// A frame: title on top, map, colour bar or legend on the right, scale bar
@@ -89,23 +85,9 @@ fn frame(nx: usize, ny: usize, dx: f64, title: &[String], side_width: i32) -> (C
     let mut canvas = Canvas::new(w as u32, h.max(top + 260) as u32);
     for (k, line) in title.iter().enumerate() {
         let size = if k == 0 { Size::Title } else { Size::Normal };
-        canvas.text(
-            left,
-            8 + k as i32 * Size::Title.height(),
-            line,
-            size,
-            BLACK,
-            Anchor::TopLeft,
-        );
+        canvas.text(left, 8 + k as i32 * Size::Title.height(), line, size, BLACK, Anchor::TopLeft);
     }
-    let area = MapArea {
-        x: left as u32,
-        y: top as u32,
-        enlarge,
-        reduce,
-        width,
-        height,
-    };
+    let area = MapArea { x: left as u32, y: top as u32, enlarge, reduce, width, height };
     canvas.frame(left - 1, top - 1, width as i32 + 2, height as i32 + 2, BLACK);
     scale_bar(&mut canvas, &area, nx, dx);
     (canvas, area)
@@ -116,22 +98,11 @@ fn scale_bar(canvas: &mut Canvas, area: &MapArea, nx: usize, dx: f64) {
     let width_m = nx as f64 * dx;
     let target = width_m / 5.0;
     let mag = 10f64.powf(target.log10().floor());
-    let length = [5.0, 2.0, 1.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|l| *l <= target)
-        .unwrap_or(mag);
+    let length = [5.0, 2.0, 1.0].iter().map(|m| m * mag).find(|l| *l <= target).unwrap_or(mag);
     let px = (length / width_m * area.width as f64).round().max(1.0) as i32;
     let (x, y) = (area.x as i32, (area.y + area.height) as i32 + 12);
     canvas.fill(x, y, px, 6, BLACK);
-    canvas.text(
-        x + px + 8,
-        y + 3,
-        &si(length, "m", " "),
-        Size::Normal,
-        BLACK,
-        Anchor::MiddleLeft,
-    );
+    canvas.text(x + px + 8, y + 3, &si(length, "m", " "), Size::Normal, BLACK, Anchor::MiddleLeft);
 }
 
 /// Paints every node of the map with `colour_of(i, j)`.
@@ -140,13 +111,7 @@ fn paint(canvas: &mut Canvas, area: &MapArea, nx: usize, ny: usize, colour_of: i
     for bj in 0..ny.div_ceil(r) {
         for bi in 0..nx.div_ceil(r) {
             let c = colour_of(bj, bi);
-            canvas.fill(
-                area.x as i32 + (bi * e) as i32,
-                area.y as i32 + (bj * e) as i32,
-                e as i32,
-                e as i32,
-                c,
-            );
+            canvas.fill(area.x as i32 + (bi * e) as i32, area.y as i32 + (bj * e) as i32, e as i32, e as i32, c);
         }
     }
 }
@@ -176,11 +141,7 @@ pub fn field_map(values: &Array2<f64>, dx: f64, style: &FieldStyle) -> MapPictur
     };
     paint(&mut canvas, &area, nx, ny, |j, i| {
         let v = block(j, i);
-        if !v.is_finite() || (range.log && v <= 0.0) {
-            GREY
-        } else {
-            style.colormap.at(range.position(v))
-        }
+        if !v.is_finite() || (range.log && v <= 0.0) { GREY } else { style.colormap.at(range.position(v)) }
     });
     colour_bar(&mut canvas, &area, &range, style);
     MapPicture { canvas, area }
@@ -201,14 +162,7 @@ fn colour_bar(canvas: &mut Canvas, area: &MapArea, range: &Range, style: &FieldS
         }
         let y = top + ((1.0 - t) * (h - 1) as f64).round() as i32;
         canvas.fill(x + 16, y, 5, 1, BLACK);
-        canvas.text(
-            x + 24,
-            y,
-            &si(v, &style.unit, " "),
-            Size::Normal,
-            BLACK,
-            Anchor::MiddleLeft,
-        );
+        canvas.text(x + 24, y, &si(v, &style.unit, " "), Size::Normal, BLACK, Anchor::MiddleLeft);
     }
 }
 
@@ -307,11 +261,7 @@ mod tests {
 
     #[test]
     fn small_maps_are_enlarged_and_large_ones_reduced() {
-        let p = field_map(
-            &Array2::from_shape_fn((20, 40), |(i, j)| (i + j) as f64),
-            1e-6,
-            &style(),
-        );
+        let p = field_map(&Array2::from_shape_fn((20, 40), |(i, j)| (i + j) as f64), 1e-6, &style());
         assert_eq!((p.area.enlarge, p.area.reduce), (10, 1));
         assert_eq!((p.area.width, p.area.height), (400, 200));
         let big = field_map(&Array2::zeros((100, 2100)), 1e-6, &style());
@@ -344,11 +294,7 @@ mod tests {
         let pic = field_map(&Array2::from_shape_fn((8, 8), |(i, _)| i as f64 * 1e9), 1e-6, &style());
         let x = pic.area.x + pic.area.width + 28;
         let top = pic.canvas.image.get_pixel(x, pic.area.y).0;
-        let bottom = pic
-            .canvas
-            .image
-            .get_pixel(x, pic.area.y + pic.area.height.max(200) - 1)
-            .0;
+        let bottom = pic.canvas.image.get_pixel(x, pic.area.y + pic.area.height.max(200) - 1).0;
         assert_eq!(top, Colormap::Viridis.at(1.0));
         assert_eq!(bottom, Colormap::Viridis.at(0.0));
     }

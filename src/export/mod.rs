@@ -27,10 +27,7 @@ pub struct ExportError {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    write_atomically(path, bytes).map_err(|source| ExportError {
-        path: path.to_path_buf(),
-        source,
-    })
+    write_atomically(path, bytes).map_err(|source| ExportError { path: path.to_path_buf(), source })
 }
 
 fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity) -> Vec<u8> {
@@ -54,14 +51,8 @@ pub struct CaseLabel {
 
 impl CaseLabel {
     fn line(&self) -> String {
-        let cap = self
-            .pmax
-            .map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
-        format!(
-            "p = {} (W = {}), {cap}",
-            si(self.mean_pressure, "Pa", " "),
-            si(self.load, "N", " ")
-        )
+        let cap = self.pmax.map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
+        format!("p = {} (W = {}), {cap}", si(self.mean_pressure, "Pa", " "), si(self.load, "N", " "))
     }
 }
 
@@ -75,10 +66,7 @@ pub fn load_folder(mean_pressure: f64) -> String {
 /// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
 /// contact), float32 with the pixel size stored.
 pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ExportError {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
     let undefined = s.gap.mapv(f64::is_nan);
     let line = label.line();
     let pressure = field_map(
@@ -86,10 +74,7 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
         grid.dx,
         &FieldStyle {
             colormap: Colormap::Inferno,
-            range: Some((
-                0.0,
-                label.pmax.unwrap_or_else(|| s.max_pressure()).max(f64::MIN_POSITIVE),
-            )),
+            range: Some((0.0, label.pmax.unwrap_or_else(|| s.max_pressure()).max(f64::MIN_POSITIVE))),
             log: false,
             unit: "Pa".into(),
             title: vec![format!("pressure: {}", label.surface), line.clone()],
@@ -104,11 +89,7 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
         &[
             format!("contact: {}", label.surface),
             line.clone(),
-            format!(
-                "area {:.4}, plastic {:.4} of the contact",
-                s.area_fraction(),
-                s.plastic_fraction()
-            ),
+            format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()),
         ],
     );
     write(&dir.join("contact.png"), &contact.canvas.png())?;
@@ -125,10 +106,7 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
         },
     );
     write(&dir.join("gap.png"), &gap.canvas.png())?;
-    write(
-        &dir.join("pressure.tiff"),
-        &tiff_bytes(&s.pressure, grid, Quantity::Pressure),
-    )?;
+    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure))?;
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Length))?;
     Ok(())
 }
@@ -175,12 +153,7 @@ fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
             log: true,
             range: None,
         },
-        y: Axis {
-            label: "area fraction |A|/|D|, plastic fraction |P|/|A|".into(),
-            unit: None,
-            log: true,
-            range: None,
-        },
+        y: Axis { label: "area fraction |A|/|D|, plastic fraction |P|/|A|".into(), unit: None, log: true, range: None },
         series,
     }
 }
@@ -193,10 +166,7 @@ pub fn write_load_area_plots(
     points: &[CurvePoint],
     file_name: impl Fn(&str) -> String,
 ) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ExportError {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
     let mut names: Vec<&str> = points.iter().map(|p| p.surface.as_str()).collect();
     names.dedup();
     names.sort();
@@ -214,10 +184,7 @@ pub fn write_load_area_plots(
     write(&dir.join("area.png"), &plots::to_canvas(&all).png())?;
     for (name, c) in &curves {
         let one = curve_plot(format!("real contact area against load: {name}"), &[(name, c.clone())]);
-        write(
-            &dir.join(format!("{}.png", file_name(name))),
-            &plots::to_canvas(&one).png(),
-        )?;
+        write(&dir.join(format!("{}.png", file_name(name))), &plots::to_canvas(&one).png())?;
     }
     Ok(())
 }

@@ -72,11 +72,7 @@ struct Layout {
 
 /// Widens a log range to whole decades.
 fn decades(r: Range) -> Range {
-    Range {
-        lo: 10f64.powf(r.lo.log10().floor()),
-        hi: 10f64.powf(r.hi.log10().ceil()),
-        log: true,
-    }
+    Range { lo: 10f64.powf(r.lo.log10().floor()), hi: 10f64.powf(r.hi.log10().ceil()), log: true }
 }
 
 impl Layout {
@@ -90,11 +86,7 @@ impl Layout {
                 if a.log {
                     decades(r)
                 } else {
-                    Range {
-                        lo: r.lo - 0.04 * (r.hi - r.lo),
-                        hi: r.hi + 0.04 * (r.hi - r.lo),
-                        log: false,
-                    }
+                    Range { lo: r.lo - 0.04 * (r.hi - r.lo), hi: r.hi + 0.04 * (r.hi - r.lo), log: false }
                 }
             }
         };
@@ -132,9 +124,7 @@ impl Layout {
             if self.visible(q) {
                 let (x, y) = (self.px(q.0), self.py(q.1));
                 let clip = |v: f64, lo: i32, len: i32| v.clamp(lo as f64 - 2.0, (lo + len) as f64 + 2.0);
-                runs.last_mut()
-                    .expect("one run")
-                    .push((clip(x, LEFT, self.plot_w), clip(y, TOP, self.plot_h)));
+                runs.last_mut().expect("one run").push((clip(x, LEFT, self.plot_w), clip(y, TOP, self.plot_h)));
             } else if !runs.last().expect("one run").is_empty() {
                 runs.push(Vec::new());
             }
@@ -178,11 +168,7 @@ pub fn to_svg(p: &Plot) -> String {
         w = l.width
     );
     let _ = writeln!(s, r#"<rect width="{}" height="{HEIGHT}" fill="white"/>"#, l.width);
-    let _ = writeln!(
-        s,
-        r#"<text x="{LEFT}" y="24" font-size="15" font-weight="bold">{}</text>"#,
-        escape(&p.title)
-    );
+    let _ = writeln!(s, r#"<text x="{LEFT}" y="24" font-size="15" font-weight="bold">{}</text>"#, escape(&p.title));
     let _ = writeln!(
         s,
         r#"<rect x="{LEFT}" y="{TOP}" width="{}" height="{}" fill="none" stroke="black"/>"#,
@@ -190,12 +176,8 @@ pub fn to_svg(p: &Plot) -> String {
     );
     for v in l.xr.ticks() {
         let x = l.px(v);
-        let _ = writeln!(
-            s,
-            r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#dddddd"/>"##,
-            TOP,
-            TOP + l.plot_h
-        );
+        let _ =
+            writeln!(s, r##"<line x1="{x:.1}" y1="{}" x2="{x:.1}" y2="{}" stroke="#dddddd"/>"##, TOP, TOP + l.plot_h);
         let _ = writeln!(
             s,
             r#"<text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"#,
@@ -205,11 +187,8 @@ pub fn to_svg(p: &Plot) -> String {
     }
     for v in l.yr.ticks() {
         let y = l.py(v);
-        let _ = writeln!(
-            s,
-            r##"<line x1="{LEFT}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#dddddd"/>"##,
-            LEFT + l.plot_w
-        );
+        let _ =
+            writeln!(s, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#dddddd"/>"##, LEFT + l.plot_w);
         let _ = writeln!(
             s,
             r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#,
@@ -233,11 +212,7 @@ pub fn to_svg(p: &Plot) -> String {
         escape(&p.y.label)
     );
     for series in &p.series {
-        let dash = if series.dashed {
-            r#" stroke-dasharray="7 5""#
-        } else {
-            ""
-        };
+        let dash = if series.dashed { r#" stroke-dasharray="7 5""# } else { "" };
         for run in l.runs(series) {
             let pts: Vec<String> = run.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
             let _ = writeln!(
@@ -248,35 +223,21 @@ pub fn to_svg(p: &Plot) -> String {
             );
             if series.markers {
                 for (x, y) in run {
-                    let _ = writeln!(
-                        s,
-                        r#"<circle cx="{x:.1}" cy="{y:.1}" r="3" fill="{}"/>"#,
-                        hex(series.colour)
-                    );
+                    let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{y:.1}" r="3" fill="{}"/>"#, hex(series.colour));
                 }
             }
         }
     }
     for (k, series) in p.series.iter().enumerate() {
         let (x, y) = (l.legend_x(), TOP + 8 + 20 * k as i32);
-        let dash = if series.dashed {
-            r#" stroke-dasharray="7 5""#
-        } else {
-            ""
-        };
+        let dash = if series.dashed { r#" stroke-dasharray="7 5""# } else { "" };
         let _ = writeln!(
             s,
             r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="2"{dash}/>"#,
             x + 28,
             hex(series.colour)
         );
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}">{}</text>"#,
-            x + 36,
-            y + 4,
-            escape(&series.label)
-        );
+        let _ = writeln!(s, r#"<text x="{}" y="{}">{}</text>"#, x + 36, y + 4, escape(&series.label));
     }
     s.push_str("</svg>\n");
     s
@@ -291,36 +252,15 @@ pub fn to_canvas(p: &Plot) -> Canvas {
     for v in l.xr.ticks() {
         let x = l.px(v).round() as i32;
         c.fill(x, TOP, 1, l.plot_h, grid);
-        c.text(
-            x,
-            TOP + l.plot_h + 6,
-            &tick_label(v, &p.x),
-            Size::Normal,
-            BLACK,
-            Anchor::TopCentre,
-        );
+        c.text(x, TOP + l.plot_h + 6, &tick_label(v, &p.x), Size::Normal, BLACK, Anchor::TopCentre);
     }
     for v in l.yr.ticks() {
         let y = l.py(v).round() as i32;
         c.fill(LEFT, y, l.plot_w, 1, grid);
-        c.text(
-            LEFT - 6,
-            y,
-            &tick_label(v, &p.y),
-            Size::Normal,
-            BLACK,
-            Anchor::MiddleRight,
-        );
+        c.text(LEFT - 6, y, &tick_label(v, &p.y), Size::Normal, BLACK, Anchor::MiddleRight);
     }
     c.frame(LEFT, TOP, l.plot_w + 1, l.plot_h + 1, BLACK);
-    c.text(
-        LEFT + l.plot_w / 2,
-        HEIGHT - 24,
-        &p.x.label,
-        Size::Normal,
-        BLACK,
-        Anchor::TopCentre,
-    );
+    c.text(LEFT + l.plot_w / 2, HEIGHT - 24, &p.x.label, Size::Normal, BLACK, Anchor::TopCentre);
     c.text_vertical(16, TOP + l.plot_h / 2, &p.y.label, Size::Normal, BLACK);
     for series in &p.series {
         let dash = if series.dashed { 6.0 } else { 0.0 };
@@ -356,18 +296,8 @@ mod tests {
     fn plot() -> Plot {
         Plot {
             title: "load-area curves".into(),
-            x: Axis {
-                label: "mean pressure (Pa)".into(),
-                unit: Some("Pa".into()),
-                log: true,
-                range: None,
-            },
-            y: Axis {
-                label: "fraction".into(),
-                unit: None,
-                log: true,
-                range: None,
-            },
+            x: Axis { label: "mean pressure (Pa)".into(), unit: Some("Pa".into()), log: true, range: None },
+            y: Axis { label: "fraction".into(), unit: None, log: true, range: None },
             series: vec![
                 Series {
                     label: "a <1>".into(),
@@ -391,14 +321,7 @@ mod tests {
     fn svg_has_axes_ticks_lines_and_escaped_labels() {
         let s = to_svg(&plot());
         assert!(s.starts_with("<svg") && s.ends_with("</svg>\n"));
-        for t in [
-            "10 MPa",
-            "100 MPa",
-            "1 GPa",
-            "mean pressure (Pa)",
-            "a &lt;1&gt;",
-            "stroke-dasharray",
-        ] {
+        for t in ["10 MPa", "100 MPa", "1 GPa", "mean pressure (Pa)", "a &lt;1&gt;", "stroke-dasharray"] {
             assert!(s.contains(t), "{t} missing");
         }
         // The zero plastic fraction is off a log axis: its line has 2 points.

@@ -50,9 +50,7 @@ impl FromStr for Colormap {
             "cividis" => Colormap::Cividis,
             "greys" | "grays" | "grey" | "gray" => Colormap::Greys,
             _ => {
-                return Err(format!(
-                    "unknown colour map '{s}' (viridis, inferno, magma, plasma, cividis, greys)"
-                ));
+                return Err(format!("unknown colour map '{s}' (viridis, inferno, magma, plasma, cividis, greys)"));
             }
         })
     }
@@ -129,17 +127,10 @@ impl Range {
         let span = self.hi - self.lo;
         let raw = span / 5.0;
         let mag = 10f64.powf(raw.log10().floor());
-        let step = [1.0, 2.0, 5.0, 10.0]
-            .iter()
-            .map(|m| m * mag)
-            .find(|s| span / s <= 6.0)
-            .unwrap_or(10.0 * mag);
+        let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| span / s <= 6.0).unwrap_or(10.0 * mag);
         let first = (self.lo / step).ceil() as i64;
         let last = (self.hi / step).floor() as i64;
-        (first..=last)
-            .map(|k| k as f64 * step)
-            .filter(|v| !self.log || *v > 0.0)
-            .collect()
+        (first..=last).map(|k| k as f64 * step).filter(|v| !self.log || *v > 0.0).collect()
     }
 }
 
@@ -169,11 +160,7 @@ pub fn si(value: f64, unit: &str, sep: &str) -> String {
     let x = value / f;
     let digits = 3 - (x.abs().log10().floor() as i32).clamp(0, 3);
     let s = format!("{x:.*}", digits as usize);
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
     format!("{s}{sep}{p}{unit}")
 }
 
@@ -194,44 +181,18 @@ mod tests {
 
     #[test]
     fn linear_ticks_are_round_and_inside() {
-        let t = Range {
-            lo: 0.0,
-            hi: 3.1e9,
-            log: false,
-        }
-        .ticks();
+        let t = Range { lo: 0.0, hi: 3.1e9, log: false }.ticks();
         assert_eq!(t, vec![0.0, 1e9, 2e9, 3e9]);
-        let t = Range {
-            lo: -0.13,
-            hi: 0.42,
-            log: false,
-        }
-        .ticks();
+        let t = Range { lo: -0.13, hi: 0.42, log: false }.ticks();
         assert_eq!(t.first(), Some(&-0.1));
         assert!(t.iter().all(|v| (-0.13..=0.42).contains(v)));
     }
 
     #[test]
     fn log_ticks_are_decades() {
-        assert_eq!(
-            Range {
-                lo: 3e6,
-                hi: 2e9,
-                log: true
-            }
-            .ticks(),
-            vec![1e7, 1e8, 1e9]
-        );
+        assert_eq!(Range { lo: 3e6, hi: 2e9, log: true }.ticks(), vec![1e7, 1e8, 1e9]);
         // Less than a decade: linear ticks.
-        assert!(
-            !Range {
-                lo: 2.0,
-                hi: 5.0,
-                log: true
-            }
-            .ticks()
-            .is_empty()
-        );
+        assert!(!Range { lo: 2.0, hi: 5.0, log: true }.ticks().is_empty());
     }
 
     #[test]

@@ -43,10 +43,7 @@ enum Quantity {
 }
 
 fn normalise(key: &str) -> String {
-    key.chars()
-        .filter(|c| c.is_alphanumeric())
-        .flat_map(char::to_lowercase)
-        .collect()
+    key.chars().filter(|c| c.is_alphanumeric()).flat_map(char::to_lowercase).collect()
 }
 
 impl Header {
@@ -63,10 +60,7 @@ impl Header {
             return Ok(());
         };
         let value = value.trim();
-        let bad = |what: &str| ReadProblem::Line {
-            line,
-            message: format!("header {what}: '{value}'"),
-        };
+        let bad = |what: &str| ReadProblem::Line { line, message: format!("header {what}: '{value}'") };
         let length = |v: &str| -> Result<Quantity, ReadProblem> {
             let has_unit = v.chars().last().is_some_and(|c| !(c.is_ascii_digit() || c == '.'));
             match parse_quantity(v, Dimension::Length) {
@@ -101,17 +95,10 @@ impl Header {
 /// Parses one token; `None` for a marker of an undefined point.
 fn token_value(token: &str, decimal_comma: bool) -> Result<f64, ()> {
     let lower = token.to_ascii_lowercase();
-    if matches!(
-        lower.as_str(),
-        "nan" | "bad" | "inf" | "-inf" | "+inf" | "infinity" | "-infinity" | "+infinity"
-    ) {
+    if matches!(lower.as_str(), "nan" | "bad" | "inf" | "-inf" | "+inf" | "infinity" | "-infinity" | "+infinity") {
         return Ok(f64::NAN);
     }
-    let parsed = if decimal_comma {
-        token.replace(',', ".").parse::<f64>()
-    } else {
-        token.parse::<f64>()
-    };
+    let parsed = if decimal_comma { token.replace(',', ".").parse::<f64>() } else { token.parse::<f64>() };
     match parsed {
         Ok(v) if v.is_finite() => Ok(v),
         Ok(_) => Ok(f64::NAN),
@@ -205,9 +192,7 @@ pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
         nrows += 1;
     }
     if nrows == 0 {
-        return Err(ReadProblem::NoData(
-            "no data lines (only comments or blank lines)".into(),
-        ));
+        return Err(ReadProblem::NoData("no data lines (only comments or blank lines)".into()));
     }
     if ncols == 2 && nrows >= 3 && rises_steadily(&values, ncols) {
         return Err(ReadProblem::Unsupported(format!(
@@ -228,9 +213,7 @@ fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadPro
     let (ny, nx) = values.dim();
     for (axis, stated, found) in [("x-pixels", header.pixels_x, nx), ("y-pixels", header.pixels_y, ny)] {
         if let Some(s) = stated.filter(|&s| s != found) {
-            return Err(ReadProblem::NoData(format!(
-                "header says {axis} = {s}, the data have {found}"
-            )));
+            return Err(ReadProblem::NoData(format!("header says {axis} = {s}, the data have {found}")));
         }
     }
     let mut notes = Vec::new();
@@ -370,10 +353,7 @@ mod tests {
     #[test]
     fn text_token_names_line_and_column() {
         let e = matrix("# c\n1 2\n3 abc\n").unwrap_err().to_string();
-        assert!(
-            e.contains("line 3") && e.contains("column 2") && e.contains("'abc'"),
-            "{e}"
-        );
+        assert!(e.contains("line 3") && e.contains("column 2") && e.contains("'abc'"), "{e}");
     }
 
     #[test]
@@ -386,10 +366,7 @@ mod tests {
     #[test]
     fn two_column_line_scan_is_unsupported() {
         let e = matrix("0.0 1e-3\n0.1 2e-3\n0.2 1e-3\n0.3 4e-3\n").unwrap_err();
-        assert!(
-            matches!(&e, ReadProblem::Unsupported(s) if s.contains("line scan")),
-            "{e}"
-        );
+        assert!(matches!(&e, ReadProblem::Unsupported(s) if s.contains("line scan")), "{e}");
     }
 
     #[test]

@@ -15,16 +15,11 @@ pub(super) const MAGIC: &[u8] = b"Gwyddion Simple Field 1.0\n";
 
 pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
     let bad = |m: String| ReadProblem::Gsf(m);
-    let end = bytes
-        .iter()
-        .position(|&b| b == 0)
-        .ok_or_else(|| bad("no NUL byte ends the header".into()))?;
+    let end = bytes.iter().position(|&b| b == 0).ok_or_else(|| bad("no NUL byte ends the header".into()))?;
     let header = std::str::from_utf8(&bytes[MAGIC.len()..end]).map_err(|_| bad("header is not UTF-8 text".into()))?;
     let mut fields = std::collections::HashMap::new();
     for line in header.lines().filter(|l| !l.trim().is_empty()) {
-        let (k, v) = line
-            .split_once('=')
-            .ok_or_else(|| bad(format!("header line '{line}' is not 'Key = Value'")))?;
+        let (k, v) = line.split_once('=').ok_or_else(|| bad(format!("header line '{line}' is not 'Key = Value'")))?;
         fields.insert(k.trim().to_string(), v.trim().to_string());
     }
     let count = |key: &str| -> Result<usize, ReadProblem> {
@@ -39,19 +34,13 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         fields
             .get(key)
             .map(|v| {
-                v.parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite() && *x > 0.0)
-                    .ok_or_else(|| bad(format!("{key} = {v}")))
+                v.parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("{key} = {v}")))
             })
             .transpose()
     };
     // Data start after the padding: the header and 1-4 NULs fill a multiple of 4.
     let start = (end / 4 + 1) * 4;
-    let need = nx
-        .checked_mul(ny)
-        .and_then(|n| n.checked_mul(4))
-        .ok_or_else(|| bad("size overflows".into()))?;
+    let need = nx.checked_mul(ny).and_then(|n| n.checked_mul(4)).ok_or_else(|| bad("size overflows".into()))?;
     if bytes.len() < start + need {
         return Err(bad(format!(
             "{nx} x {ny} float32 need {need} bytes after the header, the file has {}",
@@ -145,17 +134,11 @@ mod tests {
 
     #[test]
     fn gsf_errors_are_clear() {
-        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\n\0\0")
-            .unwrap_err()
-            .to_string();
+        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\n\0\0").unwrap_err().to_string();
         assert!(e.contains("YRes"), "{e}");
-        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\nYRes = 4\n\0\0\0\0")
-            .unwrap_err()
-            .to_string();
+        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\nYRes = 4\n\0\0\0\0").unwrap_err().to_string();
         assert!(e.contains("need 64 bytes"), "{e}");
-        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\nYRes = 4\n")
-            .unwrap_err()
-            .to_string();
+        let e = read_gsf(b"Gwyddion Simple Field 1.0\nXRes = 4\nYRes = 4\n").unwrap_err().to_string();
         assert!(e.contains("NUL"), "{e}");
     }
 }

@@ -199,10 +199,7 @@ fn detect(bytes: &[u8]) -> Detected {
 /// one, and a failed write leaves no temporary file behind.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -218,10 +215,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Reads the height map in `path`, detecting its format from the content.
 pub fn read_height_map(path: &Path, options: &ReadOptions) -> Result<HeightMap, ReadError> {
-    let wrap = |problem| ReadError {
-        path: path.to_path_buf(),
-        problem,
-    };
+    let wrap = |problem| ReadError { path: path.to_path_buf(), problem };
     let bytes = std::fs::read(path).map_err(|e| wrap(ReadProblem::Io(e)))?;
     read_bytes(&bytes, options).map_err(wrap)
 }
@@ -232,9 +226,7 @@ pub fn read_bytes(bytes: &[u8], options: &ReadOptions) -> Result<HeightMap, Read
         return Err(ReadProblem::Empty);
     }
     if options.page > 0 && detect(bytes) != Detected::Tiff {
-        return Err(ReadProblem::Unsupported(
-            "pages other than the first exist only in TIFF files".into(),
-        ));
+        return Err(ReadProblem::Unsupported("pages other than the first exist only in TIFF files".into()));
     }
     match detect(bytes) {
         Detected::Tiff => tiff::read_tiff(bytes, options.page),
@@ -277,9 +269,6 @@ mod tests {
 
     #[test]
     fn empty_input_is_refused() {
-        assert!(matches!(
-            read_bytes(b"", &ReadOptions::default()),
-            Err(ReadProblem::Empty)
-        ));
+        assert!(matches!(read_bytes(b"", &ReadOptions::default()), Err(ReadProblem::Empty)));
     }
 }

@@ -93,11 +93,9 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
     let (ny, nx) = map.values.dim();
     let quantity = map.quantity;
     let mut warnings = map.warnings.clone();
-    for (name, v) in [
-        ("--pixel-size", o.pixel_size),
-        ("--height-scale", o.height_scale),
-        ("--height-unit", o.height_unit),
-    ] {
+    for (name, v) in
+        [("--pixel-size", o.pixel_size), ("--height-scale", o.height_scale), ("--height-unit", o.height_unit)]
+    {
         if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(ScaleError::NotPositive(name, v));
         }
@@ -131,12 +129,7 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
         }
         (None, Some(f)) => (f, Source::File),
         (None, None) => {
-            let hint = map
-                .notes
-                .iter()
-                .find(|n| n.starts_with("XYZ"))
-                .map(|n| format!(" ({n})"))
-                .unwrap_or_default();
+            let hint = map.notes.iter().find(|n| n.starts_with("XYZ")).map(|n| format!(" ({n})")).unwrap_or_default();
             return Err(ScaleError::NoPixelSize(hint));
         }
     };
@@ -163,11 +156,7 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
             (1.0, Source::Assumed)
         }
     };
-    let heights = if scale == 1.0 {
-        map.values
-    } else {
-        map.values.mapv(|v| v * scale)
-    };
+    let heights = if scale == 1.0 { map.values } else { map.values.mapv(|v| v * scale) };
     Ok(Scaled {
         surface: Surface::new(heights, dx, dy)?,
         pixel_source,
@@ -208,35 +197,20 @@ mod tests {
 
     #[test]
     fn overrides_that_contradict_the_file_are_applied_and_reported() {
-        let o = Overrides {
-            pixel_size: Some(5e-7),
-            height_unit: Some(1e-6),
-            ..Default::default()
-        };
+        let o = Overrides { pixel_size: Some(5e-7), height_unit: Some(1e-6), ..Default::default() };
         let s = to_surface(map(Some((1e-6, 1e-6)), Some(1e-9), false), &o).unwrap();
         assert_eq!((s.pixel_source, s.height_source), (Source::User, Source::User));
         assert_eq!(s.surface.grid().dx, 5e-7);
         assert_eq!(s.surface.heights()[[0, 0]], 3e-6);
         assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
         // An override equal to the file says nothing.
-        let o = Overrides {
-            pixel_size: Some(1e-6),
-            ..Default::default()
-        };
-        assert!(
-            to_surface(map(Some((1e-6, 1e-6)), Some(1.0), false), &o)
-                .unwrap()
-                .warnings
-                .is_empty()
-        );
+        let o = Overrides { pixel_size: Some(1e-6), ..Default::default() };
+        assert!(to_surface(map(Some((1e-6, 1e-6)), Some(1.0), false), &o).unwrap().warnings.is_empty());
     }
 
     #[test]
     fn size_gives_pixel_size_per_axis() {
-        let o = Overrides {
-            size: Some((10e-6, 8e-6)),
-            ..Default::default()
-        };
+        let o = Overrides { size: Some((10e-6, 8e-6)), ..Default::default() };
         let s = to_surface(map(None, Some(1.0), false), &o).unwrap();
         let g = s.surface.grid();
         assert!((g.dx / 2e-6 - 1.0).abs() < 1e-15 && (g.dy / 2e-6 - 1.0).abs() < 1e-15);
@@ -248,14 +222,8 @@ mod tests {
             to_surface(map(None, Some(1.0), false), &Overrides::default()),
             Err(ScaleError::NoPixelSize(_))
         ));
-        let px = Overrides {
-            pixel_size: Some(1e-6),
-            ..Default::default()
-        };
-        assert_eq!(
-            to_surface(map(None, None, true), &px).unwrap_err(),
-            ScaleError::IntegerNeedsScale
-        );
+        let px = Overrides { pixel_size: Some(1e-6), ..Default::default() };
+        assert_eq!(to_surface(map(None, None, true), &px).unwrap_err(), ScaleError::IntegerNeedsScale);
         let s = to_surface(map(None, None, false), &px).unwrap();
         assert_eq!(s.height_source, Source::Assumed);
         assert!(s.warnings[0].contains("taken as metres"));
@@ -263,32 +231,16 @@ mod tests {
 
     #[test]
     fn conflicting_and_bad_overrides_are_refused() {
-        let o = Overrides {
-            pixel_size: Some(1e-6),
-            size: Some((1e-5, 1e-5)),
-            ..Default::default()
-        };
-        assert!(matches!(
-            to_surface(map(None, None, false), &o),
-            Err(ScaleError::Conflict(..))
-        ));
-        let o = Overrides {
-            pixel_size: Some(-1e-6),
-            ..Default::default()
-        };
-        assert!(matches!(
-            to_surface(map(None, None, false), &o),
-            Err(ScaleError::NotPositive("--pixel-size", _))
-        ));
+        let o = Overrides { pixel_size: Some(1e-6), size: Some((1e-5, 1e-5)), ..Default::default() };
+        assert!(matches!(to_surface(map(None, None, false), &o), Err(ScaleError::Conflict(..))));
+        let o = Overrides { pixel_size: Some(-1e-6), ..Default::default() };
+        assert!(matches!(to_surface(map(None, None, false), &o), Err(ScaleError::NotPositive("--pixel-size", _))));
         let o = Overrides {
             pixel_size: Some(1e-6),
             height_scale: Some(1e-9),
             height_unit: Some(1e-9),
             ..Default::default()
         };
-        assert!(matches!(
-            to_surface(map(None, None, true), &o),
-            Err(ScaleError::Conflict(..))
-        ));
+        assert!(matches!(to_surface(map(None, None, true), &o), Err(ScaleError::Conflict(..))));
     }
 }

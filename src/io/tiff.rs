@@ -47,18 +47,14 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
     limits.decoding_buffer_size = 1 << 31;
     let mut decoder = Decoder::new(Cursor::new(bytes)).map_err(tiff_err)?.with_limits(limits);
     if page > 0 {
-        decoder
-            .seek_to_image(page)
-            .map_err(|e| ReadProblem::Tiff(format!("page {page}: {e}")))?;
+        decoder.seek_to_image(page).map_err(|e| ReadProblem::Tiff(format!("page {page}: {e}")))?;
     }
     if let Some(map) = read_park(&mut decoder)? {
         return Ok(map);
     }
     let (width, height) = decoder.dimensions().map_err(tiff_err)?;
     if (width as u64) * (height as u64) > MAX_POINTS {
-        return Err(ReadProblem::Unsupported(format!(
-            "TIFF of {width} x {height} points (more than {MAX_POINTS})"
-        )));
+        return Err(ReadProblem::Unsupported(format!("TIFF of {width} x {height} points (more than {MAX_POINTS})")));
     }
     let colour = decoder.colortype().map_err(tiff_err)?;
     if !matches!(colour, tiff::ColorType::Gray(_)) {
@@ -88,10 +84,7 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         )));
     }
     // Infinite samples are missing points too.
-    let values: Vec<f64> = values
-        .into_iter()
-        .map(|v| if v.is_finite() { v } else { f64::NAN })
-        .collect();
+    let values: Vec<f64> = values.into_iter().map(|v| if v.is_finite() { v } else { f64::NAN }).collect();
     let mut map = HeightMap {
         values: Array2::from_shape_vec((ny, nx), values).expect("length checked"),
         height_scale: None,
@@ -116,8 +109,7 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         };
         if let Some(s) = scale.filter(|s| s.len() >= 2 && s[0] > 0.0 && s[1] > 0.0) {
             map.pixel_size = Some((s[0], s[1]));
-            map.notes
-                .push("pixel size from GeoTIFF ModelPixelScaleTag (metres)".into());
+            map.notes.push("pixel size from GeoTIFF ModelPixelScaleTag (metres)".into());
             if s.len() >= 3 && s[2] > 0.0 {
                 map.height_scale = Some(s[2]);
             }
@@ -128,11 +120,8 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
 
 /// Reads asperity's and ImageJ's keys from an ImageDescription.
 fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut HeightMap) -> Result<(), ReadProblem> {
-    let value = |key: &str| {
-        text.lines()
-            .find_map(|l| l.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
-            .map(str::trim)
-    };
+    let value =
+        |key: &str| text.lines().find_map(|l| l.strip_prefix(key).and_then(|r| r.strip_prefix('='))).map(str::trim);
     let number = |key: &str| -> Result<Option<f64>, ReadProblem> {
         match value(key) {
             None => Ok(None),
@@ -161,8 +150,7 @@ fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut 
     if text.starts_with("ImageJ=") {
         let Some(unit) = value("unit") else { return Ok(()) };
         let Some(factor) = length_unit_factor(unit) else {
-            map.notes
-                .push(format!("ImageJ unit '{unit}' is not a length; pixel size not taken"));
+            map.notes.push(format!("ImageJ unit '{unit}' is not a length; pixel size not taken"));
             return Ok(());
         };
         let mut resolution = |tag| -> Option<f64> {
@@ -203,9 +191,7 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
         0 => 2,
         1 | 2 => 4,
         t => {
-            return Err(ReadProblem::Unsupported(format!(
-                "Park Systems TIFF with data type {t}"
-            )));
+            return Err(ReadProblem::Unsupported(format!("Park Systems TIFF with data type {t}")));
         }
     };
     if data.len() < nx * ny * size {
@@ -226,10 +212,7 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
         .map(|v| if v.is_finite() { v * header.data_gain } else { f64::NAN })
         .collect();
     let unit = length_unit_factor(&header.z_unit).ok_or_else(|| {
-        ReadProblem::Unsupported(format!(
-            "Park Systems TIFF with z unit '{}' (not a length)",
-            header.z_unit
-        ))
+        ReadProblem::Unsupported(format!("Park Systems TIFF with z unit '{}' (not a length)", header.z_unit))
     })?;
     Ok(Some(HeightMap {
         values: Array2::from_shape_vec((ny, nx), values).expect("length checked"),
@@ -272,14 +255,8 @@ impl ParkHeader {
         let i32_at = |o: usize| i32::from_le_bytes(b[o..o + 4].try_into().expect("4 bytes"));
         let f64_at = |o: usize| f64::from_le_bytes(b[o..o + 8].try_into().expect("8 bytes"));
         let utf16_at = |o: usize, n: usize| {
-            let units: Vec<u16> = b[o..o + n]
-                .chunks_exact(2)
-                .map(|c| u16::from_le_bytes([c[0], c[1]]))
-                .collect();
-            String::from_utf16_lossy(&units)
-                .trim_end_matches('\0')
-                .trim()
-                .to_string()
+            let units: Vec<u16> = b[o..o + n].chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+            String::from_utf16_lossy(&units).trim_end_matches('\0').trim().to_string()
         };
         // Offsets of the packed structure: image type (i32), source name
         // (32 UTF-16), image mode (8 UTF-16), low-pass strength (f64),
@@ -302,9 +279,7 @@ impl ParkHeader {
             data_type: i32_at(348),
         };
         if header.width < 2 || header.height < 2 || header.width * header.height > 1 << 28 {
-            return Err(ReadProblem::Tiff(format!(
-                "Park Systems header: image of {width} x {height} points"
-            )));
+            return Err(ReadProblem::Tiff(format!("Park Systems header: image of {width} x {height} points")));
         }
         for (name, v) in [("x scan size", header.x_size_um), ("y scan size", header.y_size_um)] {
             if !(v.is_finite() && v > 0.0) {
@@ -312,10 +287,7 @@ impl ParkHeader {
             }
         }
         if !(header.data_gain.is_finite() && header.data_gain != 0.0) {
-            return Err(ReadProblem::Tiff(format!(
-                "Park Systems header: data gain {}",
-                header.data_gain
-            )));
+            return Err(ReadProblem::Tiff(format!("Park Systems header: data gain {}", header.data_gain)));
         }
         Ok(header)
     }
@@ -369,10 +341,7 @@ fn per_micron(d: f64) -> Rational {
     while denom < 1_000_000_000 && per_um * (denom as f64) * 10.0 < u32::MAX as f64 {
         denom *= 10;
     }
-    Rational {
-        n: (per_um * denom as f64).round().max(1.0) as u32,
-        d: denom,
-    }
+    Rational { n: (per_um * denom as f64).round().max(1.0) as u32, d: denom }
 }
 
 #[cfg(test)]
@@ -408,12 +377,7 @@ mod tests {
         let map = read_tiff(buf.get_ref(), 0).unwrap();
         assert_eq!(map.quantity, Quantity::Pressure);
         assert_eq!(map.height_scale, Some(1.0));
-        assert!(
-            map.values
-                .iter()
-                .zip(values.iter())
-                .all(|(a, b)| *a == *b as f32 as f64)
-        );
+        assert!(map.values.iter().zip(values.iter()).all(|(a, b)| *a == *b as f32 as f64));
     }
 
     #[test]
@@ -466,35 +430,19 @@ mod tests {
         let data32: Vec<f32> = (0..30).map(|k| k as f32 * 0.37e-6 - 4e-6).collect();
         let data64: Vec<f64> = (0..30).map(|k| k as f64 * 0.37e-6 - 4e-6).collect();
         let mut buf = Cursor::new(Vec::new());
-        TiffEncoder::new(&mut buf)
-            .unwrap()
-            .write_image::<colortype::Gray32Float>(6, 5, &data32)
-            .unwrap();
+        TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray32Float>(6, 5, &data32).unwrap();
         let map = read_tiff(buf.get_ref(), 0).unwrap();
         assert!(map.values.iter().zip(&data32).all(|(a, b)| *a == f64::from(*b)) && !map.integer);
         let mut buf = Cursor::new(Vec::new());
-        TiffEncoder::new(&mut buf)
-            .unwrap()
-            .write_image::<colortype::Gray64Float>(6, 5, &data64)
-            .unwrap();
-        assert!(
-            read_tiff(buf.get_ref(), 0)
-                .unwrap()
-                .values
-                .iter()
-                .zip(&data64)
-                .all(|(a, b)| a == b)
-        );
+        TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray64Float>(6, 5, &data64).unwrap();
+        assert!(read_tiff(buf.get_ref(), 0).unwrap().values.iter().zip(&data64).all(|(a, b)| a == b));
     }
 
     #[test]
     fn bigtiff_decodes() {
         let data: Vec<f32> = (0..12).map(|k| k as f32).collect();
         let mut buf = Cursor::new(Vec::new());
-        TiffEncoder::new_big(&mut buf)
-            .unwrap()
-            .write_image::<colortype::Gray32Float>(4, 3, &data)
-            .unwrap();
+        TiffEncoder::new_big(&mut buf).unwrap().write_image::<colortype::Gray32Float>(4, 3, &data).unwrap();
         assert_eq!(&buf.get_ref()[..4], b"II+\0");
         let map = read_tiff(buf.get_ref(), 0).unwrap();
         assert_eq!(map.values[[2, 3]], 11.0);
@@ -567,8 +515,7 @@ mod tests {
     fn second_page_is_read_with_page_1() {
         let mut buf = Cursor::new(Vec::new());
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
-        enc.write_image::<colortype::Gray32Float>(2, 2, &[1.0, 1.0, 1.0, 1.0])
-            .unwrap();
+        enc.write_image::<colortype::Gray32Float>(2, 2, &[1.0, 1.0, 1.0, 1.0]).unwrap();
         enc.write_image::<colortype::Gray32Float>(3, 2, &[2.0; 6]).unwrap();
         let first = read_tiff(buf.get_ref(), 0).unwrap();
         let second = read_tiff(buf.get_ref(), 1).unwrap();
@@ -580,10 +527,7 @@ mod tests {
     #[test]
     fn rgb_tiff_is_refused() {
         let mut buf = Cursor::new(Vec::new());
-        TiffEncoder::new(&mut buf)
-            .unwrap()
-            .write_image::<colortype::RGB8>(2, 2, &[0u8; 12])
-            .unwrap();
+        TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::RGB8>(2, 2, &[0u8; 12]).unwrap();
         let e = read_tiff(buf.get_ref(), 0).unwrap_err().to_string();
         assert!(e.contains("one channel"), "{e}");
     }
@@ -619,18 +563,9 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
         let mut image = enc.new_image::<colortype::Gray8>(4, 4).unwrap();
-        image
-            .encoder()
-            .write_tag(Tag::Unknown(PARK_MAGIC_TAG), PARK_MAGIC)
-            .unwrap();
-        image
-            .encoder()
-            .write_tag(Tag::Unknown(PARK_DATA_TAG), &data[..])
-            .unwrap();
-        image
-            .encoder()
-            .write_tag(Tag::Unknown(PARK_HEADER_TAG), &header[..])
-            .unwrap();
+        image.encoder().write_tag(Tag::Unknown(PARK_MAGIC_TAG), PARK_MAGIC).unwrap();
+        image.encoder().write_tag(Tag::Unknown(PARK_DATA_TAG), &data[..]).unwrap();
+        image.encoder().write_tag(Tag::Unknown(PARK_HEADER_TAG), &header[..]).unwrap();
         image.write_data(&[7u8; 16]).unwrap();
         buf.into_inner()
     }
@@ -650,12 +585,7 @@ mod tests {
         assert!((dx - 3e-6 / 6.0).abs() < 1e-20 && (dy - 2.5e-6 / 5.0).abs() < 1e-20);
         // A header that does not fit its data is refused.
         assert!(read_tiff(&park_tiff(&heights[..20], nx, ny, 1.0, "nm"), 0).is_err());
-        assert!(
-            read_tiff(&park_tiff(&heights, nx, ny, 1.0, "V"), 0)
-                .unwrap_err()
-                .to_string()
-                .contains("not a length")
-        );
+        assert!(read_tiff(&park_tiff(&heights, nx, ny, 1.0, "V"), 0).unwrap_err().to_string().contains("not a length"));
     }
 
     #[test]
@@ -663,10 +593,7 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
         let mut image = enc.new_image::<colortype::Gray32Float>(3, 2).unwrap();
-        image
-            .encoder()
-            .write_tag(Tag::ImageDescription, "ImageJ=1.53t\nunit=micron\n")
-            .unwrap();
+        image.encoder().write_tag(Tag::ImageDescription, "ImageJ=1.53t\nunit=micron\n").unwrap();
         image.x_resolution(Rational { n: 2, d: 1 });
         image.y_resolution(Rational { n: 4, d: 1 });
         image.write_data(&[0.0f32; 6]).unwrap();
@@ -677,10 +604,7 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
         let mut image = enc.new_image::<colortype::Gray16>(3, 2).unwrap();
-        image
-            .encoder()
-            .write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &[2e-6f64, 3e-6, 1e-9][..])
-            .unwrap();
+        image.encoder().write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &[2e-6f64, 3e-6, 1e-9][..]).unwrap();
         image.write_data(&[1u16; 6]).unwrap();
         let map = read_tiff(buf.get_ref(), 0).unwrap();
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));

@@ -34,9 +34,7 @@ fn child_text<'a>(node: roxmltree::Node<'a, 'a>, path: &[&str]) -> Option<&'a st
 fn read_entry(archive: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, limit: u64) -> Result<Vec<u8>, ReadProblem> {
     let file = archive.by_name(name).map_err(|e| bad(format!("{name}: {e}")))?;
     let mut out = Vec::new();
-    file.take(limit + 1)
-        .read_to_end(&mut out)
-        .map_err(|e| bad(format!("{name}: {e}")))?;
+    file.take(limit + 1).read_to_end(&mut out).map_err(|e| bad(format!("{name}: {e}")))?;
     if out.len() as u64 > limit {
         return Err(bad(format!("{name} holds more than the {limit} bytes expected")));
     }
@@ -81,11 +79,9 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
     }
     let number = |a: &str, f: &str, default: Option<f64>| -> Result<f64, ReadProblem> {
         match axis(a, f) {
-            Some(t) if !t.is_empty() => t
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(format!("{a}/{f} = '{t}'"))),
+            Some(t) if !t.is_empty() => {
+                t.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| bad(format!("{a}/{f} = '{t}'")))
+            }
             _ => default.ok_or_else(|| bad(format!("main.xml has no {a}/{f}"))),
         }
     };
@@ -93,9 +89,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
     if !(dx > 0.0 && dy > 0.0) {
         return Err(bad(format!("increments {dx} x {dy} m are not positive")));
     }
-    let z_type = axis("CZ", "DataType")
-        .ok_or_else(|| bad("main.xml has no CZ/DataType"))?
-        .to_string();
+    let z_type = axis("CZ", "DataType").ok_or_else(|| bad("main.xml has no CZ/DataType"))?.to_string();
     let z_increment = number("CZ", "Increment", Some(1.0))?;
     let z_offset = number("CZ", "Offset", Some(0.0))?;
     let record3 = root
@@ -112,9 +106,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
     };
     let (nx, ny, nz) = (size("SizeX")?, size("SizeY")?, size("SizeZ")?);
     if nx * ny > MAX_POINTS {
-        return Err(ReadProblem::Unsupported(format!(
-            "X3P of {nx} x {ny} points (more than {MAX_POINTS})"
-        )));
+        return Err(ReadProblem::Unsupported(format!("X3P of {nx} x {ny} points (more than {MAX_POINTS})")));
     }
     if nz != 1 {
         return Err(ReadProblem::Unsupported(format!("X3P with SizeZ = {nz} layers")));
@@ -139,28 +131,19 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
     if let Some(sum) = child_text(record3, &["DataLink", "MD5ChecksumPointData"]).filter(|s| !s.is_empty()) {
         let digest = md5_hex(&data);
         if !digest.eq_ignore_ascii_case(sum) {
-            return Err(bad(format!(
-                "MD5 checksum of {link} is {digest}, main.xml says {sum}: the data are damaged"
-            )));
+            return Err(bad(format!("MD5 checksum of {link} is {digest}, main.xml says {sum}: the data are damaged")));
         }
     }
     let mut values: Vec<f64> = match z_type.as_str() {
-        "I" => data
-            .chunks_exact(2)
-            .map(|c| z_offset + z_increment * f64::from(i16::from_le_bytes([c[0], c[1]])))
-            .collect(),
+        "I" => {
+            data.chunks_exact(2).map(|c| z_offset + z_increment * f64::from(i16::from_le_bytes([c[0], c[1]]))).collect()
+        }
         "L" => data
             .chunks_exact(4)
             .map(|c| z_offset + z_increment * f64::from(i32::from_le_bytes([c[0], c[1], c[2], c[3]])))
             .collect(),
-        "F" => data
-            .chunks_exact(4)
-            .map(|c| f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-            .collect(),
-        _ => data
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-            .collect(),
+        "F" => data.chunks_exact(4).map(|c| f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]]))).collect(),
+        _ => data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect(),
     };
     values.iter_mut().for_each(|v| {
         if !v.is_finite() {
@@ -177,10 +160,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         let need = n.div_ceil(8);
         let bits = read_entry(&mut archive, &format!("{folder}{valid}"), need as u64)?;
         if bits.len() != need {
-            return Err(bad(format!(
-                "{valid} holds {} bytes, {n} points need {need}",
-                bits.len()
-            )));
+            return Err(bad(format!("{valid} holds {} bytes, {n} points need {need}", bits.len())));
         }
         if let Some(sum) = child_text(record3, &["DataLink", "MD5ChecksumValidPoints"]).filter(|s| !s.is_empty()) {
             let digest = md5_hex(&bits);
@@ -228,29 +208,11 @@ mod tests {
     }
 
     fn spec<'a>(nx: usize, ny: usize, z_type: &'a str, data: &'a [u8]) -> Spec<'a> {
-        Spec {
-            nx,
-            ny,
-            z_type,
-            data,
-            offset: "",
-            folder: "",
-            checksum: None,
-            valid: None,
-        }
+        Spec { nx, ny, z_type, data, offset: "", folder: "", checksum: None, valid: None }
     }
 
     fn x3p_bytes(s: &Spec) -> Vec<u8> {
-        let Spec {
-            nx,
-            ny,
-            z_type,
-            data,
-            offset,
-            folder,
-            checksum,
-            valid,
-        } = *s;
+        let Spec { nx, ny, z_type, data, offset, folder, checksum, valid } = *s;
         let digest: String = checksum
             .map(str::to_string)
             .unwrap_or_else(|| Md5::digest(data).iter().map(|b| format!("{b:02x}")).collect());
@@ -299,11 +261,8 @@ mod tests {
                 "F" => raw.iter().flat_map(|&v| (v as f32 * 1e-9).to_le_bytes()).collect(),
                 _ => raw.iter().flat_map(|&v| (v as f64 * 1e-9).to_le_bytes()).collect(),
             };
-            let map = read_x3p(&x3p_bytes(&Spec {
-                offset: "<Offset>2e-9</Offset>",
-                ..spec(nx, ny, z_type, &data)
-            }))
-            .unwrap();
+            let map =
+                read_x3p(&x3p_bytes(&Spec { offset: "<Offset>2e-9</Offset>", ..spec(nx, ny, z_type, &data) })).unwrap();
             assert_eq!(map.values.dim(), (3, 5));
             assert_eq!(map.pixel_size, Some((1.5e-6, 2.5e-6)));
             let expect = |k: usize| match z_type {
@@ -320,12 +279,8 @@ mod tests {
     #[test]
     fn empty_offset_and_main_xml_in_a_folder_are_tolerated() {
         let data: Vec<u8> = (0..4).flat_map(|k: i16| k.to_le_bytes()).collect();
-        let map = read_x3p(&x3p_bytes(&Spec {
-            offset: "<Offset/>",
-            folder: "scan/",
-            ..spec(2, 2, "I", &data)
-        }))
-        .unwrap();
+        let map =
+            read_x3p(&x3p_bytes(&Spec { offset: "<Offset/>", folder: "scan/", ..spec(2, 2, "I", &data) })).unwrap();
         assert!((map.values[[1, 1]] / 3e-9 - 1.0).abs() < 1e-15);
     }
 
@@ -347,11 +302,7 @@ mod tests {
         let data: Vec<u8> = (0..10).flat_map(|k: i16| k.to_le_bytes()).collect();
         // Points 1 and 9 invalid.
         let valid = [0b1111_1101u8, 0b0000_0001];
-        let map = read_x3p(&x3p_bytes(&Spec {
-            valid: Some(&valid),
-            ..spec(5, 2, "I", &data)
-        }))
-        .unwrap();
+        let map = read_x3p(&x3p_bytes(&Spec { valid: Some(&valid), ..spec(5, 2, "I", &data) })).unwrap();
         assert!(map.values[[0, 1]].is_nan() && map.values[[1, 4]].is_nan());
         assert_eq!(map.values.iter().filter(|v| v.is_nan()).count(), 2);
     }

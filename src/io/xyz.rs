@@ -27,11 +27,7 @@ fn axis(coords: &[f64]) -> Option<(Vec<usize>, usize, f64)> {
     }
     let step = range / (n - 1) as f64;
     // Evenly spaced to a thousandth of the step (printed coordinates round).
-    if distinct
-        .iter()
-        .enumerate()
-        .any(|(k, &v)| (v - (lo + k as f64 * step)).abs() > 1e-3 * step)
-    {
+    if distinct.iter().enumerate().any(|(k, &v)| (v - (lo + k as f64 * step)).abs() > 1e-3 * step) {
         return None;
     }
     let indices = coords.iter().map(|&v| ((v - lo) / step).round() as usize).collect();
@@ -81,9 +77,7 @@ pub(super) fn grid(
         heights[[i, j]] = row[2];
     }
     let fast = if nrows > 1 && iy[0] == iy[1] { "x" } else { "y" };
-    let mut notes = vec![format!(
-        "XYZ list of {nx} x {ny} points, {fast} fastest, spacing {dx:e} x {dy:e}"
-    )];
+    let mut notes = vec![format!("XYZ list of {nx} x {ny} points, {fast} fastest, spacing {dx:e} x {dy:e}")];
     let pixel_size = lateral_unit.map(|u| (dx * u, dy * u));
     if pixel_size.is_none() {
         notes.push("the file states no unit for x and y".into());
@@ -143,26 +137,14 @@ mod tests {
         let e = parse_text(&t).unwrap_err().to_string();
         assert!(e.contains("irregular XYZ point cloud"), "{e}");
         // A missing point.
-        let t: String = xyz_text(4, 4, true, "")
-            .lines()
-            .skip(1)
-            .map(|l| format!("{l}\n"))
-            .collect();
+        let t: String = xyz_text(4, 4, true, "").lines().skip(1).map(|l| format!("{l}\n")).collect();
         let e = parse_text(&t).unwrap_err().to_string();
-        assert!(
-            e.contains("irregular XYZ point cloud") && e.contains("15 points"),
-            "{e}"
-        );
+        assert!(e.contains("irregular XYZ point cloud") && e.contains("15 points"), "{e}");
     }
 
     #[test]
     fn three_columns_that_are_no_grid_are_refused_not_read_as_a_matrix() {
-        let e = parse_text("0.1 0.7 0.3\n0.5 0.2 0.9\n0.4 0.8 0.6\n0.15 0.25 0.35\n")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("irregular XYZ point cloud") && e.contains("always read as x y z"),
-            "{e}"
-        );
+        let e = parse_text("0.1 0.7 0.3\n0.5 0.2 0.9\n0.4 0.8 0.6\n0.15 0.25 0.35\n").unwrap_err().to_string();
+        assert!(e.contains("irregular XYZ point cloud") && e.contains("always read as x y z"), "{e}");
     }
 }

@@ -86,10 +86,7 @@ pub fn cases() -> Vec<FigureCase> {
         FigureCase {
             name: "fig4-rounded-cone",
             title: "cone with a rounded tip, W = 1000 N".into(),
-            shape: Shape::Cone(RoundedCone {
-                slope: 0.05,
-                tip_radius: 1e-3,
-            }),
+            shape: Shape::Cone(RoundedCone { slope: 0.05, tip_radius: 1e-3 }),
             loads: vec![1000.0],
             elastic: true,
             pmax: 5e9,
@@ -99,10 +96,7 @@ pub fn cases() -> Vec<FigureCase> {
         FigureCase {
             name: "fig5-rounded-punch",
             title: "flat punch with a rounded edge, W = 2000 N".into(),
-            shape: Shape::Punch(RoundedPunch {
-                flat_radius: 0.3e-3,
-                edge_radius: 0.5e-3,
-            }),
+            shape: Shape::Punch(RoundedPunch { flat_radius: 0.3e-3, edge_radius: 0.5e-3 }),
             loads: vec![2000.0],
             elastic: true,
             pmax: 5e9,
@@ -145,18 +139,10 @@ pub fn run(case: &FigureCase) -> Result<Profiles, SolverError> {
         let r = ((i as f64 - c as f64) * dx).hypot((j as f64 - c as f64) * dx);
         -profile.height(r)
     });
-    let grid = Grid {
-        nx: n,
-        ny: n,
-        dx,
-        dy: dx,
-    };
+    let grid = Grid { nx: n, ny: n, dx, dy: dx };
     let modulus = steel();
     let mut solver = Solver::new(z.view(), grid, modulus, Boundary::NonPeriodic)?;
-    let options = SolverOptions {
-        tol: 1e-10,
-        max_iter: 5000,
-    };
+    let options = SolverOptions { tol: 1e-10, max_iter: 5000 };
     let area = case.width * case.width;
     let x: Vec<f64> = (0..n).map(|j| (j as f64 - c as f64) * dx).collect();
     let row = |p: &Array2<f64>| p.row(c).to_vec();
@@ -192,16 +178,7 @@ pub fn run(case: &FigureCase) -> Result<Profiles, SolverError> {
         capped.push(row(&s.pressure));
         capped_radius.push(radius(s.contact_nodes));
     }
-    Ok(Profiles {
-        x,
-        elastic,
-        reference,
-        reference_radius,
-        capped,
-        capped_radius,
-        deviation,
-        elastic_radius,
-    })
+    Ok(Profiles { x, elastic, reference, reference_radius, capped, capped_radius, deviation, elastic_radius })
 }
 
 /// A `&dyn Profile` as a sized profile.

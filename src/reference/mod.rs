@@ -67,11 +67,7 @@ impl RoundedCone {
 impl Profile for RoundedCone {
     fn height(&self, r: f64) -> f64 {
         let b = self.b();
-        if r <= b {
-            r * r / (2.0 * self.tip_radius)
-        } else {
-            b * b / (2.0 * self.tip_radius) + self.slope * (r - b)
-        }
+        if r <= b { r * r / (2.0 * self.tip_radius) } else { b * b / (2.0 * self.tip_radius) + self.slope * (r - b) }
     }
     fn slope(&self, r: f64) -> f64 {
         if r <= self.b() { r / self.tip_radius } else { self.slope }
@@ -100,11 +96,7 @@ impl Profile for RoundedPunch {
         (r - self.flat_radius).max(0.0) / self.edge_radius
     }
     fn curvature(&self, r: f64) -> f64 {
-        if r > self.flat_radius {
-            1.0 / self.edge_radius
-        } else {
-            0.0
-        }
+        if r > self.flat_radius { 1.0 / self.edge_radius } else { 0.0 }
     }
 }
 
@@ -161,13 +153,7 @@ impl<'a, P: Profile> Axisymmetric<'a, P> {
         }
         let a = 0.5 * (lo + hi);
         let (w, d) = load_at(profile, modulus, a);
-        Axisymmetric {
-            profile,
-            modulus,
-            contact_radius: a,
-            approach: d,
-            load: w,
-        }
+        Axisymmetric { profile, modulus, contact_radius: a, approach: d, load: w }
     }
 
     /// The contact pressure (Pa) at radius `r` (m); 0 outside the contact.
@@ -225,21 +211,14 @@ mod tests {
         assert!((s.approach / (a * a / r) - 1.0).abs() < 1e-6);
         for x in [0.0f64, 0.3, 0.7, 0.95] {
             let exact = p0 * (1.0 - x * x).sqrt();
-            assert!(
-                (s.pressure(x * a) / p0 - exact / p0).abs() < 1e-5,
-                "r/a = {x}: {} vs {exact}",
-                s.pressure(x * a)
-            );
+            assert!((s.pressure(x * a) / p0 - exact / p0).abs() < 1e-5, "r/a = {x}: {} vs {exact}", s.pressure(x * a));
         }
         assert_eq!(s.pressure(1.1 * a), 0.0);
     }
 
     #[test]
     fn rounded_punch_carries_its_load_and_peaks_near_the_edge() {
-        let punch = RoundedPunch {
-            flat_radius: 0.3e-3,
-            edge_radius: 2e-3,
-        };
+        let punch = RoundedPunch { flat_radius: 0.3e-3, edge_radius: 2e-3 };
         let s = Axisymmetric::at_load(&punch, 115e9, 700.0, 2e-3);
         assert!(s.contact_radius > 0.3e-3);
         // The integral of the pressure over the contact is the load.
@@ -251,10 +230,7 @@ mod tests {
     #[test]
     fn sharp_cone_limit_has_the_cone_load() {
         // W = (pi/2) E* tan(beta) a^2 for a sharp cone; a tiny tip changes little.
-        let cone = RoundedCone {
-            slope: 0.05,
-            tip_radius: 1e-6,
-        };
+        let cone = RoundedCone { slope: 0.05, tip_radius: 1e-6 };
         let s = Axisymmetric::at_load(&cone, 100e9, 1000.0, 2e-3);
         let a = (2.0 * 1000.0 / (PI * 100e9 * 0.05)).sqrt();
         assert!((s.contact_radius / a - 1.0).abs() < 1e-3, "{} vs {a}", s.contact_radius);

@@ -56,11 +56,7 @@ pub(super) struct Partial {
 
 impl Default for Partial {
     fn default() -> Self {
-        Partial {
-            sum: [0.0; 2],
-            count: [0; 2],
-            max: f64::NEG_INFINITY,
-        }
+        Partial { sum: [0.0; 2], count: [0; 2], max: f64::NEG_INFINITY }
     }
 }
 
@@ -91,13 +87,7 @@ impl CgState {
     /// A fresh start; `first_step` (Pa/m) is the re-entry step until the
     /// first CG step is known.
     pub fn new(first_step: f64) -> Self {
-        CgState {
-            conjugate: false,
-            g_norm_old: 0.0,
-            last_step: first_step,
-            convolution_seconds: 0.0,
-            convolutions: 0,
-        }
+        CgState { conjugate: false, g_norm_old: 0.0, last_step: first_step, convolution_seconds: 0.0, convolutions: 0 }
     }
 }
 
@@ -183,10 +173,8 @@ impl Workspace {
 
         // B: R of eq. (9).
         let g = self.g.as_slice().expect("standard layout");
-        g.par_chunks(CHUNK)
-            .zip(state.par_chunks(CHUNK))
-            .zip(self.partials.par_iter_mut())
-            .for_each(|((g, s), part)| {
+        g.par_chunks(CHUNK).zip(state.par_chunks(CHUNK)).zip(self.partials.par_iter_mut()).for_each(
+            |((g, s), part)| {
                 let mut r = Partial::default();
                 for (&g, &s) in g.iter().zip(s) {
                     if s == FREE {
@@ -195,20 +183,13 @@ impl Workspace {
                     }
                 }
                 *part = r;
-            });
+            },
+        );
         let g_norm = reduce(&self.partials).sum[0];
-        let beta = if cg.conjugate && cg.g_norm_old > 0.0 {
-            g_norm / cg.g_norm_old
-        } else {
-            0.0
-        };
+        let beta = if cg.conjugate && cg.g_norm_old > 0.0 { g_norm / cg.g_norm_old } else { 0.0 };
         cg.g_norm_old = g_norm;
         // Keeps sum(d) = 0 over A - P (the step load-neutral) when A - P changed.
-        let d_shift = if n_free > 0 {
-            beta * sum_d_old / n_free as f64
-        } else {
-            0.0
-        };
+        let d_shift = if n_free > 0 { beta * sum_d_old / n_free as f64 } else { 0.0 };
 
         // C: direction (10) and sum g d of (12).
         let d = self.d.as_slice_mut().expect("standard layout");

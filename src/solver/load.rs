@@ -100,9 +100,7 @@ pub(super) fn shift_from(
     let (mut sum, mut slope) = at_zero;
     let mut newton_slope = None;
     // The root lies within one pressure range of 0.
-    let reach = span
-        .max(if cap.is_finite() { cap } else { 0.0 })
-        .max(target / base.len() as f64);
+    let reach = span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64);
     for _ in 0..200 {
         let r = target - sum;
         // Done when the load is met, or when a Newton step stayed on the same
@@ -155,10 +153,7 @@ mod tests {
         for (target, cap) in [(1e5, f64::INFINITY), (1e5, 300.0), (2.9e5, 300.0), (10.0, 300.0)] {
             let x = shift_to_load(&base, &mut parts(base.len()), target, cap);
             let sum: f64 = base.iter().map(|b| (b + x).clamp(0.0, cap)).sum();
-            assert!(
-                (sum / target - 1.0).abs() < 1e-12,
-                "target {target}, cap {cap}: sum {sum}"
-            );
+            assert!((sum / target - 1.0).abs() < 1e-12, "target {target}, cap {cap}: sum {sum}");
         }
     }
 

@@ -115,10 +115,7 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        SolverOptions {
-            tol: 1e-8,
-            max_iter: 5000,
-        }
+        SolverOptions { tol: 1e-8, max_iter: 5000 }
     }
 }
 
@@ -149,9 +146,7 @@ pub struct Complementarity {
 impl Complementarity {
     /// The largest of the three residuals.
     pub fn max(&self) -> f64 {
-        self.gap_on_contact
-            .max(self.penetration_outside)
-            .max(self.opening_on_capped)
+        self.gap_on_contact.max(self.penetration_outside).max(self.opening_on_capped)
     }
 }
 
@@ -221,21 +216,14 @@ impl ContactSolution {
 
     /// Plastic fraction `|P| / |A|` (0 without contact or when elastic).
     pub fn plastic_fraction(&self) -> f64 {
-        if self.contact_nodes == 0 {
-            0.0
-        } else {
-            self.plastic_nodes as f64 / self.contact_nodes as f64
-        }
+        if self.contact_nodes == 0 { 0.0 } else { self.plastic_nodes as f64 / self.contact_nodes as f64 }
     }
 
     /// Mean gap over the nodes with a surface (m), counting contact nodes
     /// as 0 (excluded nodes have no gap and are left out).
     pub fn mean_gap(&self) -> f64 {
-        let (sum, n) = self
-            .gap
-            .iter()
-            .filter(|g| !g.is_nan())
-            .fold((0.0, 0usize), |(s, n), &g| (s + g.max(0.0), n + 1));
+        let (sum, n) =
+            self.gap.iter().filter(|g| !g.is_nan()).fold((0.0, 0usize), |(s, n), &g| (s + g.max(0.0), n + 1));
         if n == 0 { 0.0 } else { sum / n as f64 }
     }
 
@@ -299,26 +287,17 @@ impl Solver {
         boundary: Boundary,
     ) -> Result<Self, SolverError> {
         if grid.nx < 2 || grid.ny < 2 {
-            return Err(SolverError::GridTooSmall {
-                nx: grid.nx,
-                ny: grid.ny,
-            });
+            return Err(SolverError::GridTooSmall { nx: grid.nx, ny: grid.ny });
         }
         if heights.dim() != (grid.ny, grid.nx) {
-            return Err(SolverError::ShapeMismatch {
-                expected: (grid.ny, grid.nx),
-                got: heights.dim(),
-            });
+            return Err(SolverError::ShapeMismatch { expected: (grid.ny, grid.nx), got: heights.dim() });
         }
         if let Some(((row, col), &value)) = heights.indexed_iter().find(|(_, v)| !v.is_finite()) {
             return Err(SolverError::NonFiniteHeight { row, col, value });
         }
         let shape = (grid.ny, grid.nx);
         if let Some(mask) = excluded.filter(|m| m.dim() != shape) {
-            return Err(SolverError::ShapeMismatch {
-                expected: shape,
-                got: mask.dim(),
-            });
+            return Err(SolverError::ShapeMismatch { expected: shape, got: mask.dim() });
         }
         let is_out = |i: usize, j: usize| excluded.is_some_and(|m| m[[i, j]]);
         let contactable = heights.indexed_iter().filter(|((i, j), _)| !is_out(*i, *j)).count();
@@ -390,19 +369,12 @@ impl Solver {
                 return Err(if mean_pressure > c {
                     SolverError::InfeasibleLoad { mean_pressure, pmax: c }
                 } else {
-                    SolverError::InfeasibleOnContactable {
-                        mean_pressure,
-                        pmax: c,
-                        share,
-                    }
+                    SolverError::InfeasibleOnContactable { mean_pressure, pmax: c, share }
                 });
             }
         }
         if !(options.tol.is_finite() && options.tol > 0.0) {
-            return Err(SolverError::NonPositive {
-                name: "tolerance",
-                value: options.tol,
-            });
+            return Err(SolverError::NonPositive { name: "tolerance", value: options.tol });
         }
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
@@ -415,9 +387,7 @@ impl Solver {
         let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
         let mut converged = false;
         for _ in 0..options.max_iter {
-            let error = self
-                .work
-                .iterate(&mut self.op, &self.separation, cap, target, &mut state);
+            let error = self.work.iterate(&mut self.op, &self.separation, cap, target, &mut state);
             history.push(error);
             observer(history.len(), error);
             if error <= options.tol {
@@ -453,16 +423,12 @@ impl Solver {
                     )));
                 }
                 if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
-                    return Err(SolverError::InvalidInitialPressure(
-                        "negative or non-finite values".into(),
-                    ));
+                    return Err(SolverError::InvalidInitialPressure("negative or non-finite values".into()));
                 }
                 let sum: f64 = prev.sum();
                 if sum > 0.0 {
                     let scale = target / sum;
-                    Zip::from(&mut *p)
-                        .and(&prev)
-                        .for_each(|p, &q| *p = (q * scale).min(cap));
+                    Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
                 } else {
                     p.fill(uniform);
                 }
@@ -589,9 +555,5 @@ impl Solver {
 }
 
 fn check_positive(name: &'static str, value: f64) -> Result<(), SolverError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(SolverError::NonPositive { name, value })
-    }
+    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(SolverError::NonPositive { name, value }) }
 }

@@ -75,20 +75,13 @@ pub(super) fn laplace_fill(heights: &Array2<f64>) -> Result<Array2<f64>, Surface
     let mut p = r.clone();
     let mut q = vec![0.0; n];
     let mut rr: f64 = r.iter().map(|v| v * v).sum();
-    let scale: f64 = rhs
-        .iter()
-        .map(|v| v * v)
-        .sum::<f64>()
-        .max(defined.iter().map(|v| v * v).sum::<f64>());
+    let scale: f64 = rhs.iter().map(|v| v * v).sum::<f64>().max(defined.iter().map(|v| v * v).sum::<f64>());
     let goal = 1e-26 * scale.max(f64::MIN_POSITIVE);
     let mut iterations = 0;
     while rr > goal {
         iterations += 1;
         if iterations > 20 * n + 100 {
-            return Err(SurfaceError::Fill(format!(
-                "no convergence after {} iterations",
-                iterations - 1
-            )));
+            return Err(SurfaceError::Fill(format!("no convergence after {} iterations", iterations - 1)));
         }
         apply(&p, &mut q);
         let pq: f64 = p.iter().zip(&q).map(|(a, b)| a * b).sum();

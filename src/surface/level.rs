@@ -80,10 +80,7 @@ fn basis(x: f64, y: f64) -> [f64; 6] {
 pub(super) fn level(surface: &Surface, level: Level) -> Result<Levelled, SurfaceError> {
     let terms = level.terms();
     if terms == 0 {
-        return Ok(Levelled {
-            surface: surface.clone(),
-            coefficients: Vec::new(),
-        });
+        return Ok(Levelled { surface: surface.clone(), coefficients: Vec::new() });
     }
     let (ny, nx) = surface.heights.dim();
     let (cx, cy) = ((nx as f64 - 1.0) / 2.0, (ny as f64 - 1.0) / 2.0);
@@ -125,23 +122,9 @@ pub(super) fn level(surface: &Surface, level: Level) -> Result<Levelled, Surface
     }
     // Back to metres from the centre.
     let (ux, uy) = (sx * surface.dx, sy * surface.dy);
-    let scale = [
-        1.0,
-        1.0 / ux,
-        1.0 / uy,
-        1.0 / (ux * ux),
-        1.0 / (ux * uy),
-        1.0 / (uy * uy),
-    ];
+    let scale = [1.0, 1.0 / ux, 1.0 / uy, 1.0 / (ux * ux), 1.0 / (ux * uy), 1.0 / (uy * uy)];
     let coefficients = (0..terms).map(|r| scaled[r] * scale[r]).collect();
-    Ok(Levelled {
-        surface: Surface {
-            heights,
-            dx: surface.dx,
-            dy: surface.dy,
-        },
-        coefficients,
-    })
+    Ok(Levelled { surface: Surface { heights, dx: surface.dx, dy: surface.dy }, coefficients })
 }
 
 /// Solves the `n x n` system `a x = b` by Gaussian elimination with partial
@@ -185,11 +168,7 @@ mod tests {
     fn plane_levelling_removes_a_tilted_plane_exactly() {
         let s = surface_from(|x, y| 3e-6 + 0.01 * x - 0.02 * y, 17, 11, 1e-6, 2e-6);
         let l = s.level(Level::Plane).unwrap();
-        assert!(
-            l.surface.heights().iter().all(|v| v.abs() < 1e-18),
-            "{:?}",
-            l.surface.heights()
-        );
+        assert!(l.surface.heights().iter().all(|v| v.abs() < 1e-18), "{:?}", l.surface.heights());
         assert!((l.coefficients[1] - 0.01).abs() < 1e-12 && (l.coefficients[2] + 0.02).abs() < 1e-12);
     }
 
@@ -212,13 +191,7 @@ mod tests {
         let s = Surface::new(h, 1.0, 1.0).unwrap();
         let l = s.level(Level::Plane).unwrap();
         assert!(l.surface.heights()[[2, 3]].is_nan());
-        assert!(
-            l.surface
-                .heights()
-                .iter()
-                .filter(|v| !v.is_nan())
-                .all(|v| v.abs() < 1e-18)
-        );
+        assert!(l.surface.heights().iter().filter(|v| !v.is_nan()).all(|v| v.abs() < 1e-18));
     }
 
     #[test]

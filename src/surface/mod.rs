@@ -130,12 +130,7 @@ impl Surface {
     /// The grid of the surface.
     pub fn grid(&self) -> Grid {
         let (ny, nx) = self.heights.dim();
-        Grid {
-            nx,
-            ny,
-            dx: self.dx,
-            dy: self.dy,
-        }
+        Grid { nx, ny, dx: self.dx, dy: self.dy }
     }
 
     /// Physical size `(Lx, Ly)` (m).
@@ -168,23 +163,14 @@ impl Surface {
         }
         match policy {
             HolePolicy::Error => {
-                let ((row, col), _) = self
-                    .heights
-                    .indexed_iter()
-                    .find(|(_, v)| v.is_nan())
-                    .expect("a hole exists");
+                let ((row, col), _) = self.heights.indexed_iter().find(|(_, v)| v.is_nan()).expect("a hole exists");
                 Err(SurfaceError::Holes { count, row, col })
             }
             HolePolicy::Fill => Ok((holes::laplace_fill(&self.heights)?, None)),
             HolePolicy::Low => {
                 let excluded = self.heights.mapv(f64::is_nan);
                 // The value is irrelevant: these points are kept out of contact.
-                let low = self
-                    .heights
-                    .iter()
-                    .copied()
-                    .filter(|v| !v.is_nan())
-                    .fold(f64::INFINITY, f64::min);
+                let low = self.heights.iter().copied().filter(|v| !v.is_nan()).fold(f64::INFINITY, f64::min);
                 Ok((self.heights.mapv(|v| if v.is_nan() { low } else { v }), Some(excluded)))
             }
         }
@@ -192,11 +178,7 @@ impl Surface {
 
     /// The surface with its undefined points filled by Laplace's equation.
     pub fn filled(&self) -> Result<Surface, SurfaceError> {
-        Ok(Surface {
-            heights: holes::laplace_fill(&self.heights)?,
-            dx: self.dx,
-            dy: self.dy,
-        })
+        Ok(Surface { heights: holes::laplace_fill(&self.heights)?, dx: self.dx, dy: self.dy })
     }
 
     /// The composite surface of two bodies facing each other: `z = z1 + z2`.
@@ -224,11 +206,7 @@ impl Surface {
         }
         let mut heights = self.heights.clone();
         Zip::from(&mut heights).and(&other.heights).for_each(|a, &b| *a += b);
-        Ok(Surface {
-            heights,
-            dx: self.dx,
-            dy: self.dy,
-        })
+        Ok(Surface { heights, dx: self.dx, dy: self.dy })
     }
 }
 
@@ -238,28 +216,13 @@ mod tests {
 
     #[test]
     fn surface_refuses_small_grids_infinities_empty_maps_and_bad_pixels() {
-        assert_eq!(
-            Surface::new(Array2::zeros((1, 5)), 1.0, 1.0).unwrap_err(),
-            SurfaceError::TooSmall { nx: 5, ny: 1 }
-        );
+        assert_eq!(Surface::new(Array2::zeros((1, 5)), 1.0, 1.0).unwrap_err(), SurfaceError::TooSmall { nx: 5, ny: 1 });
         let mut h = Array2::zeros((3, 3));
         h[[1, 2]] = f64::INFINITY;
-        assert_eq!(
-            Surface::new(h, 1.0, 1.0).unwrap_err(),
-            SurfaceError::Infinite { row: 1, col: 2 }
-        );
-        assert_eq!(
-            Surface::new(Array2::from_elem((2, 2), f64::NAN), 1.0, 1.0).unwrap_err(),
-            SurfaceError::NoData(4)
-        );
-        assert_eq!(
-            Surface::new(Array2::zeros((2, 2)), 0.0, 1.0).unwrap_err(),
-            SurfaceError::BadPixelSize(0.0)
-        );
-        assert_eq!(
-            Surface::new(Array2::zeros((2, 2)), 1.0, -1.0).unwrap_err(),
-            SurfaceError::BadPixelSize(-1.0)
-        );
+        assert_eq!(Surface::new(h, 1.0, 1.0).unwrap_err(), SurfaceError::Infinite { row: 1, col: 2 });
+        assert_eq!(Surface::new(Array2::from_elem((2, 2), f64::NAN), 1.0, 1.0).unwrap_err(), SurfaceError::NoData(4));
+        assert_eq!(Surface::new(Array2::zeros((2, 2)), 0.0, 1.0).unwrap_err(), SurfaceError::BadPixelSize(0.0));
+        assert_eq!(Surface::new(Array2::zeros((2, 2)), 1.0, -1.0).unwrap_err(), SurfaceError::BadPixelSize(-1.0));
     }
 
     #[test]
@@ -269,14 +232,7 @@ mod tests {
         h[[2, 3]] = f64::NAN;
         let s = Surface::new(h, 1.0, 1.0).unwrap();
         assert_eq!(s.undefined_points(), 2);
-        assert!(matches!(
-            s.for_contact(HolePolicy::Error),
-            Err(SurfaceError::Holes {
-                count: 2,
-                row: 0,
-                col: 1
-            })
-        ));
+        assert!(matches!(s.for_contact(HolePolicy::Error), Err(SurfaceError::Holes { count: 2, row: 0, col: 1 })));
         let (heights, excluded) = s.for_contact(HolePolicy::Low).unwrap();
         assert!(heights.iter().all(|v| v.is_finite()));
         let excluded = excluded.unwrap();

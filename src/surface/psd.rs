@@ -34,9 +34,7 @@ pub struct Spectrum {
 
 /// Hann window of length `n`, scaled to a mean square of 1.
 fn hann(n: usize) -> Vec<f64> {
-    let w: Vec<f64> = (0..n)
-        .map(|j| (PI * (j as f64 + 0.5) / n as f64).sin().powi(2))
-        .collect();
+    let w: Vec<f64> = (0..n).map(|j| (PI * (j as f64 + 0.5) / n as f64).sin().powi(2)).collect();
     let ms = w.iter().map(|v| v * v).sum::<f64>() / n as f64;
     w.into_iter().map(|v| v / ms.sqrt()).collect()
 }
@@ -49,11 +47,7 @@ impl Surface {
         let (nx, ny) = (g.nx, g.ny);
         let (lx, ly) = g.size();
         let mean = self.heights.iter().sum::<f64>() / self.heights.len() as f64;
-        let (wx, wy) = if periodic {
-            (vec![1.0; nx], vec![1.0; ny])
-        } else {
-            (hann(nx), hann(ny))
-        };
+        let (wx, wy) = if periodic { (vec![1.0; nx], vec![1.0; ny]) } else { (hann(nx), hann(ny)) };
         let dq = 2.0 * PI / lx;
         let kmax = nx / 2;
         let q: Vec<f64> = (1..=kmax).map(|k| k as f64 * dq).collect();
@@ -96,18 +90,8 @@ impl Surface {
                 }
             }
         }
-        let c2d = sum
-            .iter()
-            .zip(&count)
-            .map(|(&s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
-            .collect();
-        Spectrum {
-            q,
-            c2d,
-            modes: count,
-            c1d_x: c1d,
-            windowed: !periodic,
-        }
+        let c2d = sum.iter().zip(&count).map(|(&s, &c)| if c > 0 { s / c as f64 } else { f64::NAN }).collect();
+        Spectrum { q, c2d, modes: count, c1d_x: c1d, windowed: !periodic }
     }
 }
 
@@ -134,29 +118,12 @@ mod tests {
         use crate::surface::synthetic::{SelfAffine, self_affine};
         // Cut-off at 10 waves: every mode lies in a ring k <= 16.
         let (n, dx) = (32, 1e-6);
-        let p = SelfAffine {
-            nx: n,
-            ny: n,
-            hurst: 0.7,
-            rolloff_waves: 2.0,
-            cutoff_waves: 10.0,
-            seed: 3,
-        };
+        let p = SelfAffine { nx: n, ny: n, hurst: 0.7, rolloff_waves: 2.0, cutoff_waves: 10.0, seed: 3 };
         let surface = Surface::new(self_affine(&p) * 1e-7, dx, dx).unwrap();
         let s = surface.spectrum(true);
         let l = n as f64 * dx;
-        let total: f64 = s
-            .c2d
-            .iter()
-            .zip(&s.modes)
-            .filter(|(c, _)| c.is_finite())
-            .map(|(c, &m)| c * m as f64)
-            .sum();
+        let total: f64 = s.c2d.iter().zip(&s.modes).filter(|(c, _)| c.is_finite()).map(|(c, &m)| c * m as f64).sum();
         let var = surface.rms_height().powi(2);
-        assert!(
-            (total / (l * l) / var - 1.0).abs() < 1e-10,
-            "{} vs {var}",
-            total / (l * l)
-        );
+        assert!((total / (l * l) / var - 1.0).abs() < 1e-10, "{} vs {var}", total / (l * l));
     }
 }

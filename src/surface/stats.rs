@@ -59,22 +59,8 @@ pub fn moments(h: &Array2<f64>) -> Moments {
     }
     let nf = n as f64;
     let sq = (s2 / nf).sqrt();
-    let (ssk, sku) = if sq > 0.0 {
-        (s3 / nf / sq.powi(3), s4 / nf / sq.powi(4))
-    } else {
-        (0.0, 0.0)
-    };
-    Moments {
-        defined: n,
-        mean,
-        sa: a / nf,
-        sq,
-        sp: hi,
-        sv: -lo,
-        sz: hi - lo,
-        ssk,
-        sku,
-    }
+    let (ssk, sku) = if sq > 0.0 { (s3 / nf / sq.powi(3), s4 / nf / sq.powi(4)) } else { (0.0, 0.0) };
+    Moments { defined: n, mean, sa: a / nf, sq, sp: hi, sv: -lo, sz: hi - lo, ssk, sku }
 }
 
 /// Slope parameters over the forward-difference overlap.
@@ -110,11 +96,7 @@ pub fn slopes(h: &Array2<f64>, dx: f64, dy: f64) -> Slopes {
     if pairs == 0 {
         return Slopes::default();
     }
-    Slopes {
-        pairs,
-        sdq: (g2 / pairs as f64).sqrt(),
-        sdr: area / pairs as f64,
-    }
+    Slopes { pairs, sdq: (g2 / pairs as f64).sqrt(), sdr: area / pairs as f64 }
 }
 
 /// All parameters of a surface.
@@ -130,10 +112,7 @@ impl Surface {
     /// ISO 25178-2 parameters of the surface as it is (level it first).
     pub fn stats(&self) -> Stats {
         let g = self.grid();
-        Stats {
-            moments: moments(&self.heights),
-            slopes: slopes(&self.heights, g.dx, g.dy),
-        }
+        Stats { moments: moments(&self.heights), slopes: slopes(&self.heights, g.dx, g.dy) }
     }
 }
 
@@ -145,10 +124,7 @@ mod tests {
     fn moments_of_a_symmetric_two_level_surface() {
         let h = Array2::from_shape_vec((2, 2), vec![1.0, -1.0, -1.0, 1.0]).unwrap();
         let m = moments(&h);
-        assert_eq!(
-            (m.sa, m.sq, m.sp, m.sv, m.sz, m.ssk, m.sku),
-            (1.0, 1.0, 1.0, 1.0, 2.0, 0.0, 1.0)
-        );
+        assert_eq!((m.sa, m.sq, m.sp, m.sv, m.sz, m.ssk, m.sku), (1.0, 1.0, 1.0, 1.0, 2.0, 0.0, 1.0));
     }
 
     #[test]

@@ -62,14 +62,7 @@ impl SelfAffine {
     /// An `n x n` surface with the spectrum of the reference surfaces:
     /// roll-off at 2 waves per width, cut-off at `n/8` waves.
     pub fn square(n: usize, hurst: f64, seed: u64) -> Self {
-        SelfAffine {
-            nx: n,
-            ny: n,
-            hurst,
-            rolloff_waves: 2.0,
-            cutoff_waves: n as f64 / 8.0,
-            seed,
-        }
+        SelfAffine { nx: n, ny: n, hurst, rolloff_waves: 2.0, cutoff_waves: n as f64 / 8.0, seed }
     }
 }
 
@@ -77,14 +70,7 @@ impl SelfAffine {
 /// height (dimensionless; scale it). Gaussian white noise is filtered in
 /// Fourier space by `sqrt(C(q))`.
 pub fn self_affine(params: &SelfAffine) -> Array2<f64> {
-    let SelfAffine {
-        nx,
-        ny,
-        hurst,
-        rolloff_waves,
-        cutoff_waves,
-        seed,
-    } = *params;
+    let SelfAffine { nx, ny, hurst, rolloff_waves, cutoff_waves, seed } = *params;
     let mut rng = SplitMix64::new(seed);
     let mut field: Vec<Complex64> = (0..nx * ny).map(|_| Complex64::new(rng.normal(), 0.0)).collect();
     fft2(&mut field, nx, ny, false);
@@ -156,14 +142,7 @@ mod tests {
 
     #[test]
     fn self_affine_is_seeded_zero_mean_unit_rms() {
-        let p = SelfAffine {
-            nx: 64,
-            ny: 48,
-            hurst: 0.8,
-            rolloff_waves: 2.0,
-            cutoff_waves: 16.0,
-            seed: 5,
-        };
+        let p = SelfAffine { nx: 64, ny: 48, hurst: 0.8, rolloff_waves: 2.0, cutoff_waves: 16.0, seed: 5 };
         let a = self_affine(&p);
         let b = self_affine(&p);
         assert_eq!(a, b);
@@ -176,14 +155,7 @@ mod tests {
 
     #[test]
     fn scaling_to_rms_slope_hits_the_slope() {
-        let p = SelfAffine {
-            nx: 32,
-            ny: 32,
-            hurst: 0.5,
-            rolloff_waves: 2.0,
-            cutoff_waves: 8.0,
-            seed: 3,
-        };
+        let p = SelfAffine { nx: 32, ny: 32, hurst: 0.5, rolloff_waves: 2.0, cutoff_waves: 8.0, seed: 3 };
         let h = with_rms_slope(self_affine(&p), 1e-6, 2e-6, 0.2);
         assert!((rms_slope_periodic(&h, 1e-6, 2e-6) - 0.2).abs() < 1e-12);
     }

@@ -16,10 +16,7 @@ pub fn shared_dir() -> Option<PathBuf> {
     if std::env::var("CI").is_ok_and(|v| v == "true") {
         panic!("shared data missing at {} (required under CI=true)", dir.display());
     }
-    eprintln!(
-        "skipping: shared data not found at {} (set ASPERITY_SHARED)",
-        dir.display()
-    );
+    eprintln!("skipping: shared data not found at {} (set ASPERITY_SHARED)", dir.display());
     None
 }
 
