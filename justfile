@@ -45,3 +45,7 @@ readme-pictures:
     cargo run --release -- batch data/example.toml -o results
     cp results/plots/area.png docs/figures/example-area.png
     cp results/maps/rough-256.tiff/100MPa/contact.png docs/figures/example-contact.png
+
+# Fuzz every reader and the manifest parser for SECONDS each (fuzz/run.sh).
+fuzz SECONDS="600":
+    bash fuzz/run.sh {{SECONDS}}

@@ -30,7 +30,7 @@ fn batch(dir: &std::path::Path, manifest: &str, jobs: usize, out: &str) -> (f64,
     let _ = std::fs::remove_dir_all(&out);
     let sink = Mutex::new(ResultsDir::open(&out).unwrap());
     let t = Instant::now();
-    run(&plan, &sink, &RunOptions { jobs, shard: Shard::ALL, memory_budget: None }, &Silent).unwrap();
+    run(&plan, &sink, &RunOptions { jobs, shard: Shard::ALL, memory_budget: None, force: false }, &Silent).unwrap();
     let secs = t.elapsed().as_secs_f64();
     (secs, sink.into_inner().unwrap().finish().unwrap())
 }

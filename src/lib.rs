@@ -10,6 +10,7 @@ pub mod elastic;
 pub mod export;
 pub mod io;
 pub mod material;
+pub mod memory;
 pub mod prepare;
 pub mod reference;
 pub mod solver;

@@ -44,7 +44,7 @@ pub fn parse_bytes(text: &str) -> Option<u64> {
         "T" | "TB" | "TiB" => 1 << 40,
         _ => return None,
     };
-    (value.is_finite() && value >= 0.0).then(|| (value * factor as f64) as u64)
+    (value.is_finite() && value >= 0.0).then_some((value * factor as f64) as u64)
 }
 
 /// Bytes as `1.50 GiB`.

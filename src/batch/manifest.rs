@@ -221,6 +221,20 @@ fn md5_file(path: &Path) -> std::io::Result<String> {
     Ok(Md5::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
 }
 
+/// A TOML error on one line: `line 7, column 1: unknown field ...`.
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim_end().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            format!("line {line}, column {column}: {message}")
+        }
+        None => message,
+    }
+}
+
 impl Plan {
     /// Reads and expands the manifest at `path`.
     pub fn from_file(path: &Path) -> Result<Plan, ManifestError> {
@@ -233,8 +247,7 @@ impl Plan {
     /// folder of relative paths.
     pub fn from_str(text: &str, path: &Path) -> Result<Plan, ManifestError> {
         let invalid = |message: String| ManifestError::Invalid { path: path.to_path_buf(), message };
-        let raw: RawManifest =
-            toml::from_str(text).map_err(|e| invalid(e.to_string().trim_end().replace('\n', " ")))?;
+        let raw: RawManifest = toml::from_str(text).map_err(|e| invalid(toml_message(text, &e)))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
         let m = &raw.material;

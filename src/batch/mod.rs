@@ -9,5 +9,5 @@ mod run;
 mod sink;
 
 pub use manifest::{ManifestError, Material, Plan, PlannedSurface};
-pub use run::{Observer, RunError, RunOptions, RunSummary, Shard, Silent, run, solve_memory};
+pub use run::{Observer, RunError, RunOptions, RunSummary, Shard, Silent, run};
 pub use sink::{ResultRow, ResultsDir, SinkError, curve_file_name, merge, write_atomically};

@@ -11,6 +11,7 @@ use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::elastic::Boundary;
 use crate::export::{CaseLabel, load_folder, write_case_maps};
+use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
 use crate::solver::{ContactSolution, InitialPressure, Solver};
 
@@ -94,6 +95,8 @@ pub struct RunOptions {
     pub shard: Shard,
     /// Bytes the solves may hold at once (`None`: 3/4 of the available memory).
     pub memory_budget: Option<u64>,
+    /// Solve surfaces larger than the budget anyway (one at a time).
+    pub force: bool,
 }
 
 /// Counts of a run.
@@ -122,23 +125,6 @@ pub enum RunError {
     /// The thread pool could not be built.
     #[error("thread pool: {0}")]
     Pool(String),
-}
-
-/// Memory a solve of `nodes` nodes holds (bytes): the operator's spectrum and
-/// kernel, the working arrays, the solution's copies and the surface.
-pub fn solve_memory(nodes: u64, periodic: bool) -> u64 {
-    // Per node: 4 working f64 arrays + state (33 B), separation (8), solution
-    // pressure, gap, deflection (24), previous solution (8), heights and
-    // mask (9), spectrum (16 or 32 B), kernel (4 or 16 B).
-    nodes * if periodic { 82 + 16 + 4 } else { 82 + 32 + 16 }
-}
-
-/// Memory available to the process (bytes), from /proc/meminfo.
-fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
 }
 
 /// A counting semaphore over bytes.
@@ -177,7 +163,7 @@ pub fn run(
         if options.jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { options.jobs };
     let pool =
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| RunError::Pool(e.to_string()))?;
-    let total = options.memory_budget.or_else(|| available_memory().map(|m| m / 4 * 3)).unwrap_or(4 << 30);
+    let total = options.memory_budget.or_else(|| available_bytes().map(|m| m / 4 * 3)).unwrap_or(4 << 30);
     let budget = Budget { free: Mutex::new(total), released: Condvar::new(), total };
     let tasks: Vec<(usize, &PlannedSurface)> =
         plan.surfaces.iter().enumerate().filter(|(i, _)| options.shard.owns(*i)).collect();
@@ -185,7 +171,7 @@ pub fn run(
     let first_error: Mutex<Option<SinkError>> = Mutex::new(None);
     pool.install(|| {
         tasks.par_iter().with_max_len(1).for_each(|&(_, surface)| {
-            let outcome = run_task(plan, surface, sink, &budget, observer, &summary);
+            let outcome = run_task(plan, surface, sink, &budget, observer, &summary, options.force);
             match outcome {
                 Ok(()) => {}
                 Err(TaskError::Sink(e)) => {
@@ -219,6 +205,7 @@ fn run_task(
     budget: &Budget,
     observer: &dyn Observer,
     summary: &Mutex<RunSummary>,
+    force: bool,
 ) -> Result<(), TaskError> {
     let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
     let todo: Vec<bool> = {
@@ -243,7 +230,14 @@ fn run_task(
     }
     let grid = prepared.grid;
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let got = budget.acquire(solve_memory(grid.len() as u64, plan.periodic));
+    let needed = solve_bytes(grid, boundary);
+    // More than the machine has: refused unless forced. More than the budget
+    // (but not the machine): runs alone.
+    if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
+        let e = TooLarge { nx: grid.nx, ny: grid.ny, needed, available };
+        return Err(TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)));
+    }
+    let got = budget.acquire(needed);
     let result = (|| {
         let mut solver = Solver::with_excluded(
             prepared.heights.view(),
@@ -362,11 +356,5 @@ mod tests {
         assert_eq!(got, 100);
         b.release(got);
         assert_eq!(*b.free.lock().unwrap(), 100);
-    }
-
-    #[test]
-    fn memory_estimate_grows_with_the_grid() {
-        assert!(solve_memory(2048 * 2048, false) > 500 << 20);
-        assert!(solve_memory(2048 * 2048, false) < 1 << 30);
     }
 }

@@ -361,6 +361,7 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
             mean_pressure: r.mean_pressure_pa,
             area_fraction: r.area_fraction,
             plastic_fraction: r.plastic_fraction,
+            converged: r.converged,
         })
         .collect();
     if !points.is_empty() {

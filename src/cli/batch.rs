@@ -35,6 +35,9 @@ pub struct BatchArgs {
     /// Memory the solves may hold at once, in GiB [default: 3/4 of the available memory].
     #[arg(long, value_name = "GIB")]
     pub memory_gib: Option<f64>,
+    /// Solve surfaces even when their estimated memory exceeds what the machine has.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -114,7 +117,8 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     bar.enable_steady_tick(Duration::from_millis(250));
     let sink = Mutex::new(sink);
     let progress = Progress { bar };
-    let summary = run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget }, &progress)?;
+    let summary =
+        run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget, force: args.force }, &progress)?;
     progress.bar.finish_and_clear();
     let rows = sink.into_inner().expect("sink lock").finish().context("writing the results")?;
 

@@ -73,10 +73,25 @@ pub fn main() -> ExitCode {
         Ok(Outcome::NotConverged) => ExitCode::from(EXIT_NOT_CONVERGED),
         Ok(Outcome::Failed) => ExitCode::FAILURE,
         Err(e) => {
-            eprintln!("asperity: error: {e:#}");
+            eprintln!("asperity: error: {}", error_message(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes joined by `: `, leaving out a cause whose text the
+/// message already holds (library errors name their file and embed their cause).
+fn error_message(e: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if message.is_empty() {
+            message = text;
+        } else if !message.contains(&text) {
+            message = format!("{message}: {text}");
+        }
+    }
+    message
 }
 
 /// clap value parser for lengths (`0.39um`, `1e-6`), in metres.
@@ -87,4 +102,23 @@ fn length(text: &str) -> Result<f64, String> {
 /// clap value parser for pressures and moduli (`100GPa`, `10MPa`), in Pa.
 fn pressure(text: &str) -> Result<f64, String> {
     parse_quantity(text, Dimension::Pressure).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_message;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("file.txt: {source}")]
+        struct Outer {
+            source: std::io::Error,
+        }
+        let inner = std::io::Error::other("the file is empty");
+        let e = anyhow::Error::new(Outer { source: inner });
+        assert_eq!(error_message(&e), "file.txt: the file is empty");
+        let e = anyhow::Error::new(std::io::Error::other("disk full")).context("writing out.csv");
+        assert_eq!(error_message(&e), "writing out.csv: disk full");
+    }
 }

@@ -76,6 +76,9 @@ pub struct SolveArgs {
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Solve even when the estimated memory exceeds what the machine has.
+    #[arg(long)]
+    pub force: bool,
     /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
     /// pressure.tiff (Pa), gap.tiff (m).
     #[arg(long, value_name = "DIR")]
@@ -219,6 +222,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     let (heights, excluded) = (&prepared.heights, &prepared.excluded);
     let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
+    if !args.force {
+        asperity::memory::check_solve(grid, boundary).with_context(|| args.surface.display().to_string())?;
+    }
     let started = Instant::now();
     let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)
         .with_context(|| args.surface.display().to_string())?;
@@ -236,9 +242,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             Some((prev, _)) => InitialPressure::Given(prev.pressure.view()),
             None => InitialPressure::Uniform,
         };
-        let solution = solver
-            .solve(args.pressures[i], pmax, &options, initial)
-            .with_context(|| format!("solving at {}", format_pressure(args.pressures[i])))?;
+        let solution = solver.solve(args.pressures[i], pmax, &options, initial).with_context(|| {
+            format!("{}: solving at {}", args.surface.display(), format_pressure(args.pressures[i]))
+        })?;
         results[i] = Some((solution, start.elapsed().as_secs_f64()));
         previous = Some(i);
     }

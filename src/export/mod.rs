@@ -10,7 +10,7 @@ pub mod scale;
 use std::path::{Path, PathBuf};
 
 use crate::elastic::Grid;
-use crate::io::{Quantity, write_atomically, write_float_tiff_with_unit};
+use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
 use crate::solver::ContactSolution;
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Plot, Series, palette};
@@ -30,9 +30,15 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     write_atomically(path, bytes).map_err(|source| ExportError { path: path.to_path_buf(), source })
 }
 
-fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity) -> Vec<u8> {
+fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity, s: &ContactSolution) -> Vec<u8> {
+    let notes = [
+        ("asperity_converged", s.converged.to_string()),
+        ("asperity_iterations", s.iterations.to_string()),
+        ("asperity_error", format!("{:e}", s.error)),
+        ("asperity_residual", format!("{:e}", s.residuals.max())),
+    ];
     let mut buf = std::io::Cursor::new(Vec::new());
-    write_float_tiff_with_unit(&mut buf, values, Some((grid.dx, grid.dy)), quantity).expect("TIFF into memory");
+    write_float_tiff_annotated(&mut buf, values, Some((grid.dx, grid.dy)), quantity, &notes).expect("TIFF into memory");
     buf.into_inner()
 }
 
@@ -56,6 +62,21 @@ impl CaseLabel {
     }
 }
 
+/// The title lines of a solution's pictures: a non-converged case says so,
+/// with its error and residual, on every picture.
+fn titles(what: &str, label: &CaseLabel, s: &ContactSolution) -> Vec<String> {
+    let mut t = vec![format!("{what}: {}", label.surface), label.line()];
+    if !s.converged {
+        t.push(format!(
+            "NOT CONVERGED: error {:.1e} after {} iterations, residual {:.1e}",
+            s.error,
+            s.iterations,
+            s.residuals.max()
+        ));
+    }
+    t
+}
+
 /// The folder name of a load: `100MPa`, `31.62MPa`.
 pub fn load_folder(mean_pressure: f64) -> String {
     si(mean_pressure, "Pa", "").replace('µ', "u")
@@ -68,7 +89,6 @@ pub fn load_folder(mean_pressure: f64) -> String {
 pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
     std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
     let undefined = s.gap.mapv(f64::is_nan);
-    let line = label.line();
     let pressure = field_map(
         &s.pressure,
         grid.dx,
@@ -77,21 +97,15 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
             range: Some((0.0, label.pmax.unwrap_or_else(|| s.max_pressure()).max(f64::MIN_POSITIVE))),
             log: false,
             unit: "Pa".into(),
-            title: vec![format!("pressure: {}", label.surface), line.clone()],
+            title: titles("pressure", label, s),
         },
     );
     write(&dir.join("pressure.png"), &pressure.canvas.png())?;
-    let contact = contact_map(
-        &s.pressure,
-        s.pmax,
-        Some(&undefined),
-        grid.dx,
-        &[
-            format!("contact: {}", label.surface),
-            line.clone(),
-            format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()),
-        ],
-    );
+    let contact = contact_map(&s.pressure, s.pmax, Some(&undefined), grid.dx, &{
+        let mut t = titles("contact", label, s);
+        t.insert(2, format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()));
+        t
+    });
     write(&dir.join("contact.png"), &contact.canvas.png())?;
     let open = s.gap.mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
     let gap = field_map(
@@ -102,12 +116,12 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
             range: None,
             log: false,
             unit: "m".into(),
-            title: vec![format!("gap: {}", label.surface), line],
+            title: titles("gap", label, s),
         },
     );
     write(&dir.join("gap.png"), &gap.canvas.png())?;
-    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure))?;
-    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Length))?;
+    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Length, s))?;
     Ok(())
 }
 
@@ -122,10 +136,16 @@ pub struct CurvePoint {
     pub area_fraction: f64,
     /// `|P| / |A|`.
     pub plastic_fraction: f64,
+    /// The solve converged (plots ring the points that did not).
+    pub converged: bool,
 }
 
 fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
     let mut series = Vec::new();
+    let failed: Vec<(f64, f64)> = curves
+        .iter()
+        .flat_map(|(_, c)| c.iter().filter(|p| !p.converged).map(|p| (p.mean_pressure, p.area_fraction)))
+        .collect();
     for (k, (name, points)) in curves.iter().enumerate() {
         let colour = palette(k);
         series.push(Series {
@@ -144,6 +164,16 @@ fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
                 markers: false,
             });
         }
+    }
+    if !failed.is_empty() {
+        // Red markers, one run per point, on the cases that did not converge.
+        series.push(Series {
+            label: "not converged".into(),
+            points: failed.into_iter().flat_map(|p| [p, (f64::NAN, f64::NAN)]).collect(),
+            colour: [200, 0, 0],
+            dashed: false,
+            markers: true,
+        });
     }
     Plot {
         title,
@@ -198,5 +228,26 @@ mod tests {
         assert_eq!(load_folder(1e8), "100MPa");
         assert_eq!(load_folder(31622776.6), "31.62MPa");
         assert_eq!(load_folder(5e-6), "5uPa");
+    }
+
+    #[test]
+    fn titles_of_a_case_that_did_not_converge_say_so_with_error_and_residual() {
+        use crate::elastic::{Boundary, Grid};
+        use crate::solver::{InitialPressure, Solver, SolverOptions};
+        let grid = Grid { nx: 16, ny: 16, dx: 1e-6, dy: 1e-6 };
+        let h = crate::surface::synthetic::paraboloid(16, 16, 1e-6, 1e-6, 1e-4);
+        let mut solver = Solver::new(h.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
+        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 1e7 * 2.56e-10, pmax: None };
+        for (max_iter, flagged) in [(1, true), (5000, false)] {
+            let options = SolverOptions { max_iter, ..Default::default() };
+            let s = solver.solve(1e7, None, &options, InitialPressure::Uniform).unwrap();
+            assert_eq!(s.converged, !flagged);
+            let t = titles("pressure", &label, &s);
+            assert_eq!(
+                t.iter().any(|l| l.starts_with("NOT CONVERGED: error") && l.contains("residual")),
+                flagged,
+                "{t:?}"
+            );
+        }
     }
 }

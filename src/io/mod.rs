@@ -25,7 +25,7 @@ use ndarray::Array2;
 
 pub use self::gsf::write_gsf;
 pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
-pub use self::tiff::{write_float_tiff, write_float_tiff_with_unit};
+pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
 
 /// Formats asperity reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -270,5 +270,50 @@ mod tests {
     #[test]
     fn empty_input_is_refused() {
         assert!(matches!(read_bytes(b"", &ReadOptions::default()), Err(ReadProblem::Empty)));
+    }
+}
+
+/// Entry points for the fuzz targets (`fuzz/`): each reader on raw input.
+#[doc(hidden)]
+pub mod fuzzing {
+    use crate::surface::{HolePolicy, Level};
+
+    /// What a command does with a map that was read: scale it (a pixel size
+    /// and height scale given where the file has none), level it, fill its
+    /// holes and take its statistics.
+    fn downstream(map: Result<super::HeightMap, super::ReadProblem>) {
+        let Ok(map) = map else { return };
+        let overrides = super::Overrides {
+            pixel_size: map.pixel_size.is_none().then_some(1e-6),
+            height_scale: map.height_scale.is_none().then_some(1e-9),
+            ..Default::default()
+        };
+        let Ok(scaled) = super::to_surface(map, &overrides) else { return };
+        let _ = scaled.surface.stats();
+        if let Ok(levelled) = scaled.surface.level(Level::Plane) {
+            let _ = levelled.surface.for_contact(HolePolicy::Fill);
+        }
+    }
+    /// The TIFF reader (first page).
+    pub fn tiff(bytes: &[u8]) {
+        downstream(super::tiff::read_tiff(bytes, 0));
+    }
+    /// The text readers (matrix, XYZ, line-scan detection).
+    pub fn text(bytes: &[u8]) {
+        if let Ok(s) = std::str::from_utf8(bytes) {
+            downstream(super::ascii::parse_text(s));
+        }
+    }
+    /// The GSF reader.
+    pub fn gsf(bytes: &[u8]) {
+        downstream(super::gsf::read_gsf(bytes));
+    }
+    /// The X3P reader.
+    pub fn x3p(bytes: &[u8]) {
+        downstream(super::x3p::read_x3p(bytes));
+    }
+    /// Detection and dispatch, as for a file.
+    pub fn any(bytes: &[u8]) {
+        downstream(super::read_bytes(bytes, &super::ReadOptions::default()));
     }
 }

@@ -77,7 +77,7 @@ pub enum ScaleError {
     #[error("{0} and {1} both set the {2}: give one")]
     Conflict(&'static str, &'static str, &'static str),
     /// A scale that is zero, negative or not finite.
-    #[error("{0} must be positive, got {1}")]
+    #[error("{0} must be positive, got {1} m")]
     NotPositive(&'static str, f64),
     /// The surface itself is invalid.
     #[error(transparent)]

@@ -36,7 +36,15 @@ const GEO_PIXEL_SCALE_TAG: u16 = 33550;
 const MAX_POINTS: u64 = 1 << 28;
 
 fn tiff_err(e: tiff::TiffError) -> ReadProblem {
-    ReadProblem::Tiff(e.to_string())
+    match e {
+        tiff::TiffError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            ReadProblem::Tiff("the file ends before the data its header points to (truncated?)".into())
+        }
+        tiff::TiffError::LimitsExceeded => {
+            ReadProblem::Tiff("a tag or the image is larger than the reader's limits (a damaged header?)".into())
+        }
+        e => ReadProblem::Tiff(e.to_string()),
+    }
 }
 
 /// Decodes page `page` (from 0) of a TIFF file held in memory.
@@ -57,6 +65,17 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         return Err(ReadProblem::Unsupported(format!("TIFF of {width} x {height} points (more than {MAX_POINTS})")));
     }
     let colour = decoder.colortype().map_err(tiff_err)?;
+    // The samples must fit in the file, compressed at most 1000-fold (more
+    // means a damaged or hostile header): checked before anything is decoded.
+    if let tiff::ColorType::Gray(bits) = colour {
+        let need = (width as u64) * (height as u64) * u64::from(bits).div_ceil(8);
+        if need > 1000 * bytes.len() as u64 {
+            return Err(ReadProblem::Tiff(format!(
+                "the header claims {width} x {height} samples of {bits} bits ({need} bytes), far more than a file of {} bytes holds",
+                bytes.len()
+            )));
+        }
+    }
     if !matches!(colour, tiff::ColorType::Gray(_)) {
         return Err(ReadProblem::Unsupported(format!(
             "TIFF with colour type {colour:?}; a height map has one channel"
@@ -144,6 +163,13 @@ fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut 
             let f = length_unit_factor(unit)
                 .ok_or_else(|| ReadProblem::Tiff(format!("ImageDescription: unknown height unit '{unit}'")))?;
             map.height_scale = Some(f);
+        }
+        if value("asperity_converged") == Some("false") {
+            map.warnings.push(format!(
+                "the file holds a solution that did not converge (error {}, residual {})",
+                value("asperity_error").unwrap_or("?"),
+                value("asperity_residual").unwrap_or("?")
+            ));
         }
         return Ok(());
     }
@@ -316,6 +342,19 @@ pub fn write_float_tiff_with_unit<W: std::io::Write + std::io::Seek>(
     pixel_size: Option<(f64, f64)>,
     quantity: Quantity,
 ) -> Result<(), tiff::TiffError> {
+    write_float_tiff_annotated(out, values, pixel_size, quantity, &[])
+}
+
+/// [`write_float_tiff_with_unit`] with more `key=value` lines in the
+/// ImageDescription (only when `pixel_size` is given), e.g.
+/// `asperity_converged=false`; readers that do not know a key skip it.
+pub fn write_float_tiff_annotated<W: std::io::Write + std::io::Seek>(
+    out: W,
+    values: &Array2<f64>,
+    pixel_size: Option<(f64, f64)>,
+    quantity: Quantity,
+    notes: &[(&str, String)],
+) -> Result<(), tiff::TiffError> {
     let (ny, nx) = values.dim();
     let data: Vec<f32> = values.iter().map(|&v| v as f32).collect();
     let mut encoder = TiffEncoder::new(out)?;
@@ -325,7 +364,10 @@ pub fn write_float_tiff_with_unit<W: std::io::Write + std::io::Seek>(
             Quantity::Length => "asperity_height_unit=m",
             Quantity::Pressure => "asperity_value_unit=Pa",
         };
-        let text = format!("ImageJ=1.54f\nunit=um\nasperity_dx={dx:e}\nasperity_dy={dy:e}\n{unit}\n");
+        let mut text = format!("ImageJ=1.54f\nunit=um\nasperity_dx={dx:e}\nasperity_dy={dy:e}\n{unit}\n");
+        for (key, value) in notes {
+            text.push_str(&format!("{key}={value}\n"));
+        }
         image.encoder().write_tag(Tag::ImageDescription, text.as_str())?;
         image.resolution_unit(ResolutionUnit::None);
         image.x_resolution(per_micron(dx));
@@ -367,6 +409,21 @@ mod tests {
         assert_eq!(map.pixel_size, Some((3.90625e-7, 4.1e-7)));
         assert_eq!(map.height_scale, Some(1.0));
         assert!(!map.integer);
+    }
+
+    #[test]
+    fn a_map_of_a_solution_that_did_not_converge_warns_when_read() {
+        let values = Array2::from_elem((2, 2), 1e6);
+        let mut buf = Cursor::new(Vec::new());
+        let notes = [("asperity_converged", "false".to_string()), ("asperity_error", "3e-2".into())];
+        write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
+        let map = read_tiff(&buf.into_inner(), 0).unwrap();
+        assert_eq!(map.warnings.len(), 1, "{:?}", map.warnings);
+        assert!(map.warnings[0].contains("did not converge (error 3e-2, residual ?)"), "{:?}", map.warnings);
+        let mut buf = Cursor::new(Vec::new());
+        let notes = [("asperity_converged", "true".to_string())];
+        write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
+        assert!(read_tiff(&buf.into_inner(), 0).unwrap().warnings.is_empty());
     }
 
     #[test]
@@ -610,6 +667,48 @@ mod tests {
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));
         assert_eq!(map.height_scale, Some(1e-9));
         assert!(map.integer);
+    }
+
+    /// A classic TIFF header whose only IFD claims `width x height` 32-bit
+    /// float samples in one strip of 8 bytes.
+    fn claiming(width: u32, height: u32) -> Vec<u8> {
+        let mut b = b"II*\0".to_vec();
+        b.extend_from_slice(&8u32.to_le_bytes());
+        let entries: [(u16, u16, u32, u32); 9] = [
+            (256, 4, 1, width),
+            (257, 4, 1, height),
+            (258, 3, 1, 32),
+            (259, 3, 1, 1),
+            (262, 3, 1, 1),
+            (273, 4, 1, 8 + 2 + 9 * 12 + 4),
+            (277, 3, 1, 1),
+            (279, 4, 1, 8),
+            (339, 3, 1, 3),
+        ];
+        b.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+        for (tag, typ, count, v) in entries {
+            b.extend_from_slice(&tag.to_le_bytes());
+            b.extend_from_slice(&typ.to_le_bytes());
+            b.extend_from_slice(&count.to_le_bytes());
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&0u32.to_le_bytes());
+        b.extend_from_slice(&[0u8; 8]);
+        b
+    }
+
+    #[test]
+    fn absurd_dimensions_are_refused_before_decoding() {
+        // 4e9 points: over the point cap.
+        let e = read_tiff(&claiming(65536, 65536), 0).unwrap_err().to_string();
+        assert!(e.contains("more than"), "{e}");
+        // 1e8 points (400 MB) in a 150-byte file: refused by the size check.
+        let t = std::time::Instant::now();
+        let e = read_tiff(&claiming(10000, 10000), 0).unwrap_err().to_string();
+        assert!(e.contains("far more than a file"), "{e}");
+        assert!(t.elapsed().as_secs_f64() < 1.0);
+        // A consistent header is read.
+        assert!(read_tiff(&claiming(2, 1), 0).is_ok());
     }
 
     #[test]

@@ -1,0 +1,115 @@
+//! Writes the seed corpora of the fuzz targets (`fuzz/corpus/<target>/`),
+//! all generated here: `cargo run --release --example fuzz_seeds`.
+
+use std::io::Write;
+use std::path::Path;
+
+use asperity::io::{write_float_tiff, write_gsf};
+use asperity::surface::synthetic::{SelfAffine, self_affine};
+use md5::{Digest, Md5};
+use tiff::encoder::{Compression, TiffEncoder, colortype};
+
+fn put(dir: &Path, name: &str, bytes: &[u8]) {
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join(name), bytes).unwrap();
+}
+
+fn main() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    let z = self_affine(&SelfAffine::square(8, 0.8, 1)) * 1e-7;
+
+    // TIFF: float with pixel size, integers in strips with compression, BigTIFF.
+    let dir = root.join("tiff");
+    let mut buf = std::io::Cursor::new(Vec::new());
+    write_float_tiff(&mut buf, &z, Some((1e-6, 1e-6))).unwrap();
+    put(&dir, "float.tiff", buf.get_ref());
+    let counts: Vec<u16> = (0..64).map(|k| (k * 37 % 1000) as u16).collect();
+    for (name, c) in [
+        ("u16.tiff", Compression::Uncompressed),
+        ("u16-lzw.tiff", Compression::Lzw),
+        ("u16-packbits.tiff", Compression::Packbits),
+    ] {
+        let mut buf = std::io::Cursor::new(Vec::new());
+        TiffEncoder::new(&mut buf)
+            .unwrap()
+            .with_compression(c)
+            .write_image::<colortype::Gray16>(8, 8, &counts)
+            .unwrap();
+        put(&dir, name, buf.get_ref());
+    }
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let f: Vec<f32> = z.iter().map(|&v| v as f32).collect();
+    TiffEncoder::new_big(&mut buf).unwrap().write_image::<colortype::Gray32Float>(8, 8, &f).unwrap();
+    put(&dir, "big.tiff", buf.get_ref());
+
+    // Text matrices.
+    let dir = root.join("ascii");
+    let rows: Vec<String> =
+        z.rows().into_iter().map(|r| r.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(" ")).collect();
+    put(
+        &dir,
+        "gwyddion.txt",
+        format!("# Channel: Z\n# Width: 8 um\n# Height: 8 um\n# Value units: m\n{}\n", rows.join("\n")).as_bytes(),
+    );
+    put(&dir, "csv.txt", b"1,2,3\n4,5,6\n7,8,9\n");
+    put(&dir, "semicolon.txt", b"1,5;2,5;NaN\n3;4;5\n");
+    put(&dir, "tabs.txt", b"# x-pixels: 2\n1\t2\n3\tbad\n");
+
+    // XYZ lists.
+    let dir = root.join("xyz");
+    let mut s = String::from("# x-unit: um\n# z-unit: nm\n");
+    for i in 0..4 {
+        for j in 0..5 {
+            s.push_str(&format!("{} {} {}\n", j as f64 * 0.5, i as f64 * 0.5, (i * 5 + j) as f64));
+        }
+    }
+    put(&dir, "grid.xyz", s.as_bytes());
+    put(&dir, "line.txt", b"0 1\n0.1 2\n0.2 1.5\n0.3 2\n");
+
+    // GSF.
+    let mut g = Vec::new();
+    write_gsf(&mut g, &z, 1e-6, 1e-6).unwrap();
+    put(&root.join("gsf"), "s.gsf", &g);
+
+    // X3P, with a valid-points mask.
+    let data: Vec<u8> = (0..16).flat_map(|k: i16| k.to_le_bytes()).collect();
+    let valid = [0xffu8, 0xfe];
+    let md5 = |b: &[u8]| Md5::digest(b).iter().map(|x| format!("{x:02x}")).collect::<String>();
+    let xml = format!(
+        "<?xml version=\"1.0\"?><p:ISO5436_2 xmlns:p=\"http://www.opengps.eu/2008/ISO5436_2\"><Record1><Axes>\
+         <CX><AxisType>I</AxisType><DataType>D</DataType><Increment>1e-6</Increment><Offset>0</Offset></CX>\
+         <CY><AxisType>I</AxisType><DataType>D</DataType><Increment>1e-6</Increment><Offset/></CY>\
+         <CZ><AxisType>A</AxisType><DataType>I</DataType><Increment>1e-9</Increment><Offset/></CZ></Axes></Record1>\
+         <Record3><MatrixDimension><SizeX>4</SizeX><SizeY>4</SizeY><SizeZ>1</SizeZ></MatrixDimension>\
+         <DataLink><PointDataLink>bindata/data.bin</PointDataLink><MD5ChecksumPointData>{}</MD5ChecksumPointData>\
+         <ValidPointsLink>bindata/valid.bin</ValidPointsLink><MD5ChecksumValidPoints>{}</MD5ChecksumValidPoints></DataLink>\
+         </Record3></p:ISO5436_2>",
+        md5(&data),
+        md5(&valid)
+    );
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut zip = zip::ZipWriter::new(&mut buf);
+    let o = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, bytes) in
+        [("main.xml", xml.as_bytes()), ("bindata/data.bin", &data[..]), ("bindata/valid.bin", &valid[..])]
+    {
+        zip.start_file(name, o).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    put(&root.join("x3p"), "s.x3p", buf.get_ref());
+
+    // Manifests.
+    let dir = root.join("manifest");
+    put(&dir, "example.toml", include_bytes!("../data/example.toml"));
+    put(
+        &dir,
+        "full.toml",
+        b"maps = false\n[material]\ne1 = \"210GPa\"\nnu1 = 0.3\ne2 = 70e9\nnu2 = 0.33\nyield_strength = \"1GPa\"\n\
+          [solver]\nperiodic = false\ntol = 1e-8\nmax_iter = 100\nwarm_start = false\n\
+          [loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = 3\n\
+          [[surface]]\npath = \"a.tiff\"\nsecond = \"b.tiff\"\nname = \"ab\"\npixel_size = \"0.39um\"\nsize = [\"1mm\", \"1mm\"]\n\
+          height_unit = \"nm\"\npage = 0\nlevel = \"plane\"\nholes = \"low\"\n",
+    );
+    println!("seeds written to {}", root.display());
+}

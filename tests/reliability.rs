@@ -1,0 +1,482 @@
+//! Bad inputs and faults: each refused with a clear one-line error (or, for
+//! faults, nothing the user had is lost). `docs/reliability.md` lists every
+//! case and the test that shows it.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use md5::{Digest, Md5};
+use serde_json::Value;
+
+fn asperity() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_asperity"))
+}
+
+fn run(args: &[&str]) -> Output {
+    asperity().args(args).output().expect("run asperity")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// Exit code `code`, one error line (the last line of stderr) with every needle.
+fn refused(out: &Output, code: i32, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // Errors of ours end with one line naming the problem; clap's usage errors (exit code 2)
+    // put the problem first and follow it with usage lines.
+    let last = stderr.trim_end().lines().last().unwrap_or("");
+    let hay = if code == 2 { stderr.as_ref() } else { last };
+    for n in needles {
+        assert!(hay.contains(n), "'{n}' not in: {stderr}");
+    }
+}
+
+fn solve(path: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["solve", path.to_str().unwrap()];
+    let given = |flag: &str| extra.iter().any(|a| a.split('=').next() == Some(flag));
+    if !given("--pixel-size") {
+        args.extend(["--pixel-size", "1um"]);
+    }
+    if !given("--modulus") && !given("--e1") {
+        args.extend(["--modulus", "100GPa"]);
+    }
+    if !given("--pressure") {
+        args.extend(["--pressure", "10MPa"]);
+    }
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+fn generate(path: &Path, n: usize, seed: u64) {
+    let (grid, seed) = (n.to_string(), seed.to_string());
+    ok(&run(&["generate", "-o", path.to_str().unwrap(), "--grid", &grid, "--pixel-size", "1um", "--seed", &seed]));
+}
+
+#[test]
+fn truncated_and_absurd_tiffs_are_refused_before_any_large_allocation() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.tiff");
+    generate(&good, 64, 1);
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = dir.path().join("cut.tiff");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    refused(
+        &solve(&cut, &[]),
+        1,
+        &["cut.tiff", "TIFF: the file ends before the data its header points to (truncated?)"],
+    );
+    // A header claiming 15000 x 15000 floats (0.9 GB) in a file of 150 bytes.
+    let mut b = b"II*\0".to_vec();
+    b.extend_from_slice(&8u32.to_le_bytes());
+    let entries: [(u16, u16, u32, u32); 8] = [
+        (256, 4, 1, 15000),
+        (257, 4, 1, 15000),
+        (258, 3, 1, 32),
+        (259, 3, 1, 1),
+        (262, 3, 1, 1),
+        (273, 4, 1, 122),
+        (279, 4, 1, 8),
+        (339, 3, 1, 3),
+    ];
+    b.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, typ, count, v) in entries {
+        for part in [&tag.to_le_bytes()[..], &typ.to_le_bytes(), &count.to_le_bytes(), &v.to_le_bytes()] {
+            b.extend_from_slice(part);
+        }
+    }
+    b.extend_from_slice(&[0u8; 12]);
+    let huge = dir.path().join("huge.tiff");
+    std::fs::write(&huge, &b).unwrap();
+    let start = std::time::Instant::now();
+    refused(&solve(&huge, &[]), 1, &["huge.tiff", "15000 x 15000", "far more than a file"]);
+    assert!(start.elapsed().as_secs() < 10);
+}
+
+#[test]
+fn unsupported_tiff_sample_formats_are_refused() {
+    use tiff::encoder::{TiffEncoder, colortype};
+    let dir = tempfile::tempdir().unwrap();
+    let rgb = dir.path().join("rgb.tiff");
+    TiffEncoder::new(std::fs::File::create(&rgb).unwrap())
+        .unwrap()
+        .write_image::<colortype::RGB8>(4, 4, &[9u8; 48])
+        .unwrap();
+    refused(&solve(&rgb, &[]), 1, &["rgb.tiff", "unsupported format: TIFF with colour type", "one channel"]);
+    let rgba = dir.path().join("rgba16.tiff");
+    TiffEncoder::new(std::fs::File::create(&rgba).unwrap())
+        .unwrap()
+        .write_image::<colortype::RGBA16>(2, 2, &[9u16; 16])
+        .unwrap();
+    refused(&solve(&rgba, &[]), 1, &["rgba16.tiff", "unsupported format"]);
+}
+
+/// An X3P archive with `entries`; `main.xml` links `bindata/data.bin` (2 x 2
+/// int16) with the MD5 `sum`.
+fn x3p(path: &Path, sum: &str, entries: &[(&str, &[u8])]) {
+    let xml = format!(
+        "<?xml version=\"1.0\"?><p:ISO5436_2 xmlns:p=\"http://www.opengps.eu/2008/ISO5436_2\"><Record1><Axes>\
+         <CX><AxisType>I</AxisType><DataType>D</DataType><Increment>1e-6</Increment><Offset>0</Offset></CX>\
+         <CY><AxisType>I</AxisType><DataType>D</DataType><Increment>1e-6</Increment><Offset>0</Offset></CY>\
+         <CZ><AxisType>A</AxisType><DataType>I</DataType><Increment>1e-9</Increment><Offset/></CZ></Axes></Record1>\
+         <Record3><MatrixDimension><SizeX>2</SizeX><SizeY>2</SizeY><SizeZ>1</SizeZ></MatrixDimension>\
+         <DataLink><PointDataLink>bindata/data.bin</PointDataLink><MD5ChecksumPointData>{sum}</MD5ChecksumPointData></DataLink>\
+         </Record3></p:ISO5436_2>"
+    );
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    let o = zip::write::SimpleFileOptions::default();
+    zip.start_file("main.xml", o).unwrap();
+    zip.write_all(xml.as_bytes()).unwrap();
+    for (name, bytes) in entries {
+        zip.start_file(*name, o).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+}
+
+#[test]
+fn x3p_without_its_data_or_with_a_wrong_checksum_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data: Vec<u8> = [1i16, 2, 3, 4].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let sum: String = Md5::digest(&data).iter().map(|b| format!("{b:02x}")).collect();
+    let missing = dir.path().join("missing.x3p");
+    x3p(&missing, &sum, &[]);
+    refused(&solve(&missing, &[]), 1, &["missing.x3p", "X3P", "bindata/data.bin"]);
+    let wrong = dir.path().join("wrong.x3p");
+    x3p(&wrong, "0123456789abcdef0123456789abcdef", &[("bindata/data.bin", &data)]);
+    refused(&solve(&wrong, &[]), 1, &["wrong.x3p", "MD5 checksum", "damaged"]);
+    let fine = dir.path().join("fine.x3p");
+    x3p(&fine, &sum, &[("bindata/data.bin", &data)]);
+    ok(&solve(&fine, &["--json"]));
+    let zip_only = dir.path().join("other.zip");
+    let mut z = zip::ZipWriter::new(std::fs::File::create(&zip_only).unwrap());
+    z.start_file("readme.txt", zip::write::SimpleFileOptions::default()).unwrap();
+    z.finish().unwrap();
+    refused(&solve(&zip_only, &[]), 1, &["other.zip", "unsupported format: zip archive without main.xml"]);
+}
+
+#[test]
+fn an_irregular_point_cloud_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cloud = dir.path().join("cloud.xyz");
+    let text: String =
+        (0..30).map(|k| format!("{} {} {}\n", (k * 7 % 11) as f64 * 0.37, (k * 5 % 13) as f64 * 0.29, k)).collect();
+    std::fs::write(&cloud, text).unwrap();
+    refused(&solve(&cloud, &[]), 1, &["cloud.xyz", "irregular XYZ point cloud"]);
+}
+
+#[test]
+fn all_heights_equal_is_a_flat_punch_not_a_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let flat = dir.path().join("flat.txt");
+    std::fs::write(&flat, "1e-6 1e-6 1e-6 1e-6\n".repeat(4)).unwrap();
+    for periodic in [false, true] {
+        let mut extra = vec!["--json", "--pressure", "50MPa"];
+        if periodic {
+            extra.push("--periodic");
+        }
+        let v: Value = serde_json::from_str(&ok(&solve(&flat, &extra))).unwrap();
+        let case = &v["cases"][0];
+        assert_eq!(case["converged"], true, "periodic {periodic}");
+        assert_eq!(case["area_fraction"].as_f64(), Some(1.0), "periodic {periodic}");
+    }
+}
+
+#[test]
+fn zero_negative_nan_and_out_of_range_parameters_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().join("s.tiff");
+    generate(&s, 16, 2);
+    refused(&solve(&s, &["--pressure", "nan"]), 2, &["'nan' does not start with a number"]);
+    refused(&solve(&s, &["--pressure", "1e400GPa"]), 2, &["out of range"]);
+    refused(&solve(&s, &["--pressure=0Pa"]), 1, &["--pressure must be positive, got 0 Pa"]);
+    refused(&solve(&s, &["--pressure=-1MPa"]), 1, &["--pressure must be positive, got -1000000 Pa"]);
+    refused(&solve(&s, &["--modulus=0GPa"]), 1, &["--modulus must be positive, got 0 Pa"]);
+    refused(&solve(&s, &["--pmax=-1GPa"]), 1, &["--pmax must be positive"]);
+    refused(&solve(&s, &["--yield-strength=0MPa"]), 1, &["--yield-strength", "must be positive"]);
+    refused(&solve(&s, &["--pixel-size=0um"]), 1, &["s.tiff", "--pixel-size must be positive, got 0 m"]);
+    refused(&solve(&s, &["--pixel-size=-1um"]), 1, &["s.tiff", "--pixel-size must be positive, got -0.000001 m"]);
+    refused(&solve(&s, &["--tol", "nan"]), 1, &["--tol must be positive"]);
+    refused(&solve(&s, &["--tol", "0"]), 1, &["--tol must be positive, got 0"]);
+    refused(&solve(&s, &["--max-iter", "0"]), 1, &["--max-iter must be at least 1"]);
+    let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2=-5GPa", "--nu2", "0.3"];
+    refused(&solve(&s, &pair), 1, &["E2 must be positive"]);
+    let pair = ["--e1", "1GPa", "--nu1", "0.6", "--e2", "1GPa", "--nu2", "0.3"];
+    refused(&solve(&s, &pair), 1, &["nu1 must lie in [-1, 0.5], got 0.6"]);
+    let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2", "1GPa", "--nu2", "NaN"];
+    refused(&solve(&s, &pair), 1, &["nu2 must lie in [-1, 0.5], got NaN"]);
+}
+
+#[test]
+fn a_load_the_yield_pressure_cannot_carry_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().join("s.tiff");
+    generate(&s, 16, 2);
+    refused(&solve(&s, &["--pmax", "1MPa"]), 1, &["--pressure 10.000 MPa exceeds p_max 1.000 MPa"]);
+    // Holes excluded from contact shrink what can carry the load.
+    let holes = dir.path().join("holes.txt");
+    let row = |k: usize| {
+        (0..8).map(move |i| if (i + k).is_multiple_of(2) { "NaN".to_string() } else { format!("{}", i + k) })
+    };
+    let text: String = (0..8).map(|k| row(k).collect::<Vec<_>>().join(" ") + "\n").collect();
+    std::fs::write(&holes, text).unwrap();
+    let out = solve(&holes, &["--height-unit", "nm", "--holes", "low", "--pmax", "15MPa"]);
+    refused(&out, 1, &["holes.txt", "p_max"]);
+}
+
+#[test]
+fn ascii_grids_that_are_empty_ragged_textual_or_all_missing_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &[&str]); 5] = [
+        ("empty.txt", "", &["empty.txt", "the file is empty"]),
+        ("empty.tiff", "", &["empty.tiff", "the file is empty"]),
+        ("ragged.txt", "1 2 3\n4 5\n", &["ragged.txt", "line 2: 2 values, but line 1 has 3 (ragged rows)"]),
+        ("text.txt", "1 2 3\n4 x 6\n", &["text.txt", "line 2: column 2: 'x' is not a number"]),
+        (
+            "nan.txt",
+            "NaN NaN\nNaN NaN\n",
+            &["nan.txt", "no point of the surface is defined (all 4 points are missing)"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = solve(&path, &["--height-unit", "um"]);
+        refused(&out, 1, needles);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let last = stderr.trim_end().lines().last().unwrap();
+        let problem = needles[needles.len() - 1];
+        assert_eq!(last.matches(problem).count(), 1, "said twice: {last}");
+    }
+}
+
+#[test]
+fn a_grid_of_one_row_or_one_column_is_refused_naming_its_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text, shape) in [("row.txt", "1 2 3 4 5 6 7 8\n", "8 x 1"), ("column.txt", "1\n2\n3\n4\n5\n", "1 x 5")] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let needle = format!("the surface must have at least 2 x 2 points, got {shape}");
+        refused(&solve(&path, &["--height-unit", "um"]), 1, &[name, &needle]);
+    }
+}
+
+fn manifest(dir: &Path, surfaces: &str) -> PathBuf {
+    let m = dir.join("m.toml");
+    std::fs::write(&m, format!("[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\"]\n{surfaces}"))
+        .unwrap();
+    m
+}
+
+#[test]
+fn manifests_with_unknown_keys_missing_files_or_duplicate_surfaces_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    generate(&dir.path().join("a.tiff"), 16, 3);
+    let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\n[[surface]]\npath = \"b.tiff\"\n");
+    refused(&run(&["batch", m.to_str().unwrap()]), 1, &["m.toml", "line 7", "b.tiff", "No such file"]);
+    let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\n[[surface]]\npath = \"a.tiff\"\n");
+    refused(&run(&["batch", m.to_str().unwrap()]), 1, &["duplicate surface 'a.tiff'"]);
+    let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\npixelsize = \"1um\"\n");
+    refused(&run(&["batch", m.to_str().unwrap()]), 1, &["m.toml", "line 7, column 1: unknown field `pixelsize`"]);
+    std::fs::write(dir.path().join("bad.toml"), "[material\nmodulus = 1\n").unwrap();
+    refused(
+        &run(&["batch", dir.path().join("bad.toml").to_str().unwrap()]),
+        1,
+        &["bad.toml", "line 1, column 10: unclosed table"],
+    );
+}
+
+#[test]
+fn an_output_folder_that_cannot_be_written_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().join("s.tiff");
+    generate(&s, 16, 4);
+    let m = manifest(dir.path(), "[[surface]]\npath = \"s.tiff\"\n");
+    // A folder under a device file cannot be made, not even by root.
+    refused(&run(&["batch", m.to_str().unwrap(), "-o", "/dev/null/results"]), 1, &["/dev/null/results"]);
+    refused(&solve(&s, &["--maps", "/dev/null/maps"]), 1, &["/dev/null/maps"]);
+    refused(&run(&["stats", s.to_str().unwrap(), "--psd", "/dev/null/psd.csv"]), 1, &["/dev/null/psd.csv"]);
+    refused(&run(&["generate", "-o", "/dev/null/x.tiff"]), 1, &["/dev/null/x.tiff"]);
+}
+
+#[test]
+fn a_torn_last_line_of_the_results_is_dropped_and_its_case_solved_again() {
+    let dir = tempfile::tempdir().unwrap();
+    generate(&dir.path().join("s.tiff"), 24, 5);
+    let m = dir.path().join("m.toml");
+    std::fs::write(&m, "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\", \"20MPa\"]\n[[surface]]\npath = \"s.tiff\"\n").unwrap();
+    let out = dir.path().join("out");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    ok(&run(&args));
+    let path = out.join("results.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let first = text.lines().next().unwrap();
+    // Keep the first row, and half of the second, as a kill mid-write leaves it.
+    let second = text.lines().nth(1).unwrap();
+    std::fs::write(&path, format!("{first}\n{}", &second[..second.len() / 2])).unwrap();
+    let o = run(&args);
+    let summary = ok(&o);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("torn last line"));
+    assert!(summary.contains("1 solved, 1 already done"), "{summary}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 2);
+}
+
+/// A tmpfs of `size` mounted on a fresh folder, unmounted on drop; `None`
+/// (with a message) where mounting is not allowed.
+struct SmallDisk {
+    dir: tempfile::TempDir,
+}
+
+impl SmallDisk {
+    fn mount(size: &str) -> Option<SmallDisk> {
+        let dir = tempfile::tempdir().unwrap();
+        let status = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs", dir.path().to_str().unwrap()])
+            .stderr(std::process::Stdio::null())
+            .status();
+        if status.is_ok_and(|s| s.success()) {
+            Some(SmallDisk { dir })
+        } else {
+            eprintln!("skipping the full-disk test: cannot mount a tmpfs here (needs root)");
+            None
+        }
+    }
+
+    fn resize(&self, size: &str) {
+        let s = Command::new("mount")
+            .args(["-o", &format!("remount,size={size}"), self.dir.path().to_str().unwrap()])
+            .status()
+            .unwrap();
+        assert!(s.success());
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(self.dir.path()).status();
+    }
+}
+
+#[test]
+fn a_full_disk_loses_nothing_already_written_and_the_batch_resumes() {
+    let Some(disk) = SmallDisk::mount("48k") else { return };
+    let work = tempfile::tempdir().unwrap();
+    for k in 0..3 {
+        generate(&work.path().join(format!("s{k}.tiff")), 48, k + 10);
+    }
+    // An output replaced on a full disk stays as it was, with no temporary file beside it.
+    let psd = disk.dir.path().join("psd.csv");
+    std::fs::write(&psd, "old contents\n").unwrap();
+    let filler = disk.dir.path().join("filler");
+    let mut f = std::fs::File::create(&filler).unwrap();
+    while f.write_all(&[0u8; 4096]).is_ok() {}
+    drop(f);
+    let s0 = work.path().join("s0.tiff");
+    refused(&run(&["stats", s0.to_str().unwrap(), "--psd", psd.to_str().unwrap()]), 1, &["psd.csv", "No space left"]);
+    assert_eq!(std::fs::read_to_string(&psd).unwrap(), "old contents\n");
+    assert_eq!(std::fs::read_dir(disk.dir.path()).unwrap().count(), 2);
+    std::fs::remove_file(&filler).unwrap();
+    std::fs::remove_file(&psd).unwrap();
+
+    // A batch whose results fill the disk stops with an error; what it wrote is intact.
+    let m = work.path().join("m.toml");
+    std::fs::write(
+        &m,
+        "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = { from = \"10MPa\", to = \"1GPa\", count = 8 }\n[[surface]]\npath = \"s*.tiff\"\n",
+    )
+    .unwrap();
+    let out = disk.dir.path().join("out");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "1"];
+    disk.resize("12k");
+    let o = run(&args);
+    refused(&o, 1, &["No space left"]);
+    let text = std::fs::read_to_string(out.join("results.jsonl")).unwrap_or_default();
+    let complete: Vec<&str> = text.lines().filter(|l| serde_json::from_str::<Value>(l).is_ok()).collect();
+    assert!(complete.len() < 24, "the disk did not fill");
+    // With room again, the same command completes: every case exactly once.
+    disk.resize("4m");
+    ok(&run(&args));
+    let rows: Vec<Value> = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 24);
+    let keys: std::collections::HashSet<&str> = rows.iter().map(|r| r["key"].as_str().unwrap()).collect();
+    assert_eq!(keys.len(), 24);
+}
+
+#[test]
+fn a_solve_larger_than_the_memory_is_refused_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().join("s.tiff");
+    generate(&s, 64, 6);
+    let o = asperity()
+        .args(["solve", s.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"])
+        .env("ASPERITY_MEMORY_LIMIT", "64KiB")
+        .output()
+        .unwrap();
+    refused(&o, 1, &["64 x 64 nodes needs about", "64.00 KiB is available", "--force"]);
+    let o = asperity()
+        .args(["solve", s.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa", "--force"])
+        .env("ASPERITY_MEMORY_LIMIT", "64KiB")
+        .output()
+        .unwrap();
+    ok(&o);
+    let m = manifest(dir.path(), "[[surface]]\npath = \"s.tiff\"\n");
+    let o = asperity()
+        .args(["batch", m.to_str().unwrap(), "--quiet", "-o", dir.path().join("out").to_str().unwrap()])
+        .env("ASPERITY_MEMORY_LIMIT", "64KiB")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("needs about"));
+    let o = asperity()
+        .args(["batch", m.to_str().unwrap(), "--quiet", "--force", "-o", dir.path().join("out").to_str().unwrap()])
+        .env("ASPERITY_MEMORY_LIMIT", "64KiB")
+        .output()
+        .unwrap();
+    ok(&o);
+}
+
+#[test]
+fn a_case_that_does_not_converge_is_flagged_everywhere_and_the_batch_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    for k in 0..2 {
+        generate(&dir.path().join(format!("s{k}.tiff")), 32, k + 20);
+    }
+    let m = dir.path().join("m.toml");
+    std::fs::write(
+        &m,
+        "maps = true\n[material]\nmodulus = \"100GPa\"\n[solver]\nmax_iter = 2\n[loads]\npressures = [\"10MPa\", \"100MPa\"]\n[[surface]]\npath = \"s*.tiff\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("did not converge"));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("4 solved") && String::from_utf8_lossy(&o.stdout).contains("NO")
+    );
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().filter(|l| l.contains(",false,")).count(), 4, "{csv}");
+    let curve = std::fs::read_to_string(out.join("curves/s0.tiff.csv")).unwrap();
+    assert!(curve.lines().skip(2).all(|l| l.ends_with(",false")), "{curve}");
+    let svg = std::fs::read_to_string(out.join("plots/area.svg")).unwrap();
+    assert!(svg.contains("not converged"));
+    for row in std::fs::read_to_string(out.join("results.jsonl")).unwrap().lines() {
+        let v: Value = serde_json::from_str(row).unwrap();
+        assert_eq!(v["converged"], false);
+        assert!(v["residual"].as_f64().unwrap() > 0.0 && v["error"].as_f64().unwrap() > 0.0);
+    }
+    assert!(out.join("maps/s1.tiff/100MPa/contact.png").is_file());
+    let described = std::fs::read(out.join("maps/s1.tiff/100MPa/pressure.tiff")).unwrap();
+    assert!(described.windows(24).any(|w| w == b"asperity_converged=false"));
+    // Reading such a map back warns that it holds an unconverged solution.
+    let o = run(&["stats", out.join("maps/s1.tiff/100MPa/gap.tiff").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("did not converge"), "{}", String::from_utf8_lossy(&o.stderr));
+}
