@@ -5,14 +5,14 @@ use crate::elastic::{Boundary, Grid};
 /// Memory a solve of `grid` holds at its peak (bytes): the operator's
 /// spectrum and kernel, the working arrays, the solution's copies, the
 /// previous solution of a warm start and the surface (an estimate that
-/// errs on the large side: about 130 bytes per node non-periodic, 100
+/// errs on the large side: about 122 bytes per node non-periodic, 94
 /// periodic).
 pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
     let nodes = grid.len() as u64;
-    // Per node: 4 working f64 arrays + state (33 B), separation (8), solution
+    // Per node: 3 working f64 arrays + state (25 B), separation (8), solution
     // pressure, gap, deflection (24), previous solution (8), heights and mask
     // (9); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the padded grid.
-    let per_node = 82 + if boundary == Boundary::Periodic { 20 } else { 48 };
+    let per_node = 74 + if boundary == Boundary::Periodic { 20 } else { 48 };
     nodes * per_node
 }
 
@@ -105,6 +105,6 @@ mod tests {
     fn a_4096_square_non_periodic_solve_needs_about_two_gib() {
         let g = Grid { nx: 4096, ny: 4096, dx: 1e-6, dy: 1e-6 };
         let b = solve_bytes(g, Boundary::NonPeriodic);
-        assert!(b > 1 << 31 && b < 3 << 30, "{}", format_bytes(b));
+        assert!(b > 3 << 29 && b < 3 << 30, "{}", format_bytes(b));
     }
 }

@@ -188,8 +188,6 @@ pub(super) struct Workspace {
     g: Array2<f64>,
     /// Search direction (m).
     d: Array2<f64>,
-    /// The previous pressure (Pa), for the error of pass F.
-    t: Array2<f64>,
     /// Zero, free or capped, per node.
     pub state: Vec<u8>,
     /// One partial result per chunk.
@@ -208,7 +206,6 @@ impl Workspace {
             p: Array2::zeros(shape),
             g: Array2::zeros(shape),
             d: Array2::zeros(shape),
-            t: Array2::zeros(shape),
             state: vec![ZERO; n],
             partials: vec![Partial::default(); n.div_ceil(CHUNK)],
             row_partials: vec![Partial::default(); shape.0],
@@ -313,11 +310,10 @@ impl Workspace {
         // transforms of `K d`, D comes from its spectrum and E is fused into
         // its inverse row transforms; otherwise C and E are plain passes.
         let p = self.p.as_slice_mut().expect("standard layout");
-        let p_old = self.t.as_slice_mut().expect("standard layout");
         let g = self.g.as_slice_mut().expect("standard layout");
         let d = self.d.as_slice_mut().expect("standard layout");
         let dir = Direction { mean, beta, shift: d_shift };
-        if n_free > 0 && g_norm > 0.0 {
+        let alpha = if n_free > 0 && g_norm > 0.0 {
             let clock = Instant::now();
             let items = d
                 .par_chunks_mut(span)
@@ -340,66 +336,71 @@ impl Workspace {
             let step = Step { alpha, reentry: cg.last_step, mean, cap };
             let items = p
                 .par_chunks_mut(span)
-                .zip(p_old.par_chunks_mut(span))
                 .zip(g.par_chunks_mut(span))
                 .zip(d.par_chunks(span))
                 .zip(state.par_chunks(span))
                 .zip(self.row_partials.par_chunks_mut(rows))
                 .zip(self.row_gaps.par_chunks_mut(rows));
-            op.inverse_rows(items, |((((((p, po), g), d), s), parts), gaps), r, t| {
+            op.inverse_rows(items, |(((((p, g), d), s), parts), gaps), r, t| {
                 let at = r * nx..(r + 1) * nx;
-                (parts[r], gaps[r]) = step.apply(
-                    &mut p[at.clone()],
-                    &mut po[at.clone()],
-                    &mut g[at.clone()],
-                    &d[at.clone()],
-                    &s[at],
-                    Some(t),
-                );
+                (parts[r], gaps[r]) =
+                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t));
             });
             cg.convolution_seconds += clock.elapsed().as_secs_f64();
             cg.convolutions += 1;
+            alpha
         } else {
             d.par_chunks_mut(nx).zip(g.par_chunks(nx)).zip(state.par_chunks(nx)).for_each(|((d, g), s)| {
                 dir.apply(d, g, s);
             });
             let step = Step { alpha: 0.0, reentry: cg.last_step, mean, cap };
             p.par_chunks_mut(nx)
-                .zip(p_old.par_chunks_mut(nx))
                 .zip(g.par_chunks_mut(nx))
                 .zip(d.par_chunks(nx))
                 .zip(state.par_chunks(nx))
                 .zip(self.row_partials.par_iter_mut())
                 .zip(self.row_gaps.par_iter_mut())
-                .for_each(|((((((p, po), g), d), s), part), gaps)| (*part, *gaps) = step.apply(p, po, g, d, s, None));
-        }
+                .for_each(|(((((p, g), d), s), part), gaps)| (*part, *gaps) = step.apply(p, g, d, s, None));
+            0.0
+        };
         let e = reduce(&self.row_partials);
         // (14)-(16): the shift x that carries the load within the bounds.
         let x = load::shift_from(p, &mut self.partials, target, cap, (e.sum, e.count[0]), e.max);
         let next = GapSums::of_rows(&self.row_gaps, mean);
 
-        // F: projection, set changes and relative error (17).
-        let p_old = self.t.as_slice().expect("standard layout");
+        // F: projection, set changes and relative error (17). The pressure
+        // before the step is not kept: it is `base + alpha d` on `A - P`,
+        // `p_max` on `P` and zero elsewhere.
+        let d = self.d.as_slice().expect("standard layout");
         let p = self.p.as_slice_mut().expect("standard layout");
         let state = &mut self.state;
         p.par_chunks_mut(CHUNK)
             .zip(state.par_chunks_mut(CHUNK))
-            .zip(p_old.par_chunks(CHUNK))
+            .zip(d.par_chunks(CHUNK))
             .zip(self.partials.par_iter_mut())
-            .for_each(|(((p, s), po), part)| {
+            .for_each(|(((p, s), d), part)| {
                 let mut r = Partial::default();
-                for ((p, s), &po) in p.iter_mut().zip(s.iter_mut()).zip(po) {
-                    let v = (*p + x).clamp(0.0, cap);
-                    let new = if *s == EXCLUDED { EXCLUDED } else { classify(v, cap) };
-                    if (*s == ZERO && new != ZERO) || (*s == CAPPED && new != CAPPED) {
-                        r.count[0] += 1;
-                    }
-                    if new != *s {
-                        r.count[1] += 1;
-                    }
+                for ((p, s), &d) in p.iter_mut().zip(s.iter_mut()).zip(d) {
+                    let base = *p;
+                    let v = (base + x).clamp(0.0, cap);
+                    let old = *s;
+                    let new = if old == EXCLUDED { EXCLUDED } else { classify(v, cap) };
                     *p = v;
                     *s = new;
-                    r.sum += (v - po).abs();
+                    if new != old {
+                        r.count[1] += 1;
+                        if old == ZERO || old == CAPPED {
+                            r.count[0] += 1;
+                        }
+                    }
+                    let p_old = if old == FREE {
+                        base + alpha * d
+                    } else if old == CAPPED {
+                        cap
+                    } else {
+                        0.0
+                    };
+                    r.sum += (v - p_old).abs();
                 }
                 *part = r;
             });
@@ -466,23 +467,15 @@ struct Step {
 }
 
 impl Step {
-    /// Steps a row: `p` becomes the base of the projection, `p_old` the
-    /// previous pressure; `t = K d` of the row when a step is taken. Returns
+    /// Steps a row: `p` becomes the base of the projection; `t = K d` of
+    /// the row when a step is taken. Returns
     /// the load sums at a zero shift (`sum`, `count[0]`) and the largest
     /// `|base|` (`max`), and the gap sums of pass A over the present sets.
-    fn apply(
-        &self,
-        p: &mut [f64],
-        p_old: &mut [f64],
-        g: &mut [f64],
-        d: &[f64],
-        s: &[u8],
-        t: Option<&[f64]>,
-    ) -> (Partial, GapSums) {
+    fn apply(&self, p: &mut [f64], g: &mut [f64], d: &[f64], s: &[u8], t: Option<&[f64]>) -> (Partial, GapSums) {
         let Step { alpha, reentry, mean, cap } = *self;
         let mut r = Partial::default();
         let mut gaps = GapSums::new(mean);
-        for (i, ((((p, po), g), &d), &s)) in p.iter_mut().zip(p_old).zip(g.iter_mut()).zip(d).zip(s).enumerate() {
+        for (i, (((p, g), &d), &s)) in p.iter_mut().zip(g.iter_mut()).zip(d).zip(s).enumerate() {
             let base = match s {
                 FREE => *p - alpha * d,
                 ZERO => -reentry * (*g - mean),
@@ -494,7 +487,6 @@ impl Step {
             {
                 *g -= alpha * t[i];
             }
-            *po = *p;
             *p = base;
             gaps.add(*g, d, s);
             if s != EXCLUDED {
