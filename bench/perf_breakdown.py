@@ -3,32 +3,15 @@ realfft), the convolution's own loops (the closures of ElasticOperator's three s
 forward rows, columns with the kernel product, inverse rows), the passes of the iteration
 (the closures of solver::iteration::iterate, numbered as in iteration.rs at the time of
 writing; a pass fused into a stage is counted as the pass), the load shift (solver::load),
-and the rest. `--layout 21cc668` (before issue 6), `--layout 2f8320e` and `--layout 751b730`
-read profiles of those commits: the first two had the convolution as one function (`apply`)
-and their passes as closures 0-5 and 1-6; 751b730 had pass F as a pass of its own
-(closure 8)."""
+and the rest. `--layout 21cc668` (before issue 6) and `--layout 2f8320e` read profiles of
+those commits, whose convolution was one function (`apply`) and whose passes were closures
+0-5 and 1-6."""
 import collections
 import re
 import sys
 
 LAYOUTS = {
     "current": {
-        "elastic::operator::forward_rows closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::convolve_columns closure 0": "convolution: columns (gather, kernel product, scatter)",
-        "elastic::operator::inverse_rows closure 0": "convolution: inverse rows",
-        "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::apply closure 1": "convolution: inverse rows",
-        "solver::iteration::iterate closure 1": "pass A: pending pass F and copy of p into the rows of K p",
-        "solver::iteration::iterate closure 2": "pass A: gap and its sums (fused, inverse rows of K p)",
-        "solver::iteration::iterate closure 3": "pass B: R (only when the fused R cancels)",
-        "solver::iteration::iterate closure 4": "pass C: direction, sum g d (fused, forward rows of K d)",
-        "solver::iteration::iterate closure 5": "pass E: step, candidates, linear gap update, F at zero shift (fused, inverse rows of K d)",
-        "solver::iteration::iterate closure 6": "pass C without a step",
-        "solver::iteration::iterate closure 7": "pass E without a step",
-        "solver::iteration::iterate closure 8": "load shift: evaluations (what pass F does at a shift)",
-        "solver::iteration::settle closure 0": "pass F at the end of the solve",
-    },
-    "751b730": {
         "elastic::operator::forward_rows closure 0": "convolution: forward rows (copy in, zero fill)",
         "elastic::operator::convolve_columns closure 0": "convolution: columns (gather, kernel product, scatter)",
         "elastic::operator::inverse_rows closure 0": "convolution: inverse rows",
@@ -83,6 +66,11 @@ def classify(frames):
     for f in frames:
         if "rustfft" in f or "realfft" in f:
             return "FFT butterflies (rustfft, realfft)"
+        # The passes' node loops, when the compiler keeps them as functions.
+        if "solver::iteration::Step::apply" in f and PASSES is LAYOUTS["current"]:
+            return PASSES["solver::iteration::iterate closure 5"]
+        if "solver::iteration::Direction::apply" in f and PASSES is LAYOUTS["current"]:
+            return PASSES["solver::iteration::iterate closure 4"]
         m = INLINED.match(f)
         if m and inlined is None:
             inlined = m.group(1)
@@ -92,7 +80,7 @@ def classify(frames):
             key = f"{m.group(1)}::{m.group(2)} closure {m.group(3) or m.group(4)}"
             if m.group(1) == "solver::load":
                 return "load shift (root search passes)"
-            if inlined is not None and m.group(2) in ("forward_rows", "inverse_rows") and PASSES in (LAYOUTS["current"], LAYOUTS["751b730"]):
+            if inlined is not None and m.group(2) in ("forward_rows", "inverse_rows") and PASSES is LAYOUTS["current"]:
                 key = f"solver::iteration::iterate closure {inlined}"
             return PASSES.get(key, key)
         m = FUNCTION.search(f)

@@ -53,19 +53,12 @@ pub(super) fn classify(p: f64, cap: f64) -> u8 {
     }
 }
 
-/// Partial results of one chunk (or row) of a pass: a sum, two counts and
-/// a maximum, whose meaning each pass states.
-#[derive(Clone, Copy, Debug)]
+/// Partial results of one chunk (or row) of a pass: a sum and two counts,
+/// whose meaning each pass states.
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Partial {
     pub sum: f64,
     pub count: [usize; 2],
-    pub max: f64,
-}
-
-impl Default for Partial {
-    fn default() -> Self {
-        Partial { sum: 0.0, count: [0; 2], max: f64::NEG_INFINITY }
-    }
 }
 
 /// Adds the partials in chunk order.
@@ -73,7 +66,6 @@ pub(super) fn reduce(parts: &[Partial]) -> Partial {
     parts.iter().fold(Partial::default(), |a, b| Partial {
         sum: a.sum + b.sum,
         count: [a.count[0] + b.count[0], a.count[1] + b.count[1]],
-        max: a.max.max(b.max),
     })
 }
 
@@ -365,7 +357,7 @@ impl Workspace {
         };
         let e = reduce(&self.row_partials);
         // (14)-(16): the shift x that carries the load within the bounds.
-        let x = load::shift_from(p, &mut self.partials, target, cap, (e.sum, e.count[0]), e.max);
+        let x = load::shift_from(p, &mut self.partials, target, cap, (e.sum, e.count[0]));
         let next = GapSums::of_rows(&self.row_gaps, mean);
 
         // F: projection, set changes and relative error (17). The pressure
@@ -400,7 +392,11 @@ impl Workspace {
                     } else {
                         0.0
                     };
-                    r.sum += (v - p_old).abs();
+                    // Most nodes stay at zero: leaving them out keeps the
+                    // additions from waiting on each other.
+                    if v != p_old {
+                        r.sum += (v - p_old).abs();
+                    }
                 }
                 *part = r;
             });
@@ -468,9 +464,8 @@ struct Step {
 
 impl Step {
     /// Steps a row: `p` becomes the base of the projection; `t = K d` of
-    /// the row when a step is taken. Returns
-    /// the load sums at a zero shift (`sum`, `count[0]`) and the largest
-    /// `|base|` (`max`), and the gap sums of pass A over the present sets.
+    /// the row when a step is taken. Returns the load sums at a zero shift
+    /// (`sum`, `count[0]`) and the gap sums of pass A over the present sets.
     fn apply(&self, p: &mut [f64], g: &mut [f64], d: &[f64], s: &[u8], t: Option<&[f64]>) -> (Partial, GapSums) {
         let Step { alpha, reentry, mean, cap } = *self;
         let mut r = Partial::default();
@@ -489,9 +484,6 @@ impl Step {
             }
             *p = base;
             gaps.add(*g, d, s);
-            if s != EXCLUDED {
-                r.max = r.max.max(base.abs());
-            }
             if base >= cap {
                 r.sum += cap;
             } else if base > 0.0 {

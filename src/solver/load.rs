@@ -80,7 +80,7 @@ fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usiz
             sum[k] += if top { cap } else { v };
             inside[k] += usize::from((v > 0.0) & !top);
         }
-        *part = Partial { sum: sum.iter().sum(), count: [inside.iter().sum(), 0], max: f64::NEG_INFINITY };
+        *part = Partial { sum: sum.iter().sum(), count: [inside.iter().sum(), 0] };
     });
     let r = reduce(parts);
     (r.sum, r.count[0])
@@ -96,22 +96,26 @@ const LANES: usize = 4;
 /// come into contact in the order of their gap and leave it in the order of
 /// their pressure. The sum is non-decreasing and piecewise linear in `x`;
 /// Newton steps are kept inside a bracket, with bisection as the fallback.
-/// `at_zero` is the sum and slope at `x = 0`, `span` the largest `|base|`.
-pub(super) fn shift_from(
-    base: &[f64],
-    parts: &mut [Partial],
-    target: f64,
-    cap: f64,
-    at_zero: (f64, usize),
-    span: f64,
-) -> f64 {
+/// `at_zero` is the sum and slope at `x = 0`. The largest finite `|base|`
+/// bounds the first bracket; it is found (one more pass) only when a Newton
+/// step cannot be taken.
+pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, cap: f64, at_zero: (f64, usize)) -> f64 {
     let tol = 1e-13 * target;
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut x = 0.0;
     let (mut sum, mut slope) = at_zero;
     let mut newton_slope = None;
     // The root lies within one pressure range of 0.
-    let reach = span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64);
+    let mut reach = None;
+    let mut reach = || {
+        *reach.get_or_insert_with(|| {
+            let span = base
+                .par_chunks(CHUNK)
+                .map(|b| b.iter().filter(|b| b.is_finite()).fold(0.0f64, |m, &b| m.max(b.abs())))
+                .reduce(|| 0.0, f64::max);
+            span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64)
+        })
+    };
     for _ in 0..200 {
         let r = target - sum;
         // Done when the load is met, or when a Newton step stayed on the same
@@ -132,9 +136,9 @@ pub(super) fn shift_from(
             x = if lo.is_finite() && hi.is_finite() {
                 0.5 * (lo + hi)
             } else if r > 0.0 {
-                x + reach
+                x + reach()
             } else {
-                x - reach
+                x - reach()
             };
             newton_slope = None;
         }
@@ -146,8 +150,7 @@ pub(super) fn shift_from(
 /// [`shift_from`] without a first evaluation at hand.
 pub(super) fn shift_to_load(base: &[f64], parts: &mut [Partial], target: f64, cap: f64) -> f64 {
     let at_zero = evaluate(base, parts, 0.0, cap);
-    let span = base.iter().fold(0.0f64, |m, &b| m.max(b.abs()));
-    shift_from(base, parts, target, cap, at_zero, span)
+    shift_from(base, parts, target, cap, at_zero)
 }
 
 #[cfg(test)]
