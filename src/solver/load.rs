@@ -62,32 +62,23 @@ pub(super) fn scale_to_load(p: &mut [f64], target: f64, cap: f64) -> bool {
 /// `(sum clip(base + x, 0, cap), number of nodes strictly inside)`.
 fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usize) {
     base.par_chunks(CHUNK).zip(parts.par_iter_mut()).for_each(|(b, part)| {
-        // Four running sums, so that the additions do not wait on each other.
-        let (mut sum, mut inside) = ([0.0; LANES], [0usize; LANES]);
-        let lanes = b.chunks_exact(LANES);
-        let rest = lanes.remainder();
-        for b in lanes {
-            for k in 0..LANES {
-                let v = (b[k] + x).max(0.0);
-                let top = v >= cap;
-                sum[k] += if top { cap } else { v };
-                inside[k] += usize::from((v > 0.0) & !top);
+        // Most nodes are out of contact and add nothing: branches on them
+        // are predicted, and the running sum waits only on contact nodes.
+        let mut r = Partial::default();
+        for &b in b {
+            let v = b + x;
+            if v >= cap {
+                r.sum += cap;
+            } else if v > 0.0 {
+                r.sum += v;
+                r.count[0] += 1;
             }
         }
-        for (k, &b) in rest.iter().enumerate() {
-            let v = (b + x).max(0.0);
-            let top = v >= cap;
-            sum[k] += if top { cap } else { v };
-            inside[k] += usize::from((v > 0.0) & !top);
-        }
-        *part = Partial { sum: sum.iter().sum(), count: [inside.iter().sum(), 0] };
+        *part = r;
     });
     let r = reduce(parts);
     (r.sum, r.count[0])
 }
-
-/// Running sums per chunk of [`evaluate`].
-const LANES: usize = 4;
 
 /// The load shift of a pressure `base` that may break the bounds and the
 /// load: the scalar `x` (Pa) with `sum clip(base + x, 0, cap) = target`.
