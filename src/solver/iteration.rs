@@ -374,8 +374,14 @@ impl Workspace {
                 let mut r = Partial::default();
                 for ((p, s), &d) in p.iter_mut().zip(s.iter_mut()).zip(d) {
                     let base = *p;
-                    let v = (base + x).clamp(0.0, cap);
                     let old = *s;
+                    // Most nodes stay out of contact: p = 0, the state, the
+                    // counts and the error unchanged.
+                    if old == ZERO && base + x <= 0.0 {
+                        *p = 0.0;
+                        continue;
+                    }
+                    let v = (base + x).clamp(0.0, cap);
                     let new = if old == EXCLUDED { EXCLUDED } else { classify(v, cap) };
                     *p = v;
                     *s = new;
