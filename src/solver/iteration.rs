@@ -360,9 +360,8 @@ impl Workspace {
         let x = load::shift_from(p, &mut self.partials, target, cap, (e.sum, e.count[0]));
         let next = GapSums::of_rows(&self.row_gaps, mean);
 
-        // F: projection, set changes and relative error (17). The pressure
-        // before the step is not kept: it is `base + alpha d` on `A - P`,
-        // `p_max` on `P` and zero elsewhere.
+        // F: projection, set changes and relative error (17).
+        let projection = Projection { x, alpha, cap };
         let d = self.d.as_slice().expect("standard layout");
         let p = self.p.as_slice_mut().expect("standard layout");
         let state = &mut self.state;
@@ -370,42 +369,7 @@ impl Workspace {
             .zip(state.par_chunks_mut(CHUNK))
             .zip(d.par_chunks(CHUNK))
             .zip(self.partials.par_iter_mut())
-            .for_each(|(((p, s), d), part)| {
-                let mut r = Partial::default();
-                for ((p, s), &d) in p.iter_mut().zip(s.iter_mut()).zip(d) {
-                    let base = *p;
-                    let old = *s;
-                    // Most nodes stay out of contact: p = 0, the state, the
-                    // counts and the error unchanged.
-                    if old == ZERO && base + x <= 0.0 {
-                        *p = 0.0;
-                        continue;
-                    }
-                    let v = (base + x).clamp(0.0, cap);
-                    let new = if old == EXCLUDED { EXCLUDED } else { classify(v, cap) };
-                    *p = v;
-                    *s = new;
-                    if new != old {
-                        r.count[1] += 1;
-                        if old == ZERO || old == CAPPED {
-                            r.count[0] += 1;
-                        }
-                    }
-                    let p_old = if old == FREE {
-                        base + alpha * d
-                    } else if old == CAPPED {
-                        cap
-                    } else {
-                        0.0
-                    };
-                    // Most nodes stay at zero: leaving them out keeps the
-                    // additions from waiting on each other.
-                    if v != p_old {
-                        r.sum += (v - p_old).abs();
-                    }
-                }
-                *part = r;
-            });
+            .for_each(|(((p, s), d), part)| *part = projection.apply(p, s, d));
         let f = reduce(&self.partials);
         cg.conjugate = match cg.restart {
             Restart::Never => true,
@@ -418,6 +382,59 @@ impl Workspace {
             cg.ahead = Some(next);
         }
         f.sum / target
+    }
+}
+
+/// Pass F, eqs. (14) and (17): the base of pass E shifted by the load
+/// shift `x` and projected on `[0, p_max]`.
+#[derive(Clone, Copy)]
+struct Projection {
+    /// Load shift (Pa).
+    x: f64,
+    /// CG step of pass E (Pa/m), to rebuild the pressure before it.
+    alpha: f64,
+    /// `p_max` (Pa).
+    cap: f64,
+}
+
+impl Projection {
+    /// Projects a chunk: `p` from the base to the new pressure, the states
+    /// updated. Returns `sum |p - p_old|` (`sum`), the nodes that entered the
+    /// contact or left the cap (`count[0]`) and those that changed set
+    /// (`count[1]`). The pressure before the step is not kept: it is
+    /// `base + alpha d` on `A - P`, `p_max` on `P` and zero elsewhere.
+    fn apply(&self, p: &mut [f64], s: &mut [u8], d: &[f64]) -> Partial {
+        let Projection { x, alpha, cap } = *self;
+        let mut r = Partial::default();
+        for ((p, s), &d) in p.iter_mut().zip(s.iter_mut()).zip(d) {
+            let (base, old) = (*p, *s);
+            // Most nodes stay out of contact: only their pressure is written.
+            if old == ZERO && base + x <= 0.0 {
+                *p = 0.0;
+                continue;
+            }
+            let v = (base + x).clamp(0.0, cap);
+            let new = if old == EXCLUDED { EXCLUDED } else { classify(v, cap) };
+            *p = v;
+            *s = new;
+            if new != old {
+                r.count[1] += 1;
+                if old == ZERO || old == CAPPED {
+                    r.count[0] += 1;
+                }
+            }
+            let p_old = match old {
+                FREE => base + alpha * d,
+                CAPPED => cap,
+                _ => 0.0,
+            };
+            // Nodes that stay on the cap add nothing either; skipping them
+            // keeps the additions from waiting on each other.
+            if v != p_old {
+                r.sum += (v - p_old).abs();
+            }
+        }
+        r
     }
 }
 

@@ -96,17 +96,8 @@ pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, cap: 
     let mut x = 0.0;
     let (mut sum, mut slope) = at_zero;
     let mut newton_slope = None;
-    // The root lies within one pressure range of 0.
+    // The root lies within one pressure range of 0 (found when first needed).
     let mut reach = None;
-    let mut reach = || {
-        *reach.get_or_insert_with(|| {
-            let span = base
-                .par_chunks(CHUNK)
-                .map(|b| b.iter().filter(|b| b.is_finite()).fold(0.0f64, |m, &b| m.max(b.abs())))
-                .reduce(|| 0.0, f64::max);
-            span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64)
-        })
-    };
     for _ in 0..200 {
         let r = target - sum;
         // Done when the load is met, or when a Newton step stayed on the same
@@ -127,15 +118,25 @@ pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, cap: 
             x = if lo.is_finite() && hi.is_finite() {
                 0.5 * (lo + hi)
             } else if r > 0.0 {
-                x + reach()
+                x + *reach.get_or_insert_with(|| pressure_range(base, target, cap))
             } else {
-                x - reach()
+                x - *reach.get_or_insert_with(|| pressure_range(base, target, cap))
             };
             newton_slope = None;
         }
         (sum, slope) = evaluate(base, parts, x, cap);
     }
     x
+}
+
+/// A step that brackets the load shift from any point (Pa): the largest
+/// finite `|base|`, `cap` and the mean pressure, whichever is largest.
+fn pressure_range(base: &[f64], target: f64, cap: f64) -> f64 {
+    let span = base
+        .par_chunks(CHUNK)
+        .map(|b| b.iter().filter(|b| b.is_finite()).fold(0.0f64, |m, &b| m.max(b.abs())))
+        .reduce(|| 0.0, f64::max);
+    span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64)
 }
 
 /// [`shift_from`] without a first evaluation at hand.
