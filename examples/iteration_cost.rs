@@ -87,17 +87,16 @@ fn main() {
             let mut solver = Solver::new(z.view(), grid, modulus, boundary).unwrap();
             for (label, pmax) in [("elastic", None), ("capped", Some(3e9))] {
                 let (mut ratios, mut floors, mut solves, mut shares) = (vec![], vec![], vec![], vec![]);
-                let (mut iterations, mut convolutions) = (0, 0);
+                // A first solve gives the count of convolutions (the same in
+                // every round: the solve is deterministic) and warms up.
+                let first = solver.solve(modulus / 1000.0, pmax, &options, InitialPressure::Uniform).unwrap();
+                let (iterations, convolutions) = (first.iterations, first.timings.convolutions.max(1));
                 for _ in 0..rounds {
-                    let before = floor_seconds(&mut op, &z, &mut u, convolutions.max(20));
+                    let before = floor_seconds(&mut op, &z, &mut u, convolutions);
                     let s = solver.solve(modulus / 1000.0, pmax, &options, InitialPressure::Uniform).unwrap();
                     let t = s.timings;
-                    let after = floor_seconds(&mut op, &z, &mut u, t.convolutions);
-                    // The first round's floor ran a different count: scale it.
-                    let before = before / convolutions.max(20) as f64;
-                    let floor = 0.5 * (before + after / t.convolutions as f64);
-                    iterations = s.iterations;
-                    convolutions = t.convolutions;
+                    let after = floor_seconds(&mut op, &z, &mut u, convolutions);
+                    let floor = 0.5 * (before + after) / convolutions as f64;
                     ratios.push(t.total_seconds / (t.convolutions as f64 * floor));
                     floors.push(floor);
                     solves.push(t.total_seconds);
