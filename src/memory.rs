@@ -5,14 +5,15 @@ use crate::elastic::{Boundary, Grid};
 /// Memory a solve of `grid` holds at its peak (bytes): the operator's
 /// spectrum and kernel, the working arrays, the solution's copies, the
 /// previous solution of a warm start and the surface (an estimate that
-/// errs on the large side: about 122 bytes per node non-periodic, 94
+/// errs on the large side: about 123 bytes per node non-periodic, 95
 /// periodic).
 pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
     let nodes = grid.len() as u64;
-    // Per node: 3 working f64 arrays + state (25 B), separation (8), solution
+    // Per node: 3 working f64 arrays + state (25 B), the load shift's lists
+    // of near nodes (8 B per 16 nodes, rounded up to 1), separation (8), solution
     // pressure, gap, deflection (24), previous solution (8), heights and mask
     // (9); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the padded grid.
-    let per_node = 74 + if boundary == Boundary::Periodic { 20 } else { 48 };
+    let per_node = 75 + if boundary == Boundary::Periodic { 20 } else { 48 };
     nodes * per_node
 }
 

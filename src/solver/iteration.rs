@@ -10,8 +10,10 @@
 //!   the forward row transforms of `K d`;
 //! * D: `sum t d` with `t = K d` (12), from the spectrum of `d` (Parseval:
 //!   `d` is zero off `A - P`), so it costs no pass;
-//! * E: step (13), re-entry and release candidates, first load sum, fused
-//!   into the inverse row transforms of `K d` (`t` is never stored);
+//! * E: step (13), re-entry and release candidates, fused into the inverse
+//!   row transforms of `K d` (`t` is never stored), with the load sums of the
+//!   new base for shifts within a window ([`load::Window`]): the load shift
+//!   then needs no pass of its own while it stays within the window;
 //! * F: projection on `[0, p_max]` with the load shift (14)-(16), changes of
 //!   the active sets, relative error (17).
 //!
@@ -27,7 +29,8 @@ use std::time::Instant;
 use ndarray::Array2;
 use rayon::prelude::*;
 
-use super::{Restart, load};
+use super::Restart;
+use super::load::{self, Banded, Window, WindowSums};
 use crate::elastic::ElasticOperator;
 
 /// Nodes per chunk of a pass.
@@ -149,6 +152,8 @@ pub(super) struct CgState {
     linear_run: usize,
     /// Mean gap of the last iteration (m), the reference of the next `R`.
     last_mean: Option<f64>,
+    /// Half-width of the load shift's window (Pa), from the last non-zero shift.
+    shift_window: f64,
     /// Time spent in convolutions (s) and their number.
     pub convolution_seconds: f64,
     pub convolutions: usize,
@@ -166,6 +171,7 @@ impl CgState {
             ahead: None,
             linear_run: 0,
             last_mean: None,
+            shift_window: 0.0,
             convolution_seconds: 0.0,
             convolutions: 0,
         }
@@ -189,11 +195,24 @@ pub(super) struct Workspace {
     /// The gap sums of pass A per grid row (pass A, and pass E for the next
     /// iteration).
     row_gaps: Vec<GapSums>,
+    /// The load shift's window sums per grid row (pass E).
+    row_windows: Vec<WindowSums>,
+    /// The bases near a bound, one list per row task (pass E), each with a
+    /// fixed capacity.
+    near: Vec<Vec<f64>>,
 }
 
+/// Shifts within this many times the last one are taken from the window.
+const WINDOW_REACH: f64 = 16.0;
+/// Near nodes a row task can keep, as a share of its nodes.
+const NEAR_SHARE: usize = 16;
+
 impl Workspace {
-    pub fn new(shape: (usize, usize)) -> Self {
+    /// Arrays for a grid of `shape` whose transforms run `row_chunk` rows
+    /// per task.
+    pub fn new(shape: (usize, usize), row_chunk: usize) -> Self {
         let n = shape.0 * shape.1;
+        let tasks = shape.0.div_ceil(row_chunk.max(1));
         Workspace {
             p: Array2::zeros(shape),
             g: Array2::zeros(shape),
@@ -202,6 +221,8 @@ impl Workspace {
             partials: vec![Partial::default(); n.div_ceil(CHUNK)],
             row_partials: vec![Partial::default(); shape.0],
             row_gaps: vec![GapSums::new(0.0); shape.0],
+            row_windows: vec![WindowSums::default(); shape.0],
+            near: (0..tasks).map(|_| Vec::with_capacity((row_chunk * shape.1).div_ceil(NEAR_SHARE))).collect(),
         }
     }
 
@@ -305,6 +326,7 @@ impl Workspace {
         let g = self.g.as_slice_mut().expect("standard layout");
         let d = self.d.as_slice_mut().expect("standard layout");
         let dir = Direction { mean, beta, shift: d_shift };
+        let window = Window { w: cg.shift_window, cap };
         let alpha = if n_free > 0 && g_norm > 0.0 {
             let clock = Instant::now();
             let items = d
@@ -325,18 +347,22 @@ impl Workspace {
             if alpha > 0.0 {
                 cg.last_step = alpha;
             }
-            let step = Step { alpha, reentry: cg.last_step, mean, cap };
+            let step = Step { alpha, reentry: cg.last_step, mean, cap, window };
             let items = p
                 .par_chunks_mut(span)
                 .zip(g.par_chunks_mut(span))
                 .zip(d.par_chunks(span))
                 .zip(state.par_chunks(span))
-                .zip(self.row_partials.par_chunks_mut(rows))
-                .zip(self.row_gaps.par_chunks_mut(rows));
-            op.inverse_rows(items, |(((((p, g), d), s), parts), gaps), r, t| {
+                .zip(self.row_gaps.par_chunks_mut(rows))
+                .zip(self.row_windows.par_chunks_mut(rows))
+                .zip(self.near.par_iter_mut());
+            op.inverse_rows(items, |((((((p, g), d), s), gaps), windows), near), r, t| {
+                if r == 0 {
+                    near.clear();
+                }
                 let at = r * nx..(r + 1) * nx;
-                (parts[r], gaps[r]) =
-                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t));
+                (gaps[r], windows[r]) =
+                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t), near);
             });
             cg.convolution_seconds += clock.elapsed().as_secs_f64();
             cg.convolutions += 1;
@@ -345,19 +371,29 @@ impl Workspace {
             d.par_chunks_mut(nx).zip(g.par_chunks(nx)).zip(state.par_chunks(nx)).for_each(|((d, g), s)| {
                 dir.apply(d, g, s);
             });
-            let step = Step { alpha: 0.0, reentry: cg.last_step, mean, cap };
-            p.par_chunks_mut(nx)
-                .zip(g.par_chunks_mut(nx))
-                .zip(d.par_chunks(nx))
-                .zip(state.par_chunks(nx))
-                .zip(self.row_partials.par_iter_mut())
-                .zip(self.row_gaps.par_iter_mut())
-                .for_each(|(((((p, g), d), s), part), gaps)| (*part, *gaps) = step.apply(p, g, d, s, None));
+            let step = Step { alpha: 0.0, reentry: cg.last_step, mean, cap, window };
+            p.par_chunks_mut(span)
+                .zip(g.par_chunks_mut(span))
+                .zip(d.par_chunks(span))
+                .zip(state.par_chunks(span))
+                .zip(self.row_gaps.par_chunks_mut(rows))
+                .zip(self.row_windows.par_chunks_mut(rows))
+                .zip(self.near.par_iter_mut())
+                .for_each(|((((((p, g), d), s), gaps), windows), near)| {
+                    near.clear();
+                    let rows = p.chunks_mut(nx).zip(g.chunks_mut(nx)).zip(d.chunks(nx)).zip(s.chunks(nx));
+                    for (r, (((p, g), d), s)) in rows.enumerate() {
+                        (gaps[r], windows[r]) = step.apply(p, g, d, s, None, near);
+                    }
+                });
             0.0
         };
-        let e = reduce(&self.row_partials);
         // (14)-(16): the shift x that carries the load within the bounds.
-        let x = load::shift_from(p, &mut self.partials, target, cap, (e.sum, e.count[0]));
+        let banded = Banded { window, sums: WindowSums::of_rows(&self.row_windows), near: &self.near };
+        let x = load::shift_from(p, &mut self.partials, target, &banded);
+        if x != 0.0 {
+            cg.shift_window = WINDOW_REACH * x.abs();
+        }
         let next = GapSums::of_rows(&self.row_gaps, mean);
 
         // F: projection, set changes and relative error (17).
@@ -483,16 +519,27 @@ struct Step {
     mean: f64,
     /// `p_max` (Pa).
     cap: f64,
+    /// The load shift's window.
+    window: Window,
 }
 
 impl Step {
     /// Steps a row: `p` becomes the base of the projection; `t = K d` of
-    /// the row when a step is taken. Returns the load sums at a zero shift
-    /// (`sum`, `count[0]`) and the gap sums of pass A over the present sets.
-    fn apply(&self, p: &mut [f64], g: &mut [f64], d: &[f64], s: &[u8], t: Option<&[f64]>) -> (Partial, GapSums) {
-        let Step { alpha, reentry, mean, cap } = *self;
-        let mut r = Partial::default();
+    /// the row when a step is taken. Returns the gap sums of pass A over the
+    /// present sets and the window sums of the base for the load shift, whose
+    /// near nodes go to `near`.
+    fn apply(
+        &self,
+        p: &mut [f64],
+        g: &mut [f64],
+        d: &[f64],
+        s: &[u8],
+        t: Option<&[f64]>,
+        near: &mut Vec<f64>,
+    ) -> (GapSums, WindowSums) {
+        let Step { alpha, reentry, mean, cap, window } = *self;
         let mut gaps = GapSums::new(mean);
+        let mut sums = WindowSums::default();
         for (i, (((p, g), &d), &s)) in p.iter_mut().zip(g.iter_mut()).zip(d).zip(s).enumerate() {
             let base = match s {
                 FREE => *p - alpha * d,
@@ -507,13 +554,8 @@ impl Step {
             }
             *p = base;
             gaps.add(*g, d, s);
-            if base >= cap {
-                r.sum += cap;
-            } else if base > 0.0 {
-                r.sum += base;
-                r.count[0] += 1;
-            }
+            window.add(base, &mut sums, near);
         }
-        (r, gaps)
+        (gaps, sums)
     }
 }

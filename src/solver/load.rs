@@ -59,6 +59,104 @@ pub(super) fn scale_to_load(p: &mut [f64], target: f64, cap: f64) -> bool {
     true
 }
 
+/// The load sum `L(x) = sum clip(b + x, 0, cap)` of a base `b`, prepared
+/// for shifts `|x| <= w` in the pass that makes the base, so that Newton's
+/// steps within the window need no pass over the nodes. A node at least `w`
+/// below zero adds nothing; one at least `w` above the cap adds `cap`; one
+/// more than `w` inside `(0, cap)` adds `b + x`. Only the nodes within `w`
+/// of a bound (the edge of the contact and of the plastic zone) are kept in
+/// a list, to be clipped at each `x`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Window {
+    /// Half-width `w` (Pa); zero covers `x = 0` alone.
+    pub w: f64,
+    /// `p_max` (Pa).
+    pub cap: f64,
+}
+
+/// The sums of a [`Window`] over some nodes.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct WindowSums {
+    /// `sum b` over the nodes inside (Pa).
+    pub inside: f64,
+    /// Nodes inside.
+    pub n_inside: usize,
+    /// Nodes above the cap.
+    pub n_top: usize,
+    /// A near node found its list full: the window cannot be used.
+    pub overflow: bool,
+}
+
+impl WindowSums {
+    /// The sums of the rows, added in row order.
+    pub fn of_rows(rows: &[WindowSums]) -> WindowSums {
+        rows.iter().fold(WindowSums::default(), |a, &b| a.merge(b))
+    }
+
+    /// The sums of two sets of nodes.
+    fn merge(self, o: WindowSums) -> WindowSums {
+        WindowSums {
+            inside: self.inside + o.inside,
+            n_inside: self.n_inside + o.n_inside,
+            n_top: self.n_top + o.n_top,
+            overflow: self.overflow || o.overflow,
+        }
+    }
+}
+
+impl Window {
+    /// Adds a node of base `b` (Pa) to `sums`, or to `near` when within `w`
+    /// of a bound. `near` never grows past its capacity (no allocation).
+    #[inline]
+    pub fn add(&self, b: f64, sums: &mut WindowSums, near: &mut Vec<f64>) {
+        let Window { w, cap } = *self;
+        if b <= -w {
+            // Out of contact whatever the shift: most nodes.
+        } else if b >= cap + w {
+            sums.n_top += 1;
+        } else if b > w && b < cap - w {
+            sums.inside += b;
+            sums.n_inside += 1;
+        } else if near.len() < near.capacity() {
+            near.push(b);
+        } else {
+            sums.overflow = true;
+        }
+    }
+}
+
+/// A [`Window`] with its sums over every node and the near nodes' lists.
+pub(super) struct Banded<'a> {
+    pub window: Window,
+    pub sums: WindowSums,
+    pub near: &'a [Vec<f64>],
+}
+
+impl Banded<'_> {
+    /// Whether the load sum at `x` can be had from the window.
+    fn covers(&self, x: f64) -> bool {
+        !self.sums.overflow && x.abs() <= self.window.w
+    }
+
+    /// `L(x)` and the nodes strictly inside at `x`, for `|x| <= w`.
+    fn evaluate(&self, x: f64) -> (f64, usize) {
+        let WindowSums { inside, n_inside, n_top, .. } = self.sums;
+        let cap = self.window.cap;
+        let mut sum = inside + n_inside as f64 * x + if n_top > 0 { cap * n_top as f64 } else { 0.0 };
+        let mut count = n_inside;
+        for &b in self.near.iter().flatten() {
+            let v = b + x;
+            if v >= cap {
+                sum += cap;
+            } else if v > 0.0 {
+                sum += v;
+                count += 1;
+            }
+        }
+        (sum, count)
+    }
+}
+
 /// `(sum clip(base + x, 0, cap), number of nodes strictly inside)`.
 fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usize) {
     base.par_chunks(CHUNK).zip(parts.par_iter_mut()).for_each(|(b, part)| {
@@ -87,14 +185,19 @@ fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usiz
 /// come into contact in the order of their gap and leave it in the order of
 /// their pressure. The sum is non-decreasing and piecewise linear in `x`;
 /// Newton steps are kept inside a bracket, with bisection as the fallback.
-/// `at_zero` is the sum and slope at `x = 0`. The largest finite `|base|`
-/// bounds the first bracket; it is found (one more pass) only when a Newton
-/// step cannot be taken.
-pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, cap: f64, at_zero: (f64, usize)) -> f64 {
+/// The largest finite `|base|` bounds the first bracket; it is found (one
+/// more pass) only when a Newton step cannot be taken. Points within
+/// `banded`'s window (always `x = 0`, unless its lists overflowed) are
+/// evaluated from it, the others by a pass over `base`.
+pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, banded: &Banded) -> f64 {
+    let cap = banded.window.cap;
+    let at = |x: f64, parts: &mut [Partial]| {
+        if banded.covers(x) { banded.evaluate(x) } else { evaluate(base, parts, x, cap) }
+    };
     let tol = 1e-13 * target;
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut x = 0.0;
-    let (mut sum, mut slope) = at_zero;
+    let (mut sum, mut slope) = at(0.0, parts);
     let mut newton_slope = None;
     // The root lies within one pressure range of 0 (found when first needed).
     let mut reach = None;
@@ -124,7 +227,7 @@ pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, cap: 
             };
             newton_slope = None;
         }
-        (sum, slope) = evaluate(base, parts, x, cap);
+        (sum, slope) = at(x, parts);
     }
     x
 }
@@ -139,10 +242,16 @@ fn pressure_range(base: &[f64], target: f64, cap: f64) -> f64 {
     span.max(if cap.is_finite() { cap } else { 0.0 }).max(target / base.len() as f64)
 }
 
-/// [`shift_from`] without a first evaluation at hand.
+/// [`shift_from`] of a base whose load sums are not prepared: every point
+/// but `x = 0` is a pass over `base`.
 pub(super) fn shift_to_load(base: &[f64], parts: &mut [Partial], target: f64, cap: f64) -> f64 {
-    let at_zero = evaluate(base, parts, 0.0, cap);
-    shift_from(base, parts, target, cap, at_zero)
+    let window = Window { w: 0.0, cap };
+    let mut sums = WindowSums::default();
+    let mut none = Vec::new();
+    for &b in base {
+        window.add(b, &mut sums, &mut none);
+    }
+    shift_from(base, parts, target, &Banded { window, sums, near: &[] })
 }
 
 #[cfg(test)]
@@ -170,6 +279,49 @@ mod tests {
         let x = shift_to_load(&base, &mut parts(5), 110.0, 1000.0);
         let p: Vec<f64> = base.iter().map(|b| (b + x).clamp(0.0, 1000.0)).collect();
         assert!(p[1] > 0.0 && p[2] > 0.0 && p[3] == 0.0 && p[4] == 0.0, "{p:?}");
+    }
+
+    /// The window of `base` (half-width `w`) with lists of `capacity` nodes.
+    fn banded_sums(base: &[f64], w: f64, cap: f64, capacity: usize) -> (Window, WindowSums, Vec<Vec<f64>>) {
+        let window = Window { w, cap };
+        let mut near = vec![Vec::with_capacity(capacity), Vec::with_capacity(capacity)];
+        let mut rows = [WindowSums::default(); 2];
+        let half = base.len() / 2;
+        for (i, &b) in base.iter().enumerate() {
+            window.add(b, &mut rows[i / half.max(1) % 2], &mut near[i / half.max(1) % 2]);
+        }
+        (window, WindowSums::of_rows(&rows), near)
+    }
+
+    #[test]
+    fn window_gives_the_load_sum_of_a_pass_for_shifts_within_it() {
+        let base: Vec<f64> = (0..2000).map(|i| ((i * 7919) % 2000) as f64 - 700.0).collect();
+        for cap in [f64::INFINITY, 300.0, 50.0] {
+            let w = 40.0;
+            let (window, sums, near) = banded_sums(&base, w, cap, 2000);
+            let banded = Banded { window, sums, near: &near };
+            assert!(!sums.overflow);
+            for x in [-40.0, -39.5, -3.0, 0.0, 0.25, 17.0, 40.0] {
+                assert!(banded.covers(x));
+                let (sum, inside) = banded.evaluate(x);
+                let (want, want_inside) = evaluate(&base, &mut parts(base.len()), x, cap);
+                assert_eq!(inside, want_inside, "cap {cap}, x {x}");
+                assert!((sum - want).abs() <= 1e-12 * want.abs(), "cap {cap}, x {x}: {sum} against {want}");
+            }
+            assert!(!banded.covers(40.5) && !banded.covers(-41.0));
+        }
+    }
+
+    #[test]
+    fn window_with_full_lists_falls_back_to_passes_and_meets_the_load() {
+        let base: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 1000) as f64 - 400.0).collect();
+        let (window, sums, near) = banded_sums(&base, 100.0, 300.0, 3);
+        assert!(sums.overflow && near.iter().all(|v| v.len() == v.capacity()));
+        let banded = Banded { window, sums, near: &near };
+        assert!(!banded.covers(0.0));
+        let x = shift_from(&base, &mut parts(base.len()), 1e5, &banded);
+        let sum: f64 = base.iter().map(|b| (b + x).clamp(0.0, 300.0)).sum();
+        assert!((sum / 1e5 - 1.0).abs() < 1e-12, "sum {sum}");
     }
 
     #[test]

@@ -355,6 +355,7 @@ impl Solver {
         delta[[0, 0]] = 1.0;
         let mut response = Array2::zeros(shape);
         op.apply(delta.view(), response.view_mut());
+        let work = Workspace::new(shape, op.row_chunk());
         Ok(Solver {
             op,
             separation,
@@ -362,7 +363,7 @@ impl Solver {
             self_compliance: response[[0, 0]],
             excluded: excluded.cloned(),
             contactable,
-            work: Workspace::new(shape),
+            work,
         })
     }
 
