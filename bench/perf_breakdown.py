@@ -17,14 +17,14 @@ LAYOUTS = {
         "elastic::operator::inverse_rows closure 0": "convolution: inverse rows",
         "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
         "elastic::operator::apply closure 1": "convolution: inverse rows",
-        "solver::iteration::iterate closure 1": "pass A: copy p into the rows of K p",
+        "solver::iteration::iterate closure 1": "pass A: copy p into the rows of K p (first iteration)",
         "solver::iteration::iterate closure 2": "pass A: gap and its sums (fused, inverse rows of K p)",
         "solver::iteration::iterate closure 3": "pass B: R (only when the fused R cancels)",
         "solver::iteration::iterate closure 4": "pass C: direction, sum g d (fused, forward rows of K d)",
         "solver::iteration::iterate closure 5": "pass E: step, candidates, linear gap update (fused, inverse rows of K d)",
         "solver::iteration::iterate closure 6": "pass C without a step",
         "solver::iteration::iterate closure 7": "pass E without a step",
-        "solver::iteration::iterate closure 8": "pass F: projection, set changes, error",
+        "solver::iteration::iterate closure 8": "pass F: projection, set changes, error (fused, forward rows of the next K p)",
     },
     "2f8320e": {
         "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
@@ -71,6 +71,8 @@ def classify(frames):
             return PASSES["solver::iteration::iterate closure 5"]
         if "solver::iteration::Direction::apply" in f and PASSES is LAYOUTS["current"]:
             return PASSES["solver::iteration::iterate closure 4"]
+        if "solver::iteration::Projection::apply" in f and PASSES is LAYOUTS["current"]:
+            return PASSES["solver::iteration::iterate closure 8"]
         m = INLINED.match(f)
         if m and inlined is None:
             inlined = m.group(1)

@@ -170,3 +170,28 @@ fn excluded_nodes_carry_no_pressure_and_the_rest_carries_the_load() {
     let e = solver.solve(1.99e9, Some(2e9), &SolverOptions::default(), InitialPressure::Uniform);
     assert!(matches!(e, Err(asperity::solver::SolverError::InfeasibleOnContactable { .. })), "{e:?}");
 }
+
+#[test]
+fn pressures_are_zero_out_of_contact_and_exactly_the_cap_on_the_plastic_zone() {
+    // The last iterations of these solves are linear steps, after which the
+    // solver skips the projection and settles the pressure from the states.
+    let options = SolverOptions { tol: 1e-10, max_iter: 2000, ..Default::default() };
+    let (z, dx) = surface(128, 2, 0.8, 0.1);
+    let grid = asperity::elastic::Grid { nx: 128, ny: 128, dx, dy: dx };
+    for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+        let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
+        for pmax in [None, Some(1e9)] {
+            let s = solver.solve(1e8, pmax, &options, InitialPressure::Uniform).unwrap();
+            let what = format!("{boundary:?} pmax {pmax:?}");
+            check(&s, pmax, &what);
+            let cap = pmax.unwrap_or(f64::INFINITY);
+            assert!(s.pressure.iter().all(|&p| (0.0..=cap).contains(&p)), "{what}: pressure out of [0, cap]");
+            let touching = s.pressure.iter().filter(|&&p| p > 0.0).count();
+            let capped = s.pressure.iter().filter(|&&p| p == cap).count();
+            assert_eq!((touching, capped), (s.contact_nodes, s.plastic_nodes), "{what}");
+            assert!(pmax.is_none() || capped > 0, "{what}: the case should reach the cap");
+            let sum: f64 = s.pressure.sum();
+            assert!((sum / (1e8 * grid.len() as f64) - 1.0).abs() < 1e-12, "{what}: load {sum}");
+        }
+    }
+}

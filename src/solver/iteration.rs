@@ -13,9 +13,16 @@
 //! * E: step (13), re-entry and release candidates, fused into the inverse
 //!   row transforms of `K d` (`t` is never stored), with the load sums of the
 //!   new base for shifts within a window ([`load::Window`]): the load shift
-//!   then needs no pass of its own while it stays within the window;
+//!   then needs no pass of its own while it stays within the window; and
+//!   what pass F would find at a zero shift;
 //! * F: projection on `[0, p_max]` with the load shift (14)-(16), changes of
-//!   the active sets, relative error (17).
+//!   the active sets, relative error (17), fused into the forward row
+//!   transforms of the next iteration's `K p`; skipped after a linear step
+//!   (no shift, no set changed), when that convolution is not needed.
+//!
+//! Between iterations `p` is the pressure on `A - P` only: after a skipped
+//! pass F the other nodes keep their base, and [`Workspace::settle`] makes
+//! `p` whole from the states before the solution is read.
 //!
 //! The fused passes sum per grid row and reduce the rows in order, the
 //! others per fixed chunk: neither depends on the number of threads.
@@ -152,6 +159,8 @@ pub(super) struct CgState {
     linear_run: usize,
     /// Mean gap of the last iteration (m), the reference of the next `R`.
     last_mean: Option<f64>,
+    /// The forward row transforms of `K p` were done by pass F, fused.
+    rows_ready: bool,
     /// Half-width of the load shift's window (Pa), from the last non-zero shift.
     shift_window: f64,
     /// Time spent in convolutions (s) and their number.
@@ -171,6 +180,7 @@ impl CgState {
             ahead: None,
             linear_run: 0,
             last_mean: None,
+            rows_ready: false,
             shift_window: 0.0,
             convolution_seconds: 0.0,
             convolutions: 0,
@@ -256,7 +266,9 @@ impl Workspace {
                 let g = self.g.as_slice_mut().expect("standard layout");
                 let d = self.d.as_slice().expect("standard layout");
                 let state = &self.state;
-                op.forward_rows(p.par_chunks(span), |p, r, row| row.copy_from_slice(&p[r * nx..(r + 1) * nx]));
+                if !std::mem::take(&mut cg.rows_ready) {
+                    op.forward_rows(p.par_chunks(span), |p, r, row| row.copy_from_slice(&p[r * nx..(r + 1) * nx]));
+                }
                 op.convolve_columns();
                 let items = g
                     .par_chunks_mut(span)
@@ -353,15 +365,16 @@ impl Workspace {
                 .zip(g.par_chunks_mut(span))
                 .zip(d.par_chunks(span))
                 .zip(state.par_chunks(span))
+                .zip(self.row_partials.par_chunks_mut(rows))
                 .zip(self.row_gaps.par_chunks_mut(rows))
                 .zip(self.row_windows.par_chunks_mut(rows))
                 .zip(self.near.par_iter_mut());
-            op.inverse_rows(items, |((((((p, g), d), s), gaps), windows), near), r, t| {
+            op.inverse_rows(items, |(((((((p, g), d), s), parts), gaps), windows), near), r, t| {
                 if r == 0 {
                     near.clear();
                 }
                 let at = r * nx..(r + 1) * nx;
-                (gaps[r], windows[r]) =
+                (parts[r], gaps[r], windows[r]) =
                     step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t), near);
             });
             cg.convolution_seconds += clock.elapsed().as_secs_f64();
@@ -376,14 +389,15 @@ impl Workspace {
                 .zip(g.par_chunks_mut(span))
                 .zip(d.par_chunks(span))
                 .zip(state.par_chunks(span))
+                .zip(self.row_partials.par_chunks_mut(rows))
                 .zip(self.row_gaps.par_chunks_mut(rows))
                 .zip(self.row_windows.par_chunks_mut(rows))
                 .zip(self.near.par_iter_mut())
-                .for_each(|((((((p, g), d), s), gaps), windows), near)| {
+                .for_each(|(((((((p, g), d), s), parts), gaps), windows), near)| {
                     near.clear();
                     let rows = p.chunks_mut(nx).zip(g.chunks_mut(nx)).zip(d.chunks(nx)).zip(s.chunks(nx));
                     for (r, (((p, g), d), s)) in rows.enumerate() {
-                        (gaps[r], windows[r]) = step.apply(p, g, d, s, None, near);
+                        (parts[r], gaps[r], windows[r]) = step.apply(p, g, d, s, None, near);
                     }
                 });
             0.0
@@ -395,29 +409,62 @@ impl Workspace {
             cg.shift_window = WINDOW_REACH * x.abs();
         }
         let next = GapSums::of_rows(&self.row_gaps, mean);
+        // Linear: no shift is needed and no node changes its set, so
+        // p_new = p - alpha d exactly and g holds K p_new + hi.
+        let at_zero = reduce(&self.row_partials);
+        let linear = x == 0.0 && at_zero.count[1] == 0;
 
-        // F: projection, set changes and relative error (17).
-        let projection = Projection { x, alpha, cap };
-        let d = self.d.as_slice().expect("standard layout");
-        let p = self.p.as_slice_mut().expect("standard layout");
-        let state = &mut self.state;
-        p.par_chunks_mut(CHUNK)
-            .zip(state.par_chunks_mut(CHUNK))
-            .zip(d.par_chunks(CHUNK))
-            .zip(self.partials.par_iter_mut())
-            .for_each(|(((p, s), d), part)| *part = projection.apply(p, s, d));
-        let f = reduce(&self.partials);
+        // F: projection, set changes and relative error (17). After a linear
+        // step it has nothing to change: the error is pass E's, the pressure
+        // off A - P is read from the state (`Workspace::settle`), and F is
+        // skipped. Otherwise the next iteration convolves the pressure
+        // afresh, and F is fused into those forward row transforms.
+        let f = if linear && cg.linear_run < REFRESH {
+            at_zero
+        } else {
+            let projection = Projection { x, alpha, cap };
+            let d = self.d.as_slice().expect("standard layout");
+            let p = self.p.as_slice_mut().expect("standard layout");
+            let clock = Instant::now();
+            let items = p
+                .par_chunks_mut(span)
+                .zip(self.state.par_chunks_mut(span))
+                .zip(d.par_chunks(span))
+                .zip(self.row_partials.par_chunks_mut(rows));
+            op.forward_rows(items, |(((p, s), d), parts), r, row| {
+                let at = r * nx..(r + 1) * nx;
+                parts[r] = projection.apply(&mut p[at.clone()], &mut s[at.clone()], &d[at.clone()]);
+                row.copy_from_slice(&p[at]);
+            });
+            cg.convolution_seconds += clock.elapsed().as_secs_f64();
+            cg.rows_ready = true;
+            reduce(&self.row_partials)
+        };
         cg.conjugate = match cg.restart {
             Restart::Never => true,
             Restart::OnEntry => f.count[0] == 0,
         };
         cg.last_mean = Some(mean);
-        // Linear: every node kept its set and no shift was needed, so
-        // p_new = p - alpha d exactly and g holds K p_new + hi.
-        if x == 0.0 && f.count[1] == 0 {
+        if linear {
             cg.ahead = Some(next);
         }
         f.sum / target
+    }
+
+    /// Makes `p` the pressure of the states: pass F, when skipped, leaves
+    /// the base of pass E on the nodes out of `A - P` (the next pass E
+    /// reads `p` on `A - P` only). `p_max` on `P`, zero out of contact.
+    pub fn settle(&mut self, cap: f64) {
+        let p = self.p.as_slice_mut().expect("standard layout");
+        p.par_chunks_mut(CHUNK).zip(self.state.par_chunks(CHUNK)).for_each(|(p, s)| {
+            for (p, &s) in p.iter_mut().zip(s) {
+                match s {
+                    FREE => {}
+                    CAPPED => *p = cap,
+                    _ => *p = 0.0,
+                }
+            }
+        });
     }
 }
 
@@ -525,9 +572,11 @@ struct Step {
 
 impl Step {
     /// Steps a row: `p` becomes the base of the projection; `t = K d` of
-    /// the row when a step is taken. Returns the gap sums of pass A over the
-    /// present sets and the window sums of the base for the load shift, whose
-    /// near nodes go to `near`.
+    /// the row when a step is taken. Returns pass F's results at a zero
+    /// shift (`sum |p - p_old|` when no node changes set, in `sum`, and the
+    /// nodes that would change set, in `count[1]`), the gap sums of pass A
+    /// over the present sets and the window sums of the base for the load
+    /// shift, whose near nodes go to `near`.
     fn apply(
         &self,
         p: &mut [f64],
@@ -536,15 +585,34 @@ impl Step {
         s: &[u8],
         t: Option<&[f64]>,
         near: &mut Vec<f64>,
-    ) -> (GapSums, WindowSums) {
+    ) -> (Partial, GapSums, WindowSums) {
         let Step { alpha, reentry, mean, cap, window } = *self;
+        let mut r = Partial::default();
         let mut gaps = GapSums::new(mean);
         let mut sums = WindowSums::default();
         for (i, (((p, g), &d), &s)) in p.iter_mut().zip(g.iter_mut()).zip(d).zip(s).enumerate() {
+            // What pass F would find at a zero shift: the node's set kept
+            // while its base stays within its own bound(s).
             let base = match s {
-                FREE => *p - alpha * d,
-                ZERO => -reentry * (*g - mean),
-                CAPPED => cap - reentry * (*g - mean),
+                FREE => {
+                    let b = *p - alpha * d;
+                    if b > 0.0 && b < cap {
+                        r.sum += (*p - b).abs();
+                    } else {
+                        r.count[1] += 1;
+                    }
+                    b
+                }
+                ZERO => {
+                    let b = -reentry * (*g - mean);
+                    r.count[1] += usize::from(b > 0.0);
+                    b
+                }
+                CAPPED => {
+                    let b = cap - reentry * (*g - mean);
+                    r.count[1] += usize::from(b < cap);
+                    b
+                }
                 _ => f64::NEG_INFINITY,
             };
             if let Some(t) = t
@@ -556,6 +624,6 @@ impl Step {
             gaps.add(*g, d, s);
             window.add(base, &mut sums, near);
         }
-        (gaps, sums)
+        (r, gaps, sums)
     }
 }

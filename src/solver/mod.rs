@@ -502,6 +502,7 @@ impl Solver {
     /// Computes gap, deflection, approach and diagnostics of the final state.
     fn finish(&mut self, mean_pressure: f64, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
         let cap = pmax.unwrap_or(f64::INFINITY);
+        self.work.settle(cap);
         let pressure = self.work.p.clone();
         let mut deflection = Array2::zeros(pressure.dim());
         self.op.apply(pressure.view(), deflection.view_mut());
