@@ -5,8 +5,13 @@
 //! convolutions in `T` seconds between two runs of `c` bare convolutions
 //! (`F1` and `F2` seconds), so that the three measurements cover the same
 //! stretch of time on a shared machine; the round's cost is
-//! `T / ((F1 + F2) / 2)`: 1.0 would be the FFTs alone. The table shows the
-//! median over the rounds, with the smallest and largest round. The
+//! `T / ((F1 + F2) / 2)`: 1.0 would be the FFTs alone. `solve / floor`
+//! takes `T` as the whole solve, with the initial pressure and the
+//! diagnostics of the solution (one more convolution and a few passes);
+//! `iter / floor` takes the iterations alone (`Timings::iteration_seconds`),
+//! which is what the aim "one CG iteration <= 1.3x its FFT convolutions"
+//! reads. The table shows medians over the rounds, with the smallest and
+//! largest round of `iter / floor`. The
 //! solver's own timing of its convolution stages, which include the passes
 //! fused into them, is shown as the share of the solve spent there.
 //!
@@ -57,7 +62,7 @@ fn main() {
         restart.name()
     );
     println!(
-        "{:>6} {:>12} {:>8} {:>10} {:>6} {:>6} {:>9} {:>10} {:>11} {:>14} {:>12}",
+        "{:>6} {:>12} {:>8} {:>10} {:>6} {:>6} {:>9} {:>10} {:>11} {:>14} {:>13} {:>12}",
         "n",
         "boundary",
         "case",
@@ -68,6 +73,7 @@ fn main() {
         "ms / iter",
         "conv share",
         "solve / floor",
+        "iter / floor",
         "min..max"
     );
     for &n in &sizes {
@@ -87,6 +93,7 @@ fn main() {
             let mut solver = Solver::new(z.view(), grid, modulus, boundary).unwrap();
             for (label, pmax) in [("elastic", None), ("capped", Some(3e9))] {
                 let (mut ratios, mut floors, mut solves, mut shares) = (vec![], vec![], vec![], vec![]);
+                let mut iteration_ratios = vec![];
                 // A first solve gives the count of convolutions (the same in
                 // every round: the solve is deterministic) and warms up.
                 let first = solver.solve(modulus / 1000.0, pmax, &options, InitialPressure::Uniform).unwrap();
@@ -98,15 +105,16 @@ fn main() {
                     let after = floor_seconds(&mut op, &z, &mut u, convolutions);
                     let floor = 0.5 * (before + after) / convolutions as f64;
                     ratios.push(t.total_seconds / (t.convolutions as f64 * floor));
+                    iteration_ratios.push(t.iteration_seconds / (t.convolutions as f64 * floor));
                     floors.push(floor);
                     solves.push(t.total_seconds);
                     shares.push(t.convolution_seconds / t.total_seconds);
                 }
-                let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = ratios.iter().copied().fold(0.0, f64::max);
+                let lo = iteration_ratios.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = iteration_ratios.iter().copied().fold(0.0, f64::max);
                 let solve = median(solves);
                 println!(
-                    "{n:>6} {:>12} {label:>8} {:>10.3} {:>6} {:>6} {:>9.3} {:>10.3} {:>10.0}% {:>14.2} {:>5.2}..{:<5.2}",
+                    "{n:>6} {:>12} {label:>8} {:>10.3} {:>6} {:>6} {:>9.3} {:>10.3} {:>10.0}% {:>14.2} {:>13.2} {:>5.2}..{:<5.2}",
                     format!("{boundary:?}"),
                     median(floors) * 1e3,
                     iterations,
@@ -115,6 +123,7 @@ fn main() {
                     solve / iterations as f64 * 1e3,
                     100.0 * median(shares),
                     median(ratios),
+                    median(iteration_ratios),
                     lo,
                     hi
                 );

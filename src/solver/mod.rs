@@ -232,6 +232,9 @@ pub struct ContactSolution {
 pub struct Timings {
     /// The whole solve, from the initial pressure to the diagnostics (s).
     pub total_seconds: f64,
+    /// The iterations alone (s): `total_seconds` without the initial
+    /// pressure and the diagnostics of the solution.
+    pub iteration_seconds: f64,
     /// Time inside the convolutions `K p`, `K d` of the iterations (s),
     /// including the passes over the nodes fused into their row transforms
     /// (the gap after `K p`; the direction before and the step after `K d`).
@@ -425,6 +428,7 @@ impl Solver {
         // Grows by doubling at most a few times; not once per iteration.
         let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
         let mut converged = false;
+        let iterating = Instant::now();
         for _ in 0..options.max_iter {
             let error = self.work.iterate(&mut self.op, &self.separation, cap, target, &mut state);
             history.push(error);
@@ -434,6 +438,7 @@ impl Solver {
                 break;
             }
         }
+        let iteration_seconds = iterating.elapsed().as_secs_f64();
         let mut solution = self.finish(mean_pressure, pmax, history, converged);
         // A load the projection could not meet is not a converged answer.
         if solution.load_error.abs() > 1e-9 {
@@ -441,6 +446,7 @@ impl Solver {
         }
         solution.timings = Timings {
             total_seconds: started.elapsed().as_secs_f64(),
+            iteration_seconds,
             convolution_seconds: state.convolution_seconds,
             convolutions: state.convolutions,
         };
