@@ -192,6 +192,8 @@ fn pressures_are_zero_out_of_contact_and_exactly_the_cap_on_the_plastic_zone() {
             assert!(pmax.is_none() || capped > 0, "{what}: the case should reach the cap");
             let sum: f64 = s.pressure.sum();
             assert!((sum / (1e8 * grid.len() as f64) - 1.0).abs() < 1e-12, "{what}: load {sum}");
+            let t = s.timings;
+            assert!(0.0 < t.iteration_seconds && t.iteration_seconds <= t.total_seconds, "{what}: {t:?}");
         }
     }
 }
