@@ -481,7 +481,7 @@ struct Projection {
 }
 
 impl Projection {
-    /// Projects a chunk: `p` from the base to the new pressure, the states
+    /// Projects a row: `p` from the base to the new pressure, the states
     /// updated. Returns `sum |p - p_old|` (`sum`), the nodes that entered the
     /// contact or left the cap (`count[0]`) and those that changed set
     /// (`count[1]`). The pressure before the step is not kept: it is
