@@ -10,7 +10,7 @@ use crate::elastic::{Boundary, Grid};
 pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
     let nodes = grid.len() as u64;
     // Per node: 3 working f64 arrays + state (25 B), the load shift's lists
-    // of near nodes (8 B per 16 nodes, rounded up to 1), separation (8), solution
+    // of near nodes (8 B per 8 nodes), separation (8), solution
     // pressure, gap, deflection (24), previous solution (8), heights and mask
     // (9); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the padded grid.
     let per_node = 75 + if boundary == Boundary::Periodic { 20 } else { 48 };

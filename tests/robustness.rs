@@ -197,3 +197,31 @@ fn pressures_are_zero_out_of_contact_and_exactly_the_cap_on_the_plastic_zone() {
         }
     }
 }
+
+#[test]
+fn the_answer_does_not_depend_on_the_number_of_threads() {
+    // 256^2 is split into 2 x threads row and column tasks; the partial sums
+    // and the load shift's lists of near nodes must not follow that split.
+    let (z, dx) = surface(256, 3, 0.8, 0.1);
+    let grid = asperity::elastic::Grid { nx: 256, ny: 256, dx, dy: dx };
+    let options = SolverOptions::default();
+    for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+        for pmax in [None, Some(1e9)] {
+            let solve = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| {
+                    let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
+                    solver.solve(1e8, pmax, &options, InitialPressure::Uniform).unwrap()
+                })
+            };
+            let one = solve(1);
+            for threads in [2, 3] {
+                let s = solve(threads);
+                let what = format!("{boundary:?} pmax {pmax:?}, {threads} threads");
+                assert_eq!(s.iterations, one.iterations, "{what}");
+                assert_eq!(s.timings.convolutions, one.timings.convolutions, "{what}");
+                assert!(s.pressure == one.pressure, "{what}: pressures differ");
+            }
+        }
+    }
+}

@@ -190,7 +190,8 @@ impl CgState {
 
 /// The working arrays of a solver, allocated once per grid.
 pub(super) struct Workspace {
-    /// Pressure (Pa).
+    /// Pressure (Pa) on `A - P`; off it, after a skipped pass F, pass E's
+    /// base until [`Workspace::settle`].
     pub p: Array2<f64>,
     /// `K p + hi` (m).
     g: Array2<f64>,
@@ -207,22 +208,21 @@ pub(super) struct Workspace {
     row_gaps: Vec<GapSums>,
     /// The load shift's window sums per grid row (pass E).
     row_windows: Vec<WindowSums>,
-    /// The bases near a bound, one list per row task (pass E), each with a
-    /// fixed capacity.
+    /// The bases near a bound, one list per grid row (pass E), each with a
+    /// fixed capacity: which rows overflow does not depend on how the rows
+    /// are split between threads.
     near: Vec<Vec<f64>>,
 }
 
 /// Shifts within this many times the last one are taken from the window.
 const WINDOW_REACH: f64 = 16.0;
-/// Near nodes a row task can keep, as a share of its nodes.
-const NEAR_SHARE: usize = 16;
+/// Near nodes a grid row can keep, as a share of its nodes.
+const NEAR_SHARE: usize = 8;
 
 impl Workspace {
-    /// Arrays for a grid of `shape` whose transforms run `row_chunk` rows
-    /// per task.
-    pub fn new(shape: (usize, usize), row_chunk: usize) -> Self {
+    /// Arrays for a grid of `shape` (rows, columns).
+    pub fn new(shape: (usize, usize)) -> Self {
         let n = shape.0 * shape.1;
-        let tasks = shape.0.div_ceil(row_chunk.max(1));
         Workspace {
             p: Array2::zeros(shape),
             g: Array2::zeros(shape),
@@ -232,7 +232,7 @@ impl Workspace {
             row_partials: vec![Partial::default(); shape.0],
             row_gaps: vec![GapSums::new(0.0); shape.0],
             row_windows: vec![WindowSums::default(); shape.0],
-            near: (0..tasks).map(|_| Vec::with_capacity((row_chunk * shape.1).div_ceil(NEAR_SHARE))).collect(),
+            near: (0..shape.0).map(|_| Vec::with_capacity(shape.1.div_ceil(NEAR_SHARE))).collect(),
         }
     }
 
@@ -254,6 +254,9 @@ impl Workspace {
         let ahead = cg.ahead.take().filter(|_| cg.linear_run < REFRESH);
         let sums = match ahead {
             Some(sums) => {
+                // Pass F ran (and did these forward rows) only when this
+                // iteration was to convolve the pressure afresh.
+                debug_assert!(!cg.rows_ready, "forward rows of K p done for a linear iteration");
                 cg.linear_run += 1;
                 sums
             }
@@ -368,14 +371,11 @@ impl Workspace {
                 .zip(self.row_partials.par_chunks_mut(rows))
                 .zip(self.row_gaps.par_chunks_mut(rows))
                 .zip(self.row_windows.par_chunks_mut(rows))
-                .zip(self.near.par_iter_mut());
+                .zip(self.near.par_chunks_mut(rows));
             op.inverse_rows(items, |(((((((p, g), d), s), parts), gaps), windows), near), r, t| {
-                if r == 0 {
-                    near.clear();
-                }
                 let at = r * nx..(r + 1) * nx;
                 (parts[r], gaps[r], windows[r]) =
-                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t), near);
+                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t), &mut near[r]);
             });
             cg.convolution_seconds += clock.elapsed().as_secs_f64();
             cg.convolutions += 1;
@@ -392,12 +392,11 @@ impl Workspace {
                 .zip(self.row_partials.par_chunks_mut(rows))
                 .zip(self.row_gaps.par_chunks_mut(rows))
                 .zip(self.row_windows.par_chunks_mut(rows))
-                .zip(self.near.par_iter_mut())
+                .zip(self.near.par_chunks_mut(rows))
                 .for_each(|(((((((p, g), d), s), parts), gaps), windows), near)| {
-                    near.clear();
                     let rows = p.chunks_mut(nx).zip(g.chunks_mut(nx)).zip(d.chunks(nx)).zip(s.chunks(nx));
                     for (r, (((p, g), d), s)) in rows.enumerate() {
-                        (parts[r], gaps[r], windows[r]) = step.apply(p, g, d, s, None, near);
+                        (parts[r], gaps[r], windows[r]) = step.apply(p, g, d, s, None, &mut near[r]);
                     }
                 });
             0.0
@@ -554,8 +553,8 @@ impl Direction {
 /// pressure, negative gap) and release (capped, opening gap) with the
 /// re-entry step. The gap is updated as if the step were linear,
 /// `g - alpha t`, with the sums of pass A for the next iteration over the
-/// present sets: they are used when pass F changes no set and shifts
-/// nothing.
+/// present sets: they are used when the step is linear (no shift, no node
+/// changes set), and pass F is then skipped.
 #[derive(Clone, Copy)]
 struct Step {
     /// CG step `alpha` (Pa/m), zero when none is taken.
@@ -576,7 +575,7 @@ impl Step {
     /// shift (`sum |p - p_old|` when no node changes set, in `sum`, and the
     /// nodes that would change set, in `count[1]`), the gap sums of pass A
     /// over the present sets and the window sums of the base for the load
-    /// shift, whose near nodes go to `near`.
+    /// shift, whose near nodes replace the row's list `near`.
     fn apply(
         &self,
         p: &mut [f64],
@@ -586,44 +585,68 @@ impl Step {
         t: Option<&[f64]>,
         near: &mut Vec<f64>,
     ) -> (Partial, GapSums, WindowSums) {
-        let Step { alpha, reentry, mean, cap, window } = *self;
-        let mut r = Partial::default();
-        let mut gaps = GapSums::new(mean);
-        let mut sums = WindowSums::default();
-        for (i, (((p, g), &d), &s)) in p.iter_mut().zip(g.iter_mut()).zip(d).zip(s).enumerate() {
-            // What pass F would find at a zero shift: the node's set kept
-            // while its base stays within its own bound(s).
-            let base = match s {
-                FREE => {
-                    let b = *p - alpha * d;
-                    if b > 0.0 && b < cap {
-                        r.sum += (*p - b).abs();
-                    } else {
-                        r.count[1] += 1;
-                    }
-                    b
+        near.clear();
+        let mut acc = (Partial::default(), GapSums::new(self.mean), WindowSums::default());
+        let nodes = p.iter_mut().zip(g.iter_mut()).zip(d).zip(s);
+        match t {
+            Some(t) if self.alpha > 0.0 => {
+                for ((((p, g), &d), &s), &t) in nodes.zip(t) {
+                    self.node::<true>(p, g, d, s, t, &mut acc, near);
                 }
-                ZERO => {
-                    let b = -reentry * (*g - mean);
-                    r.count[1] += usize::from(b > 0.0);
-                    b
-                }
-                CAPPED => {
-                    let b = cap - reentry * (*g - mean);
-                    r.count[1] += usize::from(b < cap);
-                    b
-                }
-                _ => f64::NEG_INFINITY,
-            };
-            if let Some(t) = t
-                && alpha > 0.0
-            {
-                *g -= alpha * t[i];
             }
-            *p = base;
-            gaps.add(*g, d, s);
-            window.add(base, &mut sums, near);
+            _ => {
+                for (((p, g), &d), &s) in nodes {
+                    self.node::<false>(p, g, d, s, 0.0, &mut acc, near);
+                }
+            }
         }
-        (r, gaps, sums)
+        acc
+    }
+
+    /// One node of [`Step::apply`]; `STEP`: the gap is updated by `-alpha t`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn node<const STEP: bool>(
+        &self,
+        p: &mut f64,
+        g: &mut f64,
+        d: f64,
+        s: u8,
+        t: f64,
+        (r, gaps, sums): &mut (Partial, GapSums, WindowSums),
+        near: &mut Vec<f64>,
+    ) {
+        let Step { alpha, reentry, mean, cap, window } = *self;
+        // What pass F would find at a zero shift: the node's set kept while
+        // its base stays within its own bound(s).
+        let base = match s {
+            FREE => {
+                let b = *p - alpha * d;
+                if b > 0.0 && b < cap {
+                    r.sum += (*p - b).abs();
+                } else {
+                    r.count[1] += 1;
+                }
+                b
+            }
+            ZERO => {
+                let b = -reentry * (*g - mean);
+                // As pass F: a base that is not <= 0 (NaN too) leaves the set.
+                r.count[1] += usize::from(b > 0.0 || b.is_nan());
+                b
+            }
+            CAPPED => {
+                let b = cap - reentry * (*g - mean);
+                r.count[1] += usize::from(b < cap || b.is_nan());
+                b
+            }
+            _ => f64::NEG_INFINITY,
+        };
+        if STEP {
+            *g -= alpha * t;
+        }
+        *p = base;
+        gaps.add(*g, d, s);
+        window.add(base, sums, near);
     }
 }

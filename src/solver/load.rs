@@ -83,8 +83,12 @@ pub(super) struct WindowSums {
     pub n_inside: usize,
     /// Nodes above the cap.
     pub n_top: usize,
-    /// A near node found its list full: the window cannot be used.
+    /// A near node found its list full: the window serves `x = 0` only.
     pub overflow: bool,
+    /// `sum clip(b, 0, cap)` over the near nodes that found their list full
+    /// (Pa), and how many of them are strictly inside: their part of `L(0)`.
+    pub spill: f64,
+    pub n_spill: usize,
 }
 
 impl WindowSums {
@@ -100,6 +104,8 @@ impl WindowSums {
             n_inside: self.n_inside + o.n_inside,
             n_top: self.n_top + o.n_top,
             overflow: self.overflow || o.overflow,
+            spill: self.spill + o.spill,
+            n_spill: self.n_spill + o.n_spill,
         }
     }
 }
@@ -121,6 +127,12 @@ impl Window {
             near.push(b);
         } else {
             sums.overflow = true;
+            if b >= cap {
+                sums.spill += cap;
+            } else if b > 0.0 {
+                sums.spill += b;
+                sums.n_spill += 1;
+            }
         }
     }
 }
@@ -133,17 +145,18 @@ pub(super) struct Banded<'a> {
 }
 
 impl Banded<'_> {
-    /// Whether the load sum at `x` can be had from the window.
+    /// Whether the load sum at `x` can be had from the window: at `x = 0`
+    /// always, elsewhere within `w` and with no list full.
     fn covers(&self, x: f64) -> bool {
-        !self.sums.overflow && x.abs() <= self.window.w
+        x == 0.0 || (!self.sums.overflow && x.abs() <= self.window.w)
     }
 
-    /// `L(x)` and the nodes strictly inside at `x`, for `|x| <= w`.
+    /// `L(x)` and the nodes strictly inside at `x`, where [`Banded::covers`].
     fn evaluate(&self, x: f64) -> (f64, usize) {
-        let WindowSums { inside, n_inside, n_top, .. } = self.sums;
+        let WindowSums { inside, n_inside, n_top, spill, n_spill, .. } = self.sums;
         let cap = self.window.cap;
-        let mut sum = inside + n_inside as f64 * x + if n_top > 0 { cap * n_top as f64 } else { 0.0 };
-        let mut count = n_inside;
+        let mut sum = inside + n_inside as f64 * x + if n_top > 0 { cap * n_top as f64 } else { 0.0 } + spill;
+        let mut count = n_inside + n_spill;
         for &b in self.near.iter().flatten() {
             let v = b + x;
             if v >= cap {
@@ -187,8 +200,8 @@ fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usiz
 /// Newton steps are kept inside a bracket, with bisection as the fallback.
 /// The largest finite `|base|` bounds the first bracket; it is found (one
 /// more pass) only when a Newton step cannot be taken. Points within
-/// `banded`'s window (always `x = 0`, unless its lists overflowed) are
-/// evaluated from it, the others by a pass over `base`.
+/// `banded`'s window (always `x = 0`) are evaluated from it, the others by
+/// a pass over `base`.
 pub(super) fn shift_from(base: &[f64], parts: &mut [Partial], target: f64, banded: &Banded) -> f64 {
     let cap = banded.window.cap;
     let at = |x: f64, parts: &mut [Partial]| {
@@ -313,12 +326,17 @@ mod tests {
     }
 
     #[test]
-    fn window_with_full_lists_falls_back_to_passes_and_meets_the_load() {
+    fn window_with_full_lists_serves_only_a_zero_shift_and_the_load_is_still_met() {
         let base: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 1000) as f64 - 400.0).collect();
         let (window, sums, near) = banded_sums(&base, 100.0, 300.0, 3);
         assert!(sums.overflow && near.iter().all(|v| v.len() == v.capacity()));
         let banded = Banded { window, sums, near: &near };
-        assert!(!banded.covers(0.0));
+        // The nodes that found their list full still count at x = 0.
+        assert!(banded.covers(0.0) && !banded.covers(1.0) && !banded.covers(-1.0));
+        let (sum, inside) = banded.evaluate(0.0);
+        let (want, want_inside) = evaluate(&base, &mut parts(base.len()), 0.0, 300.0);
+        assert_eq!(inside, want_inside);
+        assert!((sum - want).abs() <= 1e-12 * want, "{sum} against {want}");
         let x = shift_from(&base, &mut parts(base.len()), 1e5, &banded);
         let sum: f64 = base.iter().map(|b| (b + x).clamp(0.0, 300.0)).sum();
         assert!((sum / 1e5 - 1.0).abs() < 1e-12, "sum {sum}");

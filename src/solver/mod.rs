@@ -237,7 +237,8 @@ pub struct Timings {
     pub iteration_seconds: f64,
     /// Time inside the convolutions `K p`, `K d` of the iterations (s),
     /// including the passes over the nodes fused into their row transforms
-    /// (the gap after `K p`; the direction before and the step after `K d`).
+    /// (the projection of the iteration before `K p` and the gap after it;
+    /// the direction before `K d` and the step after it).
     pub convolution_seconds: f64,
     /// Convolutions done by the iterations (one per iteration with a CG
     /// step, one more when the gap is convolved afresh).
@@ -358,7 +359,7 @@ impl Solver {
         delta[[0, 0]] = 1.0;
         let mut response = Array2::zeros(shape);
         op.apply(delta.view(), response.view_mut());
-        let work = Workspace::new(shape, op.row_chunk());
+        let work = Workspace::new(shape);
         Ok(Solver {
             op,
             separation,
