@@ -24,6 +24,7 @@ LAYOUTS = {
         "solver::iteration::iterate closure 5": "pass E: step, candidates, linear gap update (fused, inverse rows of K d)",
         "solver::iteration::iterate closure 6": "pass C without a step",
         "solver::iteration::iterate closure 7": "pass E without a step",
+        "solver::iteration::step_rows closure 0": "pass E: step, candidates, linear gap update (fused, inverse rows of K d)",
         "solver::iteration::iterate closure 8": "pass F: projection, set changes, error (fused, forward rows of the next K p)",
     },
     "2f8320e": {
@@ -67,7 +68,8 @@ def classify(frames):
         if "rustfft" in f or "realfft" in f:
             return "FFT butterflies (rustfft, realfft)"
         # The passes' node loops, when the compiler keeps them as functions.
-        if "solver::iteration::Step::apply" in f and PASSES is LAYOUTS["current"]:
+        if ("solver::iteration::Step::apply" in f or "solver::iteration::StepRows::row" in f) \
+                and PASSES is LAYOUTS["current"]:
             return PASSES["solver::iteration::iterate closure 5"]
         if "solver::iteration::Direction::apply" in f and PASSES is LAYOUTS["current"]:
             return PASSES["solver::iteration::iterate closure 4"]

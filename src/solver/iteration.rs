@@ -337,17 +337,16 @@ impl Workspace {
         // C, D, E. With a step to take, C is fused into the forward row
         // transforms of `K d`, D comes from its spectrum and E is fused into
         // its inverse row transforms; otherwise C and E are plain passes.
-        let p = self.p.as_slice_mut().expect("standard layout");
-        let g = self.g.as_slice_mut().expect("standard layout");
-        let d = self.d.as_slice_mut().expect("standard layout");
         let dir = Direction { mean, beta, shift: d_shift };
         let window = Window { w: cg.shift_window, cap };
         let alpha = if n_free > 0 && g_norm > 0.0 {
             let clock = Instant::now();
+            let d = self.d.as_slice_mut().expect("standard layout");
+            let g = self.g.as_slice().expect("standard layout");
             let items = d
                 .par_chunks_mut(span)
                 .zip(g.par_chunks(span))
-                .zip(state.par_chunks(span))
+                .zip(self.state.par_chunks(span))
                 .zip(self.row_partials.par_chunks_mut(rows));
             op.forward_rows(items, |(((d, g), s), parts), r, row| {
                 let at = r * nx..(r + 1) * nx;
@@ -363,44 +362,25 @@ impl Workspace {
                 cg.last_step = alpha;
             }
             let step = Step { alpha, reentry: cg.last_step, mean, cap, window };
-            let items = p
-                .par_chunks_mut(span)
-                .zip(g.par_chunks_mut(span))
-                .zip(d.par_chunks(span))
-                .zip(state.par_chunks(span))
-                .zip(self.row_partials.par_chunks_mut(rows))
-                .zip(self.row_gaps.par_chunks_mut(rows))
-                .zip(self.row_windows.par_chunks_mut(rows))
-                .zip(self.near.par_chunks_mut(rows));
-            op.inverse_rows(items, |(((((((p, g), d), s), parts), gaps), windows), near), r, t| {
-                let at = r * nx..(r + 1) * nx;
-                (parts[r], gaps[r], windows[r]) =
-                    step.apply(&mut p[at.clone()], &mut g[at.clone()], &d[at.clone()], &s[at], Some(t), &mut near[r]);
-            });
+            op.inverse_rows(self.step_rows(rows), |task, r, t| task.row(&step, r, Some(t)));
             cg.convolution_seconds += clock.elapsed().as_secs_f64();
             cg.convolutions += 1;
             alpha
         } else {
-            d.par_chunks_mut(nx).zip(g.par_chunks(nx)).zip(state.par_chunks(nx)).for_each(|((d, g), s)| {
+            let d = self.d.as_slice_mut().expect("standard layout");
+            let g = self.g.as_slice().expect("standard layout");
+            d.par_chunks_mut(nx).zip(g.par_chunks(nx)).zip(self.state.par_chunks(nx)).for_each(|((d, g), s)| {
                 dir.apply(d, g, s);
             });
             let step = Step { alpha: 0.0, reentry: cg.last_step, mean, cap, window };
-            p.par_chunks_mut(span)
-                .zip(g.par_chunks_mut(span))
-                .zip(d.par_chunks(span))
-                .zip(state.par_chunks(span))
-                .zip(self.row_partials.par_chunks_mut(rows))
-                .zip(self.row_gaps.par_chunks_mut(rows))
-                .zip(self.row_windows.par_chunks_mut(rows))
-                .zip(self.near.par_chunks_mut(rows))
-                .for_each(|(((((((p, g), d), s), parts), gaps), windows), near)| {
-                    let rows = p.chunks_mut(nx).zip(g.chunks_mut(nx)).zip(d.chunks(nx)).zip(s.chunks(nx));
-                    for (r, (((p, g), d), s)) in rows.enumerate() {
-                        (parts[r], gaps[r], windows[r]) = step.apply(p, g, d, s, None, &mut near[r]);
-                    }
-                });
+            self.step_rows(rows).for_each(|mut task| {
+                for r in 0..task.parts.len() {
+                    task.row(&step, r, None);
+                }
+            });
             0.0
         };
+        let p = self.p.as_slice().expect("standard layout");
         // (14)-(16): the shift x that carries the load within the bounds.
         let banded = Banded { window, sums: WindowSums::of_rows(&self.row_windows), near: &self.near };
         let x = load::shift_from(p, &mut self.partials, target, &banded);
@@ -448,6 +428,32 @@ impl Workspace {
             cg.ahead = Some(next);
         }
         f.sum / target
+    }
+
+    /// Pass E's slices, one item per row task of `rows` grid rows.
+    fn step_rows(&mut self, rows: usize) -> impl IndexedParallelIterator<Item = StepRows<'_>> {
+        let span = rows * self.p.ncols();
+        let p = self.p.as_slice_mut().expect("standard layout");
+        let g = self.g.as_slice_mut().expect("standard layout");
+        let d = self.d.as_slice().expect("standard layout");
+        p.par_chunks_mut(span)
+            .zip(g.par_chunks_mut(span))
+            .zip(d.par_chunks(span))
+            .zip(self.state.par_chunks(span))
+            .zip(self.row_partials.par_chunks_mut(rows))
+            .zip(self.row_gaps.par_chunks_mut(rows))
+            .zip(self.row_windows.par_chunks_mut(rows))
+            .zip(self.near.par_chunks_mut(rows))
+            .map(|(((((((p, g), d), s), parts), gaps), windows), near)| StepRows {
+                p,
+                g,
+                d,
+                s,
+                parts,
+                gaps,
+                windows,
+                near,
+            })
     }
 
     /// Makes `p` the pressure of the states: pass F, when skipped, leaves
@@ -546,6 +552,36 @@ impl Direction {
             }
         }
         gd
+    }
+}
+
+/// The arrays of pass E over one row task, and the per-row results.
+struct StepRows<'a> {
+    p: &'a mut [f64],
+    g: &'a mut [f64],
+    d: &'a [f64],
+    s: &'a [u8],
+    /// One entry per grid row of the task, as the three below.
+    parts: &'a mut [Partial],
+    gaps: &'a mut [GapSums],
+    windows: &'a mut [WindowSums],
+    near: &'a mut [Vec<f64>],
+}
+
+impl StepRows<'_> {
+    /// Pass E over row `r` of the task, with `t = K d` of the row when a
+    /// step is taken.
+    fn row(&mut self, step: &Step, r: usize, t: Option<&[f64]>) {
+        let nx = self.p.len() / self.parts.len();
+        let at = r * nx..(r + 1) * nx;
+        (self.parts[r], self.gaps[r], self.windows[r]) = step.apply(
+            &mut self.p[at.clone()],
+            &mut self.g[at.clone()],
+            &self.d[at.clone()],
+            &self.s[at],
+            t,
+            &mut self.near[r],
+        );
     }
 }
 

@@ -59,6 +59,20 @@ pub(super) fn scale_to_load(p: &mut [f64], target: f64, cap: f64) -> bool {
     true
 }
 
+/// Adds one node's load `clip(v, 0, cap)` to `sum`, and counts it in
+/// `inside` when strictly inside the bounds. Most nodes are out of contact
+/// and add nothing: branches on them are predicted, and the running sum
+/// waits only on contact nodes.
+#[inline]
+fn add_clipped(v: f64, cap: f64, sum: &mut f64, inside: &mut usize) {
+    if v >= cap {
+        *sum += cap;
+    } else if v > 0.0 {
+        *sum += v;
+        *inside += 1;
+    }
+}
+
 /// The load sum `L(x) = sum clip(b + x, 0, cap)` of a base `b`, prepared
 /// for shifts `|x| <= w` in the pass that makes the base, so that Newton's
 /// steps within the window need no pass over the nodes. A node at least `w`
@@ -127,12 +141,7 @@ impl Window {
             near.push(b);
         } else {
             sums.overflow = true;
-            if b >= cap {
-                sums.spill += cap;
-            } else if b > 0.0 {
-                sums.spill += b;
-                sums.n_spill += 1;
-            }
+            add_clipped(b, cap, &mut sums.spill, &mut sums.n_spill);
         }
     }
 }
@@ -158,13 +167,7 @@ impl Banded<'_> {
         let mut sum = inside + n_inside as f64 * x + if n_top > 0 { cap * n_top as f64 } else { 0.0 } + spill;
         let mut count = n_inside + n_spill;
         for &b in self.near.iter().flatten() {
-            let v = b + x;
-            if v >= cap {
-                sum += cap;
-            } else if v > 0.0 {
-                sum += v;
-                count += 1;
-            }
+            add_clipped(b + x, cap, &mut sum, &mut count);
         }
         (sum, count)
     }
@@ -173,17 +176,9 @@ impl Banded<'_> {
 /// `(sum clip(base + x, 0, cap), number of nodes strictly inside)`.
 fn evaluate(base: &[f64], parts: &mut [Partial], x: f64, cap: f64) -> (f64, usize) {
     base.par_chunks(CHUNK).zip(parts.par_iter_mut()).for_each(|(b, part)| {
-        // Most nodes are out of contact and add nothing: branches on them
-        // are predicted, and the running sum waits only on contact nodes.
         let mut r = Partial::default();
         for &b in b {
-            let v = b + x;
-            if v >= cap {
-                r.sum += cap;
-            } else if v > 0.0 {
-                r.sum += v;
-                r.count[0] += 1;
-            }
+            add_clipped(b + x, cap, &mut r.sum, &mut r.count[0]);
         }
         *part = r;
     });
