@@ -11,9 +11,9 @@
 //! `iter / floor` takes the iterations alone (`Timings::iteration_seconds`),
 //! which is what the aim "one CG iteration <= 1.3x its FFT convolutions"
 //! reads. The table shows medians over the rounds, with the smallest and
-//! largest round of `iter / floor`. The
-//! solver's own timing of its convolution stages, which include the passes
-//! fused into them, is shown as the share of the solve spent there.
+//! largest round of `iter / floor`. The solver's own timing of its
+//! convolution stages, which include the passes fused into them, is shown
+//! as the share of the solve spent there.
 //!
 //! `cargo run --release --example iteration_cost -- [SIZES...] [entry] [rounds=N] [periodic|non-periodic]`
 //! (default 256 512 1024, 5 rounds, both boundaries; `entry` restarts the

@@ -359,7 +359,6 @@ impl Solver {
         delta[[0, 0]] = 1.0;
         let mut response = Array2::zeros(shape);
         op.apply(delta.view(), response.view_mut());
-        let work = Workspace::new(shape);
         Ok(Solver {
             op,
             separation,
@@ -367,7 +366,7 @@ impl Solver {
             self_compliance: response[[0, 0]],
             excluded: excluded.cloned(),
             contactable,
-            work,
+            work: Workspace::new(shape),
         })
     }
 
