@@ -92,7 +92,7 @@ pub struct Loaded {
 
 /// Reads `path`, applies the overrides and levels it.
 pub fn load_levelled(path: &Path, overrides: &Overrides, page: usize, level: Level) -> Result<Loaded, PrepareError> {
-    let map = read_height_map(path, &ReadOptions { page })?;
+    let map = read_height_map(path, &ReadOptions { page, channel: None })?;
     let format = map.format;
     let scaled =
         to_surface(map, overrides).map_err(|source| PrepareError::Scale { path: path.to_path_buf(), source })?;

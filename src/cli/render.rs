@@ -43,15 +43,22 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let loaded = load_levelled(&args.file, &args.input.overrides(), args.input.page, args.level)?;
     warn(&loaded.warnings);
     let dimension = match loaded.quantity {
-        Quantity::Length => Dimension::Length,
-        Quantity::Pressure => Dimension::Pressure,
+        Quantity::Length => Some(Dimension::Length),
+        Quantity::Pressure => Some(Dimension::Pressure),
+        Quantity::Other => None,
+    };
+    let parse = |text: &str| -> Result<f64> {
+        match dimension {
+            Some(d) => Ok(parse_quantity(text, d)?),
+            None => text.trim().parse::<f64>().with_context(|| format!("'{text}' is not a number")),
+        }
     };
     let range = match &args.range {
         None => None,
         Some(text) => {
             let (lo, hi) = text.split_once(':').with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
-            let lo = parse_quantity(lo, dimension).with_context(|| format!("--range minimum '{lo}'"))?;
-            let hi = parse_quantity(hi, dimension).with_context(|| format!("--range maximum '{hi}'"))?;
+            let lo = parse(lo).with_context(|| format!("--range minimum '{lo}'"))?;
+            let hi = parse(hi).with_context(|| format!("--range maximum '{hi}'"))?;
             if hi <= lo || (args.log && lo <= 0.0) {
                 bail!("--range {text}: need MIN < MAX{}", if args.log { ", and MIN > 0 with --log" } else { "" });
             }
@@ -63,6 +70,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let what = match loaded.quantity {
         Quantity::Length => "heights",
         Quantity::Pressure => "pressure",
+        Quantity::Other => "values",
     };
     let name =
         args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());

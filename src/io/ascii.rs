@@ -20,7 +20,7 @@
 
 use ndarray::Array2;
 
-use super::{Format, HeightMap, ReadProblem};
+use super::{Channel, Format, ReadProblem, Scan};
 use crate::units::{Dimension, length_unit_factor, parse_quantity};
 
 /// Header facts read from comment lines.
@@ -113,7 +113,7 @@ enum Separator {
 }
 
 /// Parses text as a matrix, an XYZ list, or refuses a line scan.
-pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
+pub(super) fn parse_text(text: &str) -> Result<Scan, ReadProblem> {
     let mut header = Header::default();
     let mut warnings = Vec::new();
     let mut values: Vec<f64> = Vec::with_capacity(text.len() / 8);
@@ -209,7 +209,7 @@ pub(super) fn parse_text(text: &str) -> Result<HeightMap, ReadProblem> {
     Ok(map)
 }
 
-fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadProblem> {
+fn matrix_map(values: Array2<f64>, header: &Header) -> Result<Scan, ReadProblem> {
     let (ny, nx) = values.dim();
     for (axis, stated, found) in [("x-pixels", header.pixels_x, nx), ("y-pixels", header.pixels_y, ny)] {
         if let Some(s) = stated.filter(|&s| s != found) {
@@ -232,16 +232,12 @@ fn matrix_map(values: Array2<f64>, header: &Header) -> Result<HeightMap, ReadPro
     if header.size_x.is_some() && pixel_size.is_none() {
         notes.push("header sizes have no unit; pixel size not taken".into());
     }
-    Ok(HeightMap {
-        values,
-        height_scale: header.height_unit,
-        pixel_size,
-        integer: false,
-        format: Format::AsciiMatrix,
-        notes,
-        warnings,
-        quantity: Default::default(),
-    })
+    let name = header.channel.clone().unwrap_or_else(|| "Default".into());
+    let channel = Channel { value_scale: header.height_unit, pixel_size, ..Channel::heights(name, values) };
+    let mut scan = Scan::single(Format::AsciiMatrix, channel);
+    scan.notes = notes;
+    scan.warnings = warnings;
+    Ok(scan)
 }
 
 /// True when the first of two columns increases at a nearly constant step.
@@ -263,8 +259,12 @@ fn shorten(token: &str) -> String {
 mod tests {
     use super::*;
 
-    fn matrix(text: &str) -> Result<HeightMap, ReadProblem> {
-        parse_text(text)
+    fn matrix(text: &str) -> Result<Channel, ReadProblem> {
+        parse_text(text).map(|s| s.channels[0].clone())
+    }
+
+    fn warnings(text: &str) -> Vec<String> {
+        parse_text(text).unwrap().warnings
     }
 
     #[test]
@@ -272,7 +272,7 @@ mod tests {
         let m = matrix("# heights in m\n1 2 3\n\n 4\t5 6e-1\n# end\n").unwrap();
         assert_eq!(m.values.dim(), (2, 3));
         assert_eq!(m.values[[1, 2]], 0.6);
-        assert_eq!((m.pixel_size, m.height_scale), (None, None));
+        assert_eq!((m.pixel_size, m.value_scale), (None, None));
     }
 
     #[test]
@@ -282,7 +282,7 @@ mod tests {
         assert_eq!(m.values.dim(), (2, 4));
         let (dx, dy) = m.pixel_size.unwrap();
         assert!((dx - 2.5e-6).abs() < 1e-18 && (dy - 2.5e-6).abs() < 1e-18);
-        assert_eq!(m.height_scale, Some(1e-9));
+        assert_eq!(m.value_scale, Some(1e-9));
     }
 
     #[test]
@@ -303,10 +303,11 @@ mod tests {
     fn unreadable_header_values_are_ignored_with_a_warning() {
         let m = matrix("# Width: 512 px\n# rows: y\n1 2\n3 4\n").unwrap();
         assert_eq!(m.pixel_size, None);
-        assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+        let w = warnings("# Width: 512 px\n# rows: y\n1 2\n3 4\n");
+        assert_eq!(w.len(), 2, "{w:?}");
         let m = matrix("# Width: 4 um\n1 2\n3 4\n").unwrap();
         assert_eq!(m.pixel_size, Some((2e-6, 2e-6)));
-        assert!(m.warnings[0].contains("square"));
+        assert!(warnings("# Width: 4 um\n1 2\n3 4\n")[0].contains("square"));
     }
 
     #[test]

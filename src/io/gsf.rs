@@ -7,13 +7,18 @@ use std::io::Write;
 
 use ndarray::Array2;
 
-use super::{Format, HeightMap, ReadProblem};
+use super::{Channel, Format, ReadProblem, Scan};
 use crate::units::length_unit_factor;
 
 /// The first line of every GSF file.
 pub(super) const MAGIC: &[u8] = b"Gwyddion Simple Field 1.0\n";
 
-pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
+/// True for a GSF file.
+pub(super) fn sniff(bytes: &[u8]) -> bool {
+    bytes.starts_with(MAGIC)
+}
+
+pub(super) fn read_gsf(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let bad = |m: String| ReadProblem::Gsf(m);
     if !bytes.starts_with(MAGIC) {
         return Err(bad("the first line is not 'Gwyddion Simple Field 1.0'".into()));
@@ -72,19 +77,16 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         }
         _ => None,
     };
-    if let Some(t) = fields.get("Title") {
-        notes.push(format!("title '{t}'"));
-    }
-    Ok(HeightMap {
-        values: Array2::from_shape_vec((ny, nx), values).expect("length checked"),
-        height_scale: unit("ZUnits")?,
+    let name = fields.get("Title").cloned().unwrap_or_else(|| "Default".into());
+    let channel = Channel {
+        value_scale: unit("ZUnits")?,
         pixel_size,
-        integer: false,
-        format: Format::Gsf,
-        notes,
-        warnings: Vec::new(),
-        quantity: Default::default(),
-    })
+        unit: fields.get("ZUnits").cloned(),
+        ..Channel::heights(name, Array2::from_shape_vec((ny, nx), values).expect("length checked"))
+    };
+    let mut scan = Scan::single(Format::Gsf, channel);
+    scan.notes = notes;
+    Ok(scan)
 }
 
 /// Writes heights (m) with pixel sizes (m) as GSF, units in metres.
@@ -125,14 +127,14 @@ mod tests {
             let mut again = text.into_bytes();
             again.extend(std::iter::repeat_n(0u8, 4 - again.len() % 4));
             again.extend_from_slice(&buf[buf.len() - 21 * 4..]);
-            let map = read_gsf(&again).unwrap();
+            let map = read_gsf(&again).unwrap().channels.remove(0);
             assert_eq!(map.values.dim(), (3, 7));
             for (a, b) in map.values.iter().zip(values.iter()) {
                 assert_eq!(*a, *b as f32 as f64);
             }
             let (dx, dy) = map.pixel_size.unwrap();
             assert!((dx / 0.5e-6 - 1.0).abs() < 1e-15 && (dy / 0.25e-6 - 1.0).abs() < 1e-15);
-            assert_eq!(map.height_scale, Some(1.0));
+            assert_eq!(map.value_scale, Some(1.0));
         }
     }
 

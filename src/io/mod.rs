@@ -1,19 +1,24 @@
 //! Reading and writing height maps. Importers know nothing of contact.
 //!
-//! The format is detected from the content (magic bytes), never from the
-//! extension: TIFF (`II*\0`, `MM\0*`, BigTIFF), Gwyddion Simple Field
-//! (`Gwyddion Simple Field`), X3P (a zip archive holding `main.xml`), and text
-//! (a matrix of heights or an XYZ list). Formats recognised but not read yet
-//! (Digital Surf SUR, Bruker/DI Nanoscope, Wyko OPD, Gwyddion GWY, line
-//! scans) are refused with `unsupported format: <what was detected>`.
+//! The format is detected from the content (magic bytes and layout), never
+//! from the extension: each reader in [`READERS`] says whether the bytes are
+//! its format, in turn, and text that no reader claims is read as a matrix,
+//! an XYZ list or a profile. Files of formats asperity knows by their bytes
+//! but does not read are refused with what they are and how to get them in.
 //!
-//! A reader returns a [`HeightMap`]: the values as stored, with the scale
-//! the file states (if any); [`scale::to_surface`] turns it into a
-//! [`crate::surface::Surface`] in metres with what the user gives.
+//! A reader returns a [`Scan`]: every channel of the file (maps and
+//! profiles), with the values as stored and the scale the file states;
+//! [`Scan::into_map`] picks one channel as a [`HeightMap`], and
+//! [`scale::to_surface`] turns that into a [`crate::surface::Surface`] in
+//! metres with what the user gives.
 
+mod archive;
 mod ascii;
+#[allow(dead_code)] // until the instrument readers use every helper
+mod binary;
 mod gsf;
 pub mod scale;
+mod scan;
 mod tiff;
 mod x3p;
 mod xyz;
@@ -25,10 +30,11 @@ use ndarray::Array2;
 
 pub use self::gsf::write_gsf;
 pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
+pub use self::scan::{Channel, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
 
 /// Formats asperity reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Format {
     /// TIFF (classic or BigTIFF).
     Tiff,
@@ -38,21 +44,112 @@ pub enum Format {
     AsciiMatrix,
     /// Text `x y z` list on a regular grid.
     Xyz,
+    /// Text profile: `x height` columns, or one column of heights.
+    TextProfile,
     /// Gwyddion Simple Field.
     Gsf,
     /// ISO 5436-2 X3P.
     X3p,
+    /// Digital Surf SUR.
+    Sur,
+    /// Bruker / Veeco / Digital Instruments Nanoscope.
+    Nanoscope,
+    /// Gwyddion native GWY.
+    Gwy,
+    /// Wyko / Veeco / Bruker OPD.
+    Opd,
+    /// Bruker Dektak OPDx.
+    Opdx,
+    /// Igor Binary Wave (Asylum Research).
+    Ibw,
+    /// Nanosurf NID / EZD.
+    Nid,
+    /// WSxM `.top`, `.stp`.
+    Wsxm,
+    /// FRT MicroProf `.frt`.
+    Frt,
+    /// Sensofar PLU.
+    Plu,
+    /// Sensofar PLUx (zip archive).
+    Plux,
+    /// Zygo MetroPro `.dat`.
+    MetroPro,
+    /// ISO 25178-71 SDF (ASCII or binary).
+    Sdf,
+    /// Alicona AL3D.
+    Al3d,
+    /// Molecular Imaging / Agilent `.mi`.
+    Mi,
+    /// Image Metrology BCR / BCRF.
+    Bcr,
+    /// TrueMap / TMD.
+    Tmd,
+    /// NetCDF, as SurfaceTopography and contact.engineering write it.
+    NetCdf,
+}
+
+impl Format {
+    /// The format's name for people: `Digital Surf SUR`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Format::Tiff => "TIFF",
+            Format::ParkTiff => "Park Systems TIFF",
+            Format::AsciiMatrix => "text matrix",
+            Format::Xyz => "XYZ list",
+            Format::TextProfile => "text profile",
+            Format::Gsf => "Gwyddion GSF",
+            Format::X3p => "X3P",
+            Format::Sur => "Digital Surf SUR",
+            Format::Nanoscope => "Bruker Nanoscope",
+            Format::Gwy => "Gwyddion GWY",
+            Format::Opd => "Wyko OPD",
+            Format::Opdx => "Dektak OPDx",
+            Format::Ibw => "Igor Binary Wave",
+            Format::Nid => "Nanosurf NID",
+            Format::Wsxm => "WSxM",
+            Format::Frt => "FRT MicroProf",
+            Format::Plu => "Sensofar PLU",
+            Format::Plux => "Sensofar PLUx",
+            Format::MetroPro => "Zygo MetroPro",
+            Format::Sdf => "SDF",
+            Format::Al3d => "Alicona AL3D",
+            Format::Mi => "Molecular Imaging MI",
+            Format::Bcr => "Image Metrology BCR",
+            Format::Tmd => "TrueMap TMD",
+            Format::NetCdf => "NetCDF",
+        }
+    }
 }
 
 impl fmt::Display for Format {
+    /// The short name used in reports and JSON: `sur`, `nanoscope`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Format::Tiff => "tiff",
             Format::ParkTiff => "park-tiff",
             Format::AsciiMatrix => "ascii-matrix",
             Format::Xyz => "xyz",
+            Format::TextProfile => "text-profile",
             Format::Gsf => "gsf",
             Format::X3p => "x3p",
+            Format::Sur => "sur",
+            Format::Nanoscope => "nanoscope",
+            Format::Gwy => "gwy",
+            Format::Opd => "opd",
+            Format::Opdx => "opdx",
+            Format::Ibw => "ibw",
+            Format::Nid => "nid",
+            Format::Wsxm => "wsxm",
+            Format::Frt => "frt",
+            Format::Plu => "plu",
+            Format::Plux => "plux",
+            Format::MetroPro => "metropro",
+            Format::Sdf => "sdf",
+            Format::Al3d => "al3d",
+            Format::Mi => "mi",
+            Format::Bcr => "bcr",
+            Format::Tmd => "tmd",
+            Format::NetCdf => "netcdf",
         })
     }
 }
@@ -86,6 +183,17 @@ pub enum ReadProblem {
     /// A malformed X3P archive.
     #[error("X3P: {0}")]
     X3p(String),
+    /// A file of a known format whose content is damaged or inconsistent.
+    #[error("{}: {message}", format.name())]
+    Malformed {
+        /// The format the file was detected as.
+        format: Format,
+        /// What is wrong, with the offset or field where it is.
+        message: String,
+    },
+    /// The channel asked for is not in the file.
+    #[error("{0}")]
+    NoChannel(String),
     /// A format or variant that asperity does not read.
     #[error("unsupported format: {0}")]
     Unsupported(String),
@@ -101,13 +209,14 @@ pub struct ReadError {
     pub problem: ReadProblem,
 }
 
-/// Values read from a file, with the scale the file states.
+/// One channel read from a file, with the scale the file states.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeightMap {
     /// Values as stored (times a vendor gain where the format defines one),
-    /// shape `(ny, nx)`, rows = y; NaN at undefined points.
+    /// shape `(ny, nx)`, rows = y; a profile has one row. NaN at undefined
+    /// points.
     pub values: Array2<f64>,
-    /// Metres per value, when the file says (its height unit or scale).
+    /// SI units (metres for heights) per value, when the file says.
     pub height_scale: Option<f64>,
     /// Pixel size `(dx, dy)` in metres, when the file says.
     pub pixel_size: Option<(f64, f64)>,
@@ -119,8 +228,20 @@ pub struct HeightMap {
     pub notes: Vec<String>,
     /// What the reader had to assume; shown to the user.
     pub warnings: Vec<String>,
-    /// What the values are: heights, or (for maps asperity wrote) pressures.
+    /// What the values are: heights, pressures (for maps asperity wrote), or
+    /// something else (`unit` says what).
     pub quantity: Quantity,
+    /// The channel's name.
+    pub channel: String,
+    /// The unit of the values as the file names it, where it names one.
+    pub unit: Option<String>,
+}
+
+impl HeightMap {
+    /// True for a line scan (one row of values).
+    pub fn is_profile(&self) -> bool {
+        self.values.nrows() == 1
+    }
 }
 
 /// What the values of a map are.
@@ -131,67 +252,69 @@ pub enum Quantity {
     Length,
     /// Pressures (Pa).
     Pressure,
+    /// Anything else (a phase, a voltage, a force): not heights.
+    Other,
 }
 
 impl Quantity {
-    /// The SI unit.
+    /// The SI unit (empty for other quantities).
     pub fn unit(&self) -> &'static str {
         match self {
             Quantity::Length => "m",
             Quantity::Pressure => "Pa",
+            Quantity::Other => "",
         }
     }
 }
 
 /// Options of the readers.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ReadOptions {
     /// Page of a multi-page TIFF, from 0.
     pub page: usize,
+    /// The channel to use, by name or index (from 0); `None` for the
+    /// default, the first channel of heights.
+    pub channel: Option<String>,
 }
 
-/// What the first bytes of a file say it is.
-#[derive(Debug, PartialEq, Eq)]
-enum Detected {
-    Tiff,
-    Gsf,
-    Zip,
-    Text,
-    Unsupported(String),
+/// One reader: how it knows its format from the bytes, and how it reads it.
+struct Reader {
+    format: Format,
+    sniff: fn(&[u8]) -> bool,
+    read: fn(&[u8], &ReadOptions) -> Result<Scan, ReadProblem>,
 }
 
-fn detect(bytes: &[u8]) -> Detected {
-    match bytes {
-        [b'I', b'I', 42 | 43, 0, ..] | [b'M', b'M', 0, 42 | 43, ..] => Detected::Tiff,
-        _ if bytes.starts_with(gsf::MAGIC) => Detected::Gsf,
-        [b'P', b'K', 3, 4, ..] => Detected::Zip,
-        _ if bytes.starts_with(b"GWYP") || bytes.starts_with(b"GWYO") => {
-            Detected::Unsupported("Gwyddion native GWY file".into())
-        }
-        _ if bytes.starts_with(b"DIGITAL SURF") || bytes.starts_with(b"DSCOMPRESSED") => {
-            Detected::Unsupported("Digital Surf SUR file".into())
-        }
-        _ if bytes.starts_with(b"\\*File list") || bytes.starts_with(b"?*File list") => {
-            Detected::Unsupported("Bruker / Digital Instruments Nanoscope file".into())
-        }
-        [1, 0, b'D', b'i', b'r', b'e', b'c', b't', b'o', b'r', b'y', ..] => {
-            Detected::Unsupported("Wyko OPD file (Bruker / Veeco)".into())
-        }
-        _ => {
-            let head = &bytes[..bytes.len().min(4096)];
-            // Text: UTF-8 (a cut multi-byte character at the end is fine), no NUL.
-            let text = match std::str::from_utf8(head) {
-                Ok(_) => true,
-                Err(e) => e.error_len().is_none(),
-            };
-            if text && !head.contains(&0) {
-                Detected::Text
-            } else {
-                let shown: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02x}")).collect();
-                Detected::Unsupported(format!("binary data of unknown type (first bytes {})", shown.join(" ")))
-            }
-        }
-    }
+/// The readers, asked in this order whether the bytes are theirs: formats
+/// with magic bytes first, text last.
+const READERS: &[Reader] = &[
+    Reader { format: Format::Tiff, sniff: tiff::sniff, read: |b, o| tiff::read_tiff(b, o.page) },
+    Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
+    Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
+];
+
+/// Formats known by their first bytes that asperity does not read, with
+/// what the user can do.
+fn known_unsupported(bytes: &[u8]) -> Option<String> {
+    const EXPORT: &str = "open it in Gwyddion (or the instrument's software) and export it as GSF or X3P";
+    let starts = |m: &[u8]| bytes.starts_with(m);
+    let what = if starts(b"VK4_") {
+        "Keyence VK4 file"
+    } else if starts(b"VK6_") || starts(b"VK7_") {
+        "Keyence VK6/VK7 file"
+    } else if starts(b"\x89HDF\r\n\x1a\n") {
+        "HDF5 file (NetCDF 4, Zygo DATX or another HDF5 layout)"
+    } else if starts(b"MNT") || starts(b"DSMNT") {
+        "Digital Surf MountainsMap document"
+    } else if starts(b"\x01\xb0\x04\xe0") {
+        "NT-MDT MDT file"
+    } else if starts(b"PK\x03\x04") {
+        "zip archive that is neither X3P (main.xml) nor Sensofar PLUx (index.xml)"
+    } else if starts(b"\x89PNG") || starts(b"\xff\xd8\xff") || starts(b"BM") {
+        "picture (PNG, JPEG or BMP) without height values"
+    } else {
+        return None;
+    };
+    Some(format!("{what}: not supported; {EXPORT}"))
 }
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it, and renames
@@ -213,31 +336,76 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
-/// Reads the height map in `path`, detecting its format from the content.
-pub fn read_height_map(path: &Path, options: &ReadOptions) -> Result<HeightMap, ReadError> {
+/// Reads every channel of the file in `path`, detecting its format from the
+/// content.
+pub fn read_scan(path: &Path, options: &ReadOptions) -> Result<Scan, ReadError> {
     let wrap = |problem| ReadError { path: path.to_path_buf(), problem };
     let bytes = std::fs::read(path).map_err(|e| wrap(ReadProblem::Io(e)))?;
-    read_bytes(&bytes, options).map_err(wrap)
+    scan_bytes(&bytes, options).map_err(wrap)
 }
 
-/// Reads a height map held in memory.
+/// Reads the channel `options.channel` (or the default channel) of the file
+/// in `path`.
+pub fn read_height_map(path: &Path, options: &ReadOptions) -> Result<HeightMap, ReadError> {
+    let scan = read_scan(path, options)?;
+    scan.into_map(options.channel.as_deref()).map_err(|problem| ReadError { path: path.to_path_buf(), problem })
+}
+
+/// Reads one channel of a file held in memory.
 pub fn read_bytes(bytes: &[u8], options: &ReadOptions) -> Result<HeightMap, ReadProblem> {
+    scan_bytes(bytes, options)?.into_map(options.channel.as_deref())
+}
+
+/// The format of `bytes`, as the readers tell it (`None` for text that no
+/// reader claims, and for bytes of no known format).
+pub fn detect_format(bytes: &[u8]) -> Option<Format> {
+    READERS.iter().find(|r| (r.sniff)(bytes)).map(|r| r.format)
+}
+
+/// Reads every channel of a file held in memory.
+pub fn scan_bytes(bytes: &[u8], options: &ReadOptions) -> Result<Scan, ReadProblem> {
     if bytes.is_empty() {
         return Err(ReadProblem::Empty);
     }
-    if options.page > 0 && detect(bytes) != Detected::Tiff {
+    let reader = READERS.iter().find(|r| (r.sniff)(bytes));
+    if options.page > 0 && reader.is_none_or(|r| r.format != Format::Tiff) {
         return Err(ReadProblem::Unsupported("pages other than the first exist only in TIFF files".into()));
     }
-    match detect(bytes) {
-        Detected::Tiff => tiff::read_tiff(bytes, options.page),
-        Detected::Gsf => gsf::read_gsf(bytes),
-        Detected::Zip => x3p::read_x3p(bytes),
-        Detected::Text => {
-            let text = std::str::from_utf8(bytes)
-                .map_err(|e| ReadProblem::Unsupported(format!("text that is not UTF-8 ({e})")))?;
-            ascii::parse_text(text)
+    if let Some(reader) = reader {
+        let scan = (reader.read)(bytes, options)?;
+        if scan.channels.is_empty() {
+            return Err(ReadProblem::NoData(format!("the {} file holds no data channel", reader.format.name())));
         }
-        Detected::Unsupported(what) => Err(ReadProblem::Unsupported(what)),
+        return Ok(scan);
+    }
+    if let Some(what) = known_unsupported(bytes) {
+        return Err(ReadProblem::Unsupported(what));
+    }
+    match as_text(bytes) {
+        Some(text) => ascii::parse_text(&text),
+        None => {
+            let shown: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02x}")).collect();
+            Err(ReadProblem::Unsupported(format!(
+                "binary data of unknown type (first bytes {}); if it is a height map, open it in Gwyddion \
+                 and export it as GSF or X3P",
+                shown.join(" ")
+            )))
+        }
+    }
+}
+
+/// The bytes as text, if they are: UTF-8, or (for instrument exports that
+/// write `µ` as one byte) Latin-1 without control characters; never with NUL.
+fn as_text(bytes: &[u8]) -> Option<std::borrow::Cow<'_, str>> {
+    let head = &bytes[..bytes.len().min(4096)];
+    let control = |b: &u8| *b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t' | 0x0c);
+    if head.iter().any(control) {
+        return None;
+    }
+    match std::str::from_utf8(bytes) {
+        Ok(s) => Some(std::borrow::Cow::Borrowed(s)),
+        Err(_) if !bytes.iter().any(control) => Some(std::borrow::Cow::Owned(binary::latin1_or_utf8(bytes))),
+        Err(_) => None,
     }
 }
 
@@ -247,24 +415,27 @@ mod tests {
 
     #[test]
     fn formats_are_told_by_their_first_bytes() {
-        assert_eq!(detect(b"II*\0rest"), Detected::Tiff);
-        assert_eq!(detect(b"MM\0*rest"), Detected::Tiff);
-        assert_eq!(detect(b"II+\0rest"), Detected::Tiff);
-        assert_eq!(detect(b"Gwyddion Simple Field 1.0\nXRes"), Detected::Gsf);
-        assert_eq!(detect(b"PK\x03\x04..."), Detected::Zip);
-        assert_eq!(detect(b"1 2 3\n4 5 6\n"), Detected::Text);
-        for (bytes, what) in [
-            (&b"GWYPGwyContainer"[..], "GWY"),
-            (b"DIGITAL SURF\0\0", "SUR"),
-            (b"\\*File list\r\n", "Nanoscope"),
-            (b"\x01\x00Directory\0\0", "OPD"),
-            (b"\x00\x9f\x92\x96\xff", "unknown"),
-        ] {
-            match detect(bytes) {
-                Detected::Unsupported(s) => assert!(s.contains(what), "{s}"),
-                d => panic!("{what}: {d:?}"),
-            }
+        assert_eq!(detect_format(b"II*\0rest"), Some(Format::Tiff));
+        assert_eq!(detect_format(b"MM\0*rest"), Some(Format::Tiff));
+        assert_eq!(detect_format(b"II+\0rest"), Some(Format::Tiff));
+        assert_eq!(detect_format(b"Gwyddion Simple Field 1.0\nXRes"), Some(Format::Gsf));
+        assert_eq!(detect_format(b"1 2 3\n4 5 6\n"), None);
+    }
+
+    #[test]
+    fn known_formats_that_are_not_read_say_what_they_are_and_what_to_do() {
+        for (bytes, what) in [(&b"VK4_\0\0\0\0"[..], "Keyence VK4"), (b"\x89HDF\r\n\x1a\n\0", "HDF5")] {
+            let e = scan_bytes(bytes, &ReadOptions::default()).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("not supported") && e.contains("export it as GSF"), "{e}");
         }
+        let e = scan_bytes(b"\x00\x9f\x92\x96\xff", &ReadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("unknown type (first bytes 00 9f 92 96 ff)") && e.contains("Gwyddion"), "{e}");
+    }
+
+    #[test]
+    fn latin1_text_is_read_as_text() {
+        let scan = scan_bytes(b"# Value units: \xb5m\n1 2\n3 4\n", &ReadOptions::default()).unwrap();
+        assert_eq!(scan.channels[0].value_scale, Some(1e-6));
     }
 
     #[test]
@@ -281,8 +452,9 @@ pub mod fuzzing {
     /// What a command does with a map that was read: scale it (a pixel size
     /// and height scale given where the file has none), level it, fill its
     /// holes and take its statistics.
-    fn downstream(map: Result<super::HeightMap, super::ReadProblem>) {
-        let Ok(map) = map else { return };
+    fn downstream(scan: Result<super::Scan, super::ReadProblem>) {
+        let Ok(scan) = scan else { return };
+        let Ok(map) = scan.into_map(None) else { return };
         let overrides = super::Overrides {
             pixel_size: map.pixel_size.is_none().then_some(1e-6),
             height_scale: map.height_scale.is_none().then_some(1e-9),
@@ -314,6 +486,6 @@ pub mod fuzzing {
     }
     /// Detection and dispatch, as for a file.
     pub fn any(bytes: &[u8]) {
-        downstream(super::read_bytes(bytes, &super::ReadOptions::default()));
+        downstream(super::scan_bytes(bytes, &super::ReadOptions::default()));
     }
 }

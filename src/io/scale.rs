@@ -183,6 +183,8 @@ mod tests {
             notes: vec![],
             warnings: Vec::new(),
             quantity: Default::default(),
+            channel: "Default".into(),
+            unit: None,
         }
     }
 

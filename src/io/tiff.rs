@@ -23,7 +23,7 @@ use tiff::decoder::{Decoder, DecodingResult, Limits};
 use tiff::encoder::{Rational, TiffEncoder, colortype};
 use tiff::tags::{ResolutionUnit, Tag};
 
-use super::{Format, HeightMap, Quantity, ReadProblem};
+use super::{Format, HeightMap, Quantity, ReadProblem, Scan};
 use crate::units::length_unit_factor;
 
 /// Park Systems magic number in tag 50432.
@@ -47,8 +47,17 @@ fn tiff_err(e: tiff::TiffError) -> ReadProblem {
     }
 }
 
+/// True for a TIFF file (classic or BigTIFF, either byte order).
+pub(super) fn sniff(bytes: &[u8]) -> bool {
+    matches!(bytes, [b'I', b'I', 42 | 43, 0, ..] | [b'M', b'M', 0, 42 | 43, ..])
+}
+
 /// Decodes page `page` (from 0) of a TIFF file held in memory.
-pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
+pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<Scan, ReadProblem> {
+    read_page(bytes, page).map(Scan::from)
+}
+
+fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
     let mut limits = Limits::default();
     // Tag values cannot be larger than the file; Park data live in a tag.
     limits.ifd_value_size = bytes.len().max(1 << 20);
@@ -113,6 +122,8 @@ pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProb
         notes: vec![format!("{kind} samples, page {page}")],
         warnings: Vec::new(),
         quantity: Default::default(),
+        channel: "Default".into(),
+        unit: None,
     };
     let description = match decoder.find_tag(Tag::ImageDescription) {
         Ok(Some(v)) => v.into_string().ok(),
@@ -252,6 +263,8 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
         )],
         warnings: Vec::new(),
         quantity: Default::default(),
+        channel: header.source.clone(),
+        unit: Some(header.z_unit.clone()),
     }))
 }
 
@@ -363,6 +376,8 @@ pub fn write_float_tiff_annotated<W: std::io::Write + std::io::Seek>(
         let unit = match quantity {
             Quantity::Length => "asperity_height_unit=m",
             Quantity::Pressure => "asperity_value_unit=Pa",
+            // Values that are neither: no unit is claimed for them.
+            Quantity::Other => "asperity_value_unit=",
         };
         let mut text = format!("ImageJ=1.54f\nunit=um\nasperity_dx={dx:e}\nasperity_dy={dy:e}\n{unit}\n");
         for (key, value) in notes {
@@ -401,7 +416,7 @@ mod tests {
     #[test]
     fn float_tiff_round_trips_with_its_pixel_size() {
         let values = Array2::from_shape_fn((3, 5), |(i, j)| (i as f64 - 2.0 * j as f64) * 0.25e-6);
-        let map = read_tiff(&float_tiff(&values, Some((3.90625e-7, 4.1e-7))), 0).unwrap();
+        let map = read_page(&float_tiff(&values, Some((3.90625e-7, 4.1e-7))), 0).unwrap();
         assert_eq!(map.values.dim(), (3, 5));
         for (a, b) in map.values.iter().zip(values.iter()) {
             assert_eq!(*a, *b as f32 as f64);
@@ -417,13 +432,13 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         let notes = [("asperity_converged", "false".to_string()), ("asperity_error", "3e-2".into())];
         write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
-        let map = read_tiff(&buf.into_inner(), 0).unwrap();
+        let map = read_page(&buf.into_inner(), 0).unwrap();
         assert_eq!(map.warnings.len(), 1, "{:?}", map.warnings);
         assert!(map.warnings[0].contains("did not converge (error 3e-2, residual ?)"), "{:?}", map.warnings);
         let mut buf = Cursor::new(Vec::new());
         let notes = [("asperity_converged", "true".to_string())];
         write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
-        assert!(read_tiff(&buf.into_inner(), 0).unwrap().warnings.is_empty());
+        assert!(read_page(&buf.into_inner(), 0).unwrap().warnings.is_empty());
     }
 
     #[test]
@@ -431,7 +446,7 @@ mod tests {
         let values = Array2::from_shape_fn((4, 3), |(i, j)| (i * 3 + j) as f64 * 1.25e8);
         let mut buf = Cursor::new(Vec::new());
         write_float_tiff_with_unit(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure).unwrap();
-        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        let map = read_page(buf.get_ref(), 0).unwrap();
         assert_eq!(map.quantity, Quantity::Pressure);
         assert_eq!(map.height_scale, Some(1.0));
         assert!(map.values.iter().zip(values.iter()).all(|(a, b)| *a == *b as f32 as f64));
@@ -439,7 +454,7 @@ mod tests {
 
     #[test]
     fn plain_float_tiff_states_no_scale() {
-        let map = read_tiff(&float_tiff(&Array2::zeros((4, 4)), None), 0).unwrap();
+        let map = read_page(&float_tiff(&Array2::zeros((4, 4)), None), 0).unwrap();
         assert_eq!((map.pixel_size, map.height_scale), (None, None));
     }
 
@@ -465,7 +480,7 @@ mod tests {
                         enc = enc.with_predictor(Predictor::Horizontal);
                     }
                     enc.write_image::<$ct>(nx, ny, &data).unwrap();
-                    let map = read_tiff(buf.get_ref(), 0).unwrap();
+                    let map = read_page(buf.get_ref(), 0).unwrap();
                     assert!(map.integer);
                     assert_eq!(map.values.dim(), (ny as usize, nx as usize));
                     for (a, b) in map.values.iter().zip(data.iter()) {
@@ -488,11 +503,11 @@ mod tests {
         let data64: Vec<f64> = (0..30).map(|k| k as f64 * 0.37e-6 - 4e-6).collect();
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray32Float>(6, 5, &data32).unwrap();
-        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        let map = read_page(buf.get_ref(), 0).unwrap();
         assert!(map.values.iter().zip(&data32).all(|(a, b)| *a == f64::from(*b)) && !map.integer);
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray64Float>(6, 5, &data64).unwrap();
-        assert!(read_tiff(buf.get_ref(), 0).unwrap().values.iter().zip(&data64).all(|(a, b)| a == b));
+        assert!(read_page(buf.get_ref(), 0).unwrap().values.iter().zip(&data64).all(|(a, b)| a == b));
     }
 
     #[test]
@@ -501,7 +516,7 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new_big(&mut buf).unwrap().write_image::<colortype::Gray32Float>(4, 3, &data).unwrap();
         assert_eq!(&buf.get_ref()[..4], b"II+\0");
-        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        let map = read_page(buf.get_ref(), 0).unwrap();
         assert_eq!(map.values[[2, 3]], 11.0);
     }
 
@@ -561,7 +576,7 @@ mod tests {
     #[test]
     fn tiled_tiff_decodes_in_place() {
         let f = |x: u32, y: u32| (x * 100 + y) as u16;
-        let map = read_tiff(&tiled_u16(40, 35, 16, f), 0).unwrap();
+        let map = read_page(&tiled_u16(40, 35, 16, f), 0).unwrap();
         assert_eq!(map.values.dim(), (35, 40));
         for ((i, j), v) in map.values.indexed_iter() {
             assert_eq!(*v, f64::from(f(j as u32, i as u32)));
@@ -574,18 +589,18 @@ mod tests {
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
         enc.write_image::<colortype::Gray32Float>(2, 2, &[1.0, 1.0, 1.0, 1.0]).unwrap();
         enc.write_image::<colortype::Gray32Float>(3, 2, &[2.0; 6]).unwrap();
-        let first = read_tiff(buf.get_ref(), 0).unwrap();
-        let second = read_tiff(buf.get_ref(), 1).unwrap();
+        let first = read_page(buf.get_ref(), 0).unwrap();
+        let second = read_page(buf.get_ref(), 1).unwrap();
         assert_eq!(first.values.dim(), (2, 2));
         assert_eq!(second.values.dim(), (2, 3));
-        assert!(read_tiff(buf.get_ref(), 2).is_err());
+        assert!(read_page(buf.get_ref(), 2).is_err());
     }
 
     #[test]
     fn rgb_tiff_is_refused() {
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::RGB8>(2, 2, &[0u8; 12]).unwrap();
-        let e = read_tiff(buf.get_ref(), 0).unwrap_err().to_string();
+        let e = read_page(buf.get_ref(), 0).unwrap_err().to_string();
         assert!(e.contains("one channel"), "{e}");
     }
 
@@ -593,7 +608,7 @@ mod tests {
     fn truncated_tiff_is_an_error_not_a_panic() {
         let bytes = float_tiff(&Array2::zeros((8, 8)), Some((1e-6, 1e-6)));
         for cut in [4, 8, 20, bytes.len() / 2, bytes.len() - 3] {
-            assert!(read_tiff(&bytes[..cut], 0).is_err(), "cut at {cut}");
+            assert!(read_page(&bytes[..cut], 0).is_err(), "cut at {cut}");
         }
     }
 
@@ -631,7 +646,7 @@ mod tests {
     fn park_tiff_reads_the_heights_tag_with_gain_unit_and_scan_size() {
         let (nx, ny) = (6, 5);
         let heights: Vec<f32> = (0..30).map(|k| k as f32 * 0.25 - 3.0).collect();
-        let map = read_tiff(&park_tiff(&heights, nx, ny, -2.0, "nm"), 0).unwrap();
+        let map = read_page(&park_tiff(&heights, nx, ny, -2.0, "nm"), 0).unwrap();
         assert_eq!(map.format, Format::ParkTiff);
         assert_eq!(map.values.dim(), (5, 6));
         for (v, h) in map.values.iter().zip(&heights) {
@@ -641,8 +656,8 @@ mod tests {
         let (dx, dy) = map.pixel_size.unwrap();
         assert!((dx - 3e-6 / 6.0).abs() < 1e-20 && (dy - 2.5e-6 / 5.0).abs() < 1e-20);
         // A header that does not fit its data is refused.
-        assert!(read_tiff(&park_tiff(&heights[..20], nx, ny, 1.0, "nm"), 0).is_err());
-        assert!(read_tiff(&park_tiff(&heights, nx, ny, 1.0, "V"), 0).unwrap_err().to_string().contains("not a length"));
+        assert!(read_page(&park_tiff(&heights[..20], nx, ny, 1.0, "nm"), 0).is_err());
+        assert!(read_page(&park_tiff(&heights, nx, ny, 1.0, "V"), 0).unwrap_err().to_string().contains("not a length"));
     }
 
     #[test]
@@ -654,7 +669,7 @@ mod tests {
         image.x_resolution(Rational { n: 2, d: 1 });
         image.y_resolution(Rational { n: 4, d: 1 });
         image.write_data(&[0.0f32; 6]).unwrap();
-        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        let map = read_page(buf.get_ref(), 0).unwrap();
         assert_eq!(map.pixel_size, Some((0.5e-6, 0.25e-6)));
         assert_eq!(map.height_scale, None);
 
@@ -663,7 +678,7 @@ mod tests {
         let mut image = enc.new_image::<colortype::Gray16>(3, 2).unwrap();
         image.encoder().write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &[2e-6f64, 3e-6, 1e-9][..]).unwrap();
         image.write_data(&[1u16; 6]).unwrap();
-        let map = read_tiff(buf.get_ref(), 0).unwrap();
+        let map = read_page(buf.get_ref(), 0).unwrap();
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));
         assert_eq!(map.height_scale, Some(1e-9));
         assert!(map.integer);
@@ -700,15 +715,15 @@ mod tests {
     #[test]
     fn absurd_dimensions_are_refused_before_decoding() {
         // 4e9 points: over the point cap.
-        let e = read_tiff(&claiming(65536, 65536), 0).unwrap_err().to_string();
+        let e = read_page(&claiming(65536, 65536), 0).unwrap_err().to_string();
         assert!(e.contains("more than"), "{e}");
         // 1e8 points (400 MB) in a 150-byte file: refused by the size check.
         let t = std::time::Instant::now();
-        let e = read_tiff(&claiming(10000, 10000), 0).unwrap_err().to_string();
+        let e = read_page(&claiming(10000, 10000), 0).unwrap_err().to_string();
         assert!(e.contains("far more than a file"), "{e}");
         assert!(t.elapsed().as_secs_f64() < 1.0);
         // A consistent header is read.
-        assert!(read_tiff(&claiming(2, 1), 0).is_ok());
+        assert!(read_page(&claiming(2, 1), 0).is_ok());
     }
 
     #[test]

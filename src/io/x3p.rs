@@ -9,12 +9,13 @@
 //! optional valid-points file (`ValidPointsLink`, one bit per point, least
 //! significant bit first) and NaN values mark undefined points.
 
-use std::io::{Cursor, Read};
+use std::io::Cursor;
 
 use md5::{Digest, Md5};
 use ndarray::Array2;
 
-use super::{Format, HeightMap, ReadProblem};
+use super::archive::find_entry;
+use super::{Channel, Format, ReadProblem, Scan};
 
 fn bad(m: impl Into<String>) -> ReadProblem {
     ReadProblem::X3p(m.into())
@@ -29,16 +30,14 @@ fn child_text<'a>(node: roxmltree::Node<'a, 'a>, path: &[&str]) -> Option<&'a st
     Some(n.text().unwrap_or("").trim())
 }
 
-/// Reads at most `limit` bytes of the entry `name`; more is an error. The
-/// size the zip header states is not trusted for the allocation.
+/// Reads at most `limit` bytes of the entry `name`.
 fn read_entry(archive: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, limit: u64) -> Result<Vec<u8>, ReadProblem> {
-    let file = archive.by_name(name).map_err(|e| bad(format!("{name}: {e}")))?;
-    let mut out = Vec::new();
-    file.take(limit + 1).read_to_end(&mut out).map_err(|e| bad(format!("{name}: {e}")))?;
-    if out.len() as u64 > limit {
-        return Err(bad(format!("{name} holds more than the {limit} bytes expected")));
-    }
-    Ok(out)
+    super::archive::read_entry(archive, name, limit).map_err(bad)
+}
+
+/// True for a zip archive holding `main.xml`.
+pub(super) fn sniff(bytes: &[u8]) -> bool {
+    super::archive::entry_names(bytes).is_some_and(|names| find_entry(&names, "main.xml").is_some())
 }
 
 /// More points than this in one map are refused before anything is allocated.
@@ -48,13 +47,11 @@ fn md5_hex(data: &[u8]) -> String {
     Md5::digest(data).iter().map(|b| format!("{b:02x}")).collect()
 }
 
-pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
+pub(super) fn read_x3p(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let mut archive =
         zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad(format!("not a readable zip archive: {e}")))?;
-    let main = archive
-        .file_names()
-        .filter_map(|n| n.ok().map(|n| n.to_string()))
-        .find(|n| n.rsplit('/').next().is_some_and(|f| f.eq_ignore_ascii_case("main.xml")))
+    let names: Vec<String> = archive.file_names().filter_map(|n| n.ok().map(|n| n.to_string())).collect();
+    let main = find_entry(&names, "main.xml")
         .ok_or_else(|| ReadProblem::Unsupported("zip archive without main.xml (not an X3P file)".into()))?;
     let folder = main.rsplit_once('/').map_or(String::new(), |(d, _)| format!("{d}/"));
     let xml_bytes = read_entry(&mut archive, &main, 64 << 20)?;
@@ -177,16 +174,15 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<HeightMap, ReadProblem> {
         }
         notes.push(format!("valid points from {valid}"));
     }
-    Ok(HeightMap {
-        values: Array2::from_shape_vec((ny, nx), values).expect("length checked"),
-        height_scale: Some(1.0),
+    let channel = Channel {
+        value_scale: Some(1.0),
         pixel_size: Some((dx, dy)),
-        integer: false,
-        format: Format::X3p,
-        notes,
-        warnings: Vec::new(),
-        quantity: Default::default(),
-    })
+        unit: Some("m".into()),
+        ..Channel::heights("Default", Array2::from_shape_vec((ny, nx), values).expect("length checked"))
+    };
+    let mut scan = Scan::single(Format::X3p, channel);
+    scan.notes = notes;
+    Ok(scan)
 }
 
 #[cfg(test)]
@@ -261,8 +257,10 @@ mod tests {
                 "F" => raw.iter().flat_map(|&v| (v as f32 * 1e-9).to_le_bytes()).collect(),
                 _ => raw.iter().flat_map(|&v| (v as f64 * 1e-9).to_le_bytes()).collect(),
             };
-            let map =
-                read_x3p(&x3p_bytes(&Spec { offset: "<Offset>2e-9</Offset>", ..spec(nx, ny, z_type, &data) })).unwrap();
+            let map = read_x3p(&x3p_bytes(&Spec { offset: "<Offset>2e-9</Offset>", ..spec(nx, ny, z_type, &data) }))
+                .unwrap()
+                .channels
+                .remove(0);
             assert_eq!(map.values.dim(), (3, 5));
             assert_eq!(map.pixel_size, Some((1.5e-6, 2.5e-6)));
             let expect = |k: usize| match z_type {
@@ -281,6 +279,7 @@ mod tests {
         let data: Vec<u8> = (0..4).flat_map(|k: i16| k.to_le_bytes()).collect();
         let map =
             read_x3p(&x3p_bytes(&Spec { offset: "<Offset/>", folder: "scan/", ..spec(2, 2, "I", &data) })).unwrap();
+        let map = &map.channels[0];
         assert!((map.values[[1, 1]] / 3e-9 - 1.0).abs() < 1e-15);
     }
 
@@ -303,6 +302,7 @@ mod tests {
         // Points 1 and 9 invalid.
         let valid = [0b1111_1101u8, 0b0000_0001];
         let map = read_x3p(&x3p_bytes(&Spec { valid: Some(&valid), ..spec(5, 2, "I", &data) })).unwrap();
+        let map = &map.channels[0];
         assert!(map.values[[0, 1]].is_nan() && map.values[[1, 4]].is_nan());
         assert_eq!(map.values.iter().filter(|v| v.is_nan()).count(), 2);
     }

@@ -2,7 +2,7 @@
 
 use ndarray::Array2;
 
-use super::{Format, HeightMap, ReadProblem};
+use super::{Channel, Format, ReadProblem, Scan};
 
 /// The distinct values of one coordinate as grid indices: `(indices, count,
 /// step)`, or `None` when they are not evenly spaced.
@@ -41,7 +41,7 @@ pub(super) fn grid(
     nrows: usize,
     lateral_unit: Option<f64>,
     height_unit: Option<f64>,
-) -> Result<HeightMap, ReadProblem> {
+) -> Result<Scan, ReadProblem> {
     let x: Vec<f64> = values.chunks_exact(3).map(|r| r[0]).collect();
     let y: Vec<f64> = values.chunks_exact(3).map(|r| r[1]).collect();
     if let Some(k) = x.iter().zip(&y).position(|(a, b)| a.is_nan() || b.is_nan()) {
@@ -82,16 +82,10 @@ pub(super) fn grid(
     if pixel_size.is_none() {
         notes.push("the file states no unit for x and y".into());
     }
-    Ok(HeightMap {
-        values: heights,
-        height_scale: height_unit,
-        pixel_size,
-        integer: false,
-        format: Format::Xyz,
-        notes,
-        warnings: Vec::new(),
-        quantity: Default::default(),
-    })
+    let channel = Channel { value_scale: height_unit, pixel_size, ..Channel::heights("Default", heights) };
+    let mut scan = Scan::single(Format::Xyz, channel);
+    scan.notes = notes;
+    Ok(scan)
 }
 
 #[cfg(test)]
@@ -113,8 +107,9 @@ mod tests {
     #[test]
     fn xyz_grids_in_either_axis_order() {
         for x_fastest in [true, false] {
-            let m = parse_text(&xyz_text(4, 3, x_fastest, "# x-unit: um\n")).unwrap();
-            assert_eq!(m.format, Format::Xyz);
+            let s = parse_text(&xyz_text(4, 3, x_fastest, "# x-unit: um\n")).unwrap();
+            assert_eq!(s.format, Format::Xyz);
+            let m = &s.channels[0];
             assert_eq!(m.values.dim(), (3, 4));
             assert_eq!(m.values[[2, 3]], 23.0);
             assert_eq!(m.values[[1, 0]], 10.0);
@@ -126,7 +121,7 @@ mod tests {
     #[test]
     fn xyz_without_unit_states_no_pixel_size() {
         let m = parse_text(&xyz_text(3, 3, true, "")).unwrap();
-        assert_eq!(m.pixel_size, None);
+        assert_eq!(m.channels[0].pixel_size, None);
         assert!(m.notes.iter().any(|n| n.contains("no unit")));
     }
 

@@ -1,0 +1,309 @@
+//! Reading binary layouts safely: a cursor over the bytes of a file whose
+//! every read is bounds-checked, and sample arrays decoded only after the
+//! file is known to hold them.
+//!
+//! Every instrument format reader goes through [`Cursor`], so a truncated
+//! file or a header that points past the end gives a [`ReadProblem`] naming
+//! the offset, never a panic, and no array is allocated that the file's own
+//! bytes could not fill.
+
+use super::{Format, ReadProblem};
+
+/// Byte order of a binary field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Endian {
+    /// Least significant byte first (x86, most instrument files).
+    Little,
+    /// Most significant byte first (Motorola, older Macintosh files).
+    Big,
+}
+
+/// How one stored sample is laid out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Sample {
+    U8,
+    I8,
+    U16,
+    I16,
+    U32,
+    I32,
+    I64,
+    U64,
+    F32,
+    F64,
+}
+
+impl Sample {
+    /// Bytes per sample.
+    pub(super) fn size(self) -> usize {
+        match self {
+            Sample::U8 | Sample::I8 => 1,
+            Sample::U16 | Sample::I16 => 2,
+            Sample::U32 | Sample::I32 | Sample::F32 => 4,
+            Sample::I64 | Sample::U64 | Sample::F64 => 8,
+        }
+    }
+
+    /// True for integer samples (whose unit can never be assumed).
+    pub(super) fn is_integer(self) -> bool {
+        !matches!(self, Sample::F32 | Sample::F64)
+    }
+
+    /// Decodes one sample from exactly `self.size()` bytes.
+    fn decode(self, b: &[u8], endian: Endian) -> f64 {
+        macro_rules! num {
+            ($t:ty, $n:expr) => {{
+                let a: [u8; $n] = b.try_into().expect("sample width");
+                match endian {
+                    Endian::Little => <$t>::from_le_bytes(a),
+                    Endian::Big => <$t>::from_be_bytes(a),
+                }
+            }};
+        }
+        match self {
+            Sample::U8 => f64::from(b[0]),
+            Sample::I8 => f64::from(b[0] as i8),
+            Sample::U16 => f64::from(num!(u16, 2)),
+            Sample::I16 => f64::from(num!(i16, 2)),
+            Sample::U32 => f64::from(num!(u32, 4)),
+            Sample::I32 => f64::from(num!(i32, 4)),
+            Sample::I64 => num!(i64, 8) as f64,
+            Sample::U64 => num!(u64, 8) as f64,
+            Sample::F32 => f64::from(num!(f32, 4)),
+            Sample::F64 => num!(f64, 8),
+        }
+    }
+}
+
+/// Decodes `bytes` as consecutive samples. Non-finite floats become NaN
+/// (an undefined point); `bytes.len()` must be a multiple of the sample size.
+pub(super) fn decode_samples(bytes: &[u8], sample: Sample, endian: Endian) -> Vec<f64> {
+    bytes
+        .chunks_exact(sample.size())
+        .map(|c| sample.decode(c, endian))
+        .map(|v| if v.is_finite() { v } else { f64::NAN })
+        .collect()
+}
+
+/// A read position in the bytes of one file; every read is checked against
+/// the end, and errors name the format and the offset.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Cursor<'a> {
+    data: &'a [u8],
+    pos: usize,
+    format: Format,
+}
+
+impl<'a> Cursor<'a> {
+    /// A cursor at the start of `data`, a file of `format`.
+    pub(super) fn new(data: &'a [u8], format: Format) -> Self {
+        Cursor { data, pos: 0, format }
+    }
+
+    /// A problem in this file, worded for the user.
+    pub(super) fn problem(&self, message: impl Into<String>) -> ReadProblem {
+        ReadProblem::Malformed { format: self.format, message: message.into() }
+    }
+
+    /// The offset of the next read.
+    pub(super) fn pos(&self) -> usize {
+        self.pos
+    }
+
+    /// The length of the whole file.
+    pub(super) fn len(&self) -> usize {
+        self.data.len()
+    }
+
+    /// Bytes left after the read position.
+    pub(super) fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+
+    /// Moves the read position to `offset` from the start.
+    pub(super) fn seek(&mut self, offset: usize) -> Result<(), ReadProblem> {
+        if offset > self.data.len() {
+            return Err(self.problem(format!(
+                "an offset points to byte {offset}, past the end of the file ({} bytes): truncated?",
+                self.data.len()
+            )));
+        }
+        self.pos = offset;
+        Ok(())
+    }
+
+    /// A cursor at `offset`, leaving this one where it is.
+    pub(super) fn at(&self, offset: usize) -> Result<Cursor<'a>, ReadProblem> {
+        let mut c = *self;
+        c.seek(offset)?;
+        Ok(c)
+    }
+
+    /// The next `n` bytes.
+    pub(super) fn take(&mut self, n: usize) -> Result<&'a [u8], ReadProblem> {
+        if n > self.remaining() {
+            return Err(self.problem(format!(
+                "the file ends at byte {}, but {n} bytes are needed from byte {}: truncated?",
+                self.data.len(),
+                self.pos
+            )));
+        }
+        let out = &self.data[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(out)
+    }
+
+    /// Skips `n` bytes.
+    pub(super) fn skip(&mut self, n: usize) -> Result<(), ReadProblem> {
+        self.take(n).map(|_| ())
+    }
+
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], ReadProblem> {
+        Ok(self.take(N)?.try_into().expect("N bytes taken"))
+    }
+
+    pub(super) fn u8(&mut self) -> Result<u8, ReadProblem> {
+        Ok(self.array::<1>()?[0])
+    }
+    pub(super) fn u16(&mut self, e: Endian) -> Result<u16, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { u16::from_le_bytes(a) } else { u16::from_be_bytes(a) })
+    }
+    pub(super) fn i16(&mut self, e: Endian) -> Result<i16, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { i16::from_le_bytes(a) } else { i16::from_be_bytes(a) })
+    }
+    pub(super) fn u32(&mut self, e: Endian) -> Result<u32, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) })
+    }
+    pub(super) fn i32(&mut self, e: Endian) -> Result<i32, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { i32::from_le_bytes(a) } else { i32::from_be_bytes(a) })
+    }
+    pub(super) fn u64(&mut self, e: Endian) -> Result<u64, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { u64::from_le_bytes(a) } else { u64::from_be_bytes(a) })
+    }
+    pub(super) fn i64(&mut self, e: Endian) -> Result<i64, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { i64::from_le_bytes(a) } else { i64::from_be_bytes(a) })
+    }
+    pub(super) fn f32(&mut self, e: Endian) -> Result<f32, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { f32::from_le_bytes(a) } else { f32::from_be_bytes(a) })
+    }
+    pub(super) fn f64(&mut self, e: Endian) -> Result<f64, ReadProblem> {
+        let a = self.array()?;
+        Ok(if e == Endian::Little { f64::from_le_bytes(a) } else { f64::from_be_bytes(a) })
+    }
+
+    /// A fixed-width text field of `n` bytes: cut at the first NUL, trailing
+    /// spaces removed, bytes outside UTF-8 read as Latin-1 (instrument files
+    /// write `µ` as the single byte 0xB5).
+    pub(super) fn text(&mut self, n: usize) -> Result<String, ReadProblem> {
+        let raw = self.take(n)?;
+        let raw = raw.iter().position(|&b| b == 0).map_or(raw, |end| &raw[..end]);
+        Ok(latin1_or_utf8(raw).trim_end().to_string())
+    }
+
+    /// `count` samples of `sample` in `endian` order, read only once the
+    /// file is known to hold them all; `what` names them in the error.
+    pub(super) fn samples(
+        &mut self,
+        count: usize,
+        sample: Sample,
+        endian: Endian,
+        what: &str,
+    ) -> Result<Vec<f64>, ReadProblem> {
+        let need = count.checked_mul(sample.size()).filter(|&n| n <= self.remaining()).ok_or_else(|| {
+            self.problem(format!(
+                "{what}: {count} samples of {} bytes from byte {} need more than the {} bytes left: truncated or a damaged header?",
+                sample.size(),
+                self.pos,
+                self.remaining()
+            ))
+        })?;
+        Ok(decode_samples(self.take(need)?, sample, endian))
+    }
+}
+
+/// Text as UTF-8 where it is, else as Latin-1 (one char per byte).
+pub(super) fn latin1_or_utf8(raw: &[u8]) -> String {
+    match std::str::from_utf8(raw) {
+        Ok(s) => s.to_string(),
+        Err(_) => raw.iter().map(|&b| char::from(b)).collect(),
+    }
+}
+
+/// A grid size read from a header: both counts positive and their product
+/// at most `max_points`; `what` names the header fields in the error.
+pub(super) fn grid_size(
+    format: Format,
+    nx: i64,
+    ny: i64,
+    max_points: usize,
+    what: &str,
+) -> Result<(usize, usize), ReadProblem> {
+    let bad = || ReadProblem::Malformed {
+        format,
+        message: format!("{what}: a grid of {nx} x {ny} points (a damaged header?)"),
+    };
+    let nx = usize::try_from(nx).ok().filter(|&n| n > 0).ok_or_else(bad)?;
+    let ny = usize::try_from(ny).ok().filter(|&n| n > 0).ok_or_else(bad)?;
+    nx.checked_mul(ny).filter(|&n| n <= max_points).ok_or_else(bad)?;
+    Ok((nx, ny))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_read_is_checked_against_the_end() {
+        let bytes = [1u8, 0, 0, 0, 0x40, 0x49, 0x0f, 0xdb];
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        assert_eq!(c.u32(Endian::Little).unwrap(), 1);
+        assert!((c.f32(Endian::Big).unwrap() - std::f32::consts::PI).abs() < 1e-6);
+        let e = c.u8().unwrap_err().to_string();
+        assert!(e.contains("ends at byte 8") && e.contains("truncated"), "{e}");
+        assert!(c.at(9).is_err());
+        assert!(c.at(8).is_ok());
+    }
+
+    #[test]
+    fn samples_are_refused_before_allocating_when_the_file_is_too_short() {
+        let bytes = [0u8; 16];
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        let e = c.samples(usize::MAX / 2, Sample::F64, Endian::Little, "heights").unwrap_err().to_string();
+        assert!(e.contains("heights") && e.contains("damaged header"), "{e}");
+        let v = c.samples(4, Sample::I16, Endian::Big, "heights").unwrap();
+        assert_eq!(v, vec![0.0; 4]);
+    }
+
+    #[test]
+    fn samples_of_every_type_decode_in_both_byte_orders() {
+        assert_eq!(decode_samples(&[0xff, 0xfe], Sample::I16, Endian::Little), vec![-257.0]);
+        assert_eq!(decode_samples(&[0xff, 0xfe], Sample::I16, Endian::Big), vec![-2.0]);
+        assert_eq!(decode_samples(&[0xff], Sample::I8, Endian::Big), vec![-1.0]);
+        assert_eq!(decode_samples(&1.5f64.to_be_bytes(), Sample::F64, Endian::Big), vec![1.5]);
+        assert!(decode_samples(&f32::INFINITY.to_le_bytes(), Sample::F32, Endian::Little)[0].is_nan());
+        assert_eq!(decode_samples(&(-7i64).to_le_bytes(), Sample::I64, Endian::Little), vec![-7.0]);
+    }
+
+    #[test]
+    fn text_fields_stop_at_nul_and_read_latin1() {
+        let mut c = Cursor::new(b"ab\xb5m  \0xyz", Format::Tiff);
+        assert_eq!(c.text(9).unwrap(), "ab\u{b5}m");
+        assert_eq!(c.pos(), 9);
+    }
+
+    #[test]
+    fn grid_sizes_must_be_positive_and_bounded() {
+        assert_eq!(grid_size(Format::Tiff, 3, 4, 100, "w, h").unwrap(), (3, 4));
+        assert!(grid_size(Format::Tiff, -3, 4, 100, "w, h").is_err());
+        assert!(grid_size(Format::Tiff, 0, 4, 100, "w, h").is_err());
+        let e = grid_size(Format::Tiff, 1 << 20, 1 << 20, 1 << 30, "w, h").unwrap_err().to_string();
+        assert!(e.contains("1048576 x 1048576"), "{e}");
+    }
+}
