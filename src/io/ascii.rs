@@ -259,8 +259,8 @@ fn shorten(token: &str) -> String {
 mod tests {
     use super::*;
 
-    fn matrix(text: &str) -> Result<Channel, ReadProblem> {
-        parse_text(text).map(|s| s.channels[0].clone())
+    fn matrix(text: &str) -> Result<crate::io::HeightMap, ReadProblem> {
+        parse_text(text)?.into_map(None, crate::io::SampleSource::Bytes(text.as_bytes()))
     }
 
     fn warnings(text: &str) -> Vec<String> {
@@ -272,7 +272,7 @@ mod tests {
         let m = matrix("# heights in m\n1 2 3\n\n 4\t5 6e-1\n# end\n").unwrap();
         assert_eq!(m.values.dim(), (2, 3));
         assert_eq!(m.values[[1, 2]], 0.6);
-        assert_eq!((m.pixel_size, m.value_scale), (None, None));
+        assert_eq!((m.pixel_size, m.height_scale), (None, None));
     }
 
     #[test]
@@ -282,7 +282,7 @@ mod tests {
         assert_eq!(m.values.dim(), (2, 4));
         let (dx, dy) = m.pixel_size.unwrap();
         assert!((dx - 2.5e-6).abs() < 1e-18 && (dy - 2.5e-6).abs() < 1e-18);
-        assert_eq!(m.value_scale, Some(1e-9));
+        assert_eq!(m.height_scale, Some(1e-9));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use super::{Format, ReadProblem};
 
 /// Byte order of a binary field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Endian {
+pub enum Endian {
     /// Least significant byte first (x86, most instrument files).
     Little,
     /// Most significant byte first (Motorola, older Macintosh files).
@@ -20,7 +20,7 @@ pub(super) enum Endian {
 
 /// How one stored sample is laid out.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Sample {
+pub enum Sample {
     U8,
     I8,
     U16,
@@ -255,6 +255,222 @@ pub(super) fn grid_size(
     Ok((nx, ny))
 }
 
+/// The largest grid a reader accepts (16384^2 points): larger headers are
+/// damaged or hostile, and refused before anything is allocated.
+pub(super) const MAX_POINTS: usize = 1 << 28;
+
+/// Stored values that mark an undefined point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Invalid {
+    /// Only non-finite floats (always undefined).
+    NonFinite,
+    /// This stored value (before any scale), e.g. the smallest int32.
+    Equal(f64),
+    /// Stored values at or above this (e.g. Wyko's 1e38).
+    AtLeast(f64),
+}
+
+/// Where and how the samples of one channel are stored in its file, so that
+/// they are decoded only for the channel used, straight into the map (the
+/// file need not be held in memory meanwhile). Made by
+/// [`Cursor::raw_samples`], which checks that the file holds them.
+///
+/// A stored sample `s` gives the value `s * scale + shift`, or NaN where
+/// `invalid` says so. Samples are stored row after row (x fastest), or
+/// column after column with `column_major`; with `bottom_up` the first
+/// stored row is the last row of the map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawSamples {
+    pub(super) offset: usize,
+    pub(super) sample: Sample,
+    pub(super) endian: Endian,
+    pub(super) nx: usize,
+    pub(super) ny: usize,
+    pub(super) column_major: bool,
+    pub(super) bottom_up: bool,
+    pub(super) scale: f64,
+    pub(super) shift: f64,
+    pub(super) invalid: Invalid,
+}
+
+impl RawSamples {
+    /// Bytes the samples take in the file.
+    pub(super) fn byte_len(&self) -> usize {
+        self.nx * self.ny * self.sample.size()
+    }
+
+    /// Values are `stored * scale + shift`.
+    pub(super) fn scaled(mut self, scale: f64, shift: f64) -> Self {
+        self.scale = scale;
+        self.shift = shift;
+        self
+    }
+
+    /// Stored values that mark undefined points.
+    pub(super) fn invalid(mut self, invalid: Invalid) -> Self {
+        self.invalid = invalid;
+        self
+    }
+
+    /// Samples stored column after column (y fastest).
+    pub(super) fn column_major(mut self) -> Self {
+        self.column_major = true;
+        self
+    }
+
+    /// The first stored row is the last (bottom) row of the map.
+    pub(super) fn bottom_up(mut self) -> Self {
+        self.bottom_up = true;
+        self
+    }
+
+    /// Decodes the samples out of the whole file held in memory.
+    pub(super) fn decode(&self, file: &[u8]) -> Result<ndarray::Array2<f64>, ReadProblem> {
+        let end = self.offset.checked_add(self.byte_len()).filter(|&e| e <= file.len()).ok_or_else(|| {
+            ReadProblem::Io(std::io::Error::new(
+                std::io::ErrorKind::UnexpectedEof,
+                format!(
+                    "the file ends before its samples (bytes {} to {})",
+                    self.offset,
+                    self.offset + self.byte_len()
+                ),
+            ))
+        })?;
+        let mut out = vec![0.0; self.nx * self.ny];
+        self.decode_run(&file[self.offset..end], 0, &mut out);
+        Ok(self.into_array(out))
+    }
+
+    /// Decodes the samples reading them from `file` in runs, so that only the
+    /// map is held in memory, not the file.
+    pub(super) fn decode_from(
+        &self,
+        file: &mut (impl std::io::Read + std::io::Seek),
+    ) -> Result<ndarray::Array2<f64>, ReadProblem> {
+        use std::io::SeekFrom;
+        file.seek(SeekFrom::Start(self.offset as u64))?;
+        let size = self.sample.size();
+        let total = self.nx * self.ny;
+        let mut out = vec![0.0; total];
+        // Runs of whole samples, about 4 MB each.
+        let run = ((4 << 20) / size).max(1);
+        let mut buffer = vec![0u8; run.min(total) * size];
+        let mut done = 0;
+        while done < total {
+            let count = run.min(total - done);
+            let bytes = &mut buffer[..count * size];
+            file.read_exact(bytes).map_err(|e| {
+                ReadProblem::Io(std::io::Error::new(
+                    e.kind(),
+                    format!(
+                        "reading samples at byte {}: {e} (was the file changed while it was read?)",
+                        self.offset + done * size
+                    ),
+                ))
+            })?;
+            self.decode_run(bytes, done, &mut out);
+            done += count;
+        }
+        Ok(self.into_array(out))
+    }
+
+    /// Decodes the stored samples `first..` held in `bytes` into `out`
+    /// (stored order; rows are put in place by `into_array`).
+    fn decode_run(&self, bytes: &[u8], first: usize, out: &mut [f64]) {
+        let (scale, shift, invalid) = (self.scale, self.shift, self.invalid);
+        let dst = &mut out[first..first + bytes.len() / self.sample.size()];
+        let finish = |v: f64| -> f64 {
+            let bad = match invalid {
+                Invalid::NonFinite => false,
+                Invalid::Equal(x) => v == x,
+                Invalid::AtLeast(x) => v >= x,
+            };
+            if bad || !v.is_finite() { f64::NAN } else { v * scale + shift }
+        };
+        macro_rules! run {
+            ($t:ty, $n:expr) => {{
+                let conv: fn([u8; $n]) -> $t =
+                    if self.endian == Endian::Little { <$t>::from_le_bytes } else { <$t>::from_be_bytes };
+                for (d, c) in dst.iter_mut().zip(bytes.chunks_exact($n)) {
+                    *d = finish(conv(c.try_into().expect("sample width")) as f64);
+                }
+            }};
+        }
+        match self.sample {
+            Sample::U8 => dst.iter_mut().zip(bytes).for_each(|(d, &b)| *d = finish(f64::from(b))),
+            Sample::I8 => dst.iter_mut().zip(bytes).for_each(|(d, &b)| *d = finish(f64::from(b as i8))),
+            Sample::U16 => run!(u16, 2),
+            Sample::I16 => run!(i16, 2),
+            Sample::U32 => run!(u32, 4),
+            Sample::I32 => run!(i32, 4),
+            Sample::U64 => run!(u64, 8),
+            Sample::I64 => run!(i64, 8),
+            Sample::F32 => run!(f32, 4),
+            Sample::F64 => run!(f64, 8),
+        }
+    }
+
+    /// The stored samples as a map, rows = y from the top.
+    fn into_array(&self, stored: Vec<f64>) -> ndarray::Array2<f64> {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut map = if self.column_major {
+            ndarray::Array2::from_shape_vec((nx, ny), stored)
+                .expect("nx * ny samples")
+                .reversed_axes()
+                .as_standard_layout()
+                .into_owned()
+        } else {
+            ndarray::Array2::from_shape_vec((ny, nx), stored).expect("nx * ny samples")
+        };
+        if self.bottom_up {
+            map.invert_axis(ndarray::Axis(0));
+            map = map.as_standard_layout().into_owned();
+        }
+        map
+    }
+}
+
+impl Cursor<'_> {
+    /// The `nx x ny` samples at the read position, checked to lie inside the
+    /// file and not decoded yet; the cursor moves past them. `what` names
+    /// them in the error.
+    pub(super) fn raw_samples(
+        &mut self,
+        nx: usize,
+        ny: usize,
+        sample: Sample,
+        endian: Endian,
+        what: &str,
+    ) -> Result<RawSamples, ReadProblem> {
+        let count = nx
+            .checked_mul(ny)
+            .filter(|&n| n > 0 && n <= MAX_POINTS)
+            .ok_or_else(|| self.problem(format!("{what}: a grid of {nx} x {ny} points (a damaged header?)")))?;
+        let offset = self.pos;
+        let need = count * sample.size();
+        if need > self.remaining() {
+            return Err(self.problem(format!(
+                "{what}: {nx} x {ny} samples of {} bytes from byte {offset} need {need} bytes, the file has {} left: truncated or a damaged header?",
+                sample.size(),
+                self.remaining()
+            )));
+        }
+        self.pos += need;
+        Ok(RawSamples {
+            offset,
+            sample,
+            endian,
+            nx,
+            ny,
+            column_major: false,
+            bottom_up: false,
+            scale: 1.0,
+            shift: 0.0,
+            invalid: Invalid::NonFinite,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -305,5 +521,48 @@ mod tests {
         assert!(grid_size(Format::Tiff, 0, 4, 100, "w, h").is_err());
         let e = grid_size(Format::Tiff, 1 << 20, 1 << 20, 1 << 30, "w, h").unwrap_err().to_string();
         assert!(e.contains("1048576 x 1048576"), "{e}");
+    }
+
+    #[test]
+    fn raw_samples_decode_the_same_from_memory_and_from_a_file_in_every_order() {
+        // 3 x 2 int16 big-endian after a 5-byte header: 1 2 3 / 4 -32768 6.
+        let mut bytes = b"head:".to_vec();
+        for v in [1i16, 2, 3, 4, i16::MIN, 6] {
+            bytes.extend_from_slice(&v.to_be_bytes());
+        }
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        c.skip(5).unwrap();
+        let raw = c.raw_samples(3, 2, Sample::I16, Endian::Big, "heights").unwrap();
+        assert_eq!(c.remaining(), 0);
+        let raw = raw.scaled(2.0, 1.0).invalid(Invalid::Equal(f64::from(i16::MIN)));
+        let m = raw.decode(&bytes).unwrap();
+        assert_eq!(m[[0, 0]], 3.0);
+        assert_eq!(m[[0, 2]], 7.0);
+        assert!(m[[1, 1]].is_nan());
+        let from_file = raw.decode_from(&mut std::io::Cursor::new(&bytes)).unwrap();
+        assert!(m.iter().zip(from_file.iter()).all(|(a, b)| a == b || (a.is_nan() && b.is_nan())));
+        // Bottom-up rows.
+        let up = raw.clone().bottom_up().decode(&bytes).unwrap();
+        assert_eq!(up[[0, 0]], 9.0);
+        assert_eq!(up[[1, 2]], 7.0);
+        // Column-major: stored 1 2 | 3 4 | min 6 are columns of a 3 x 2 map.
+        let cm = raw.column_major().decode(&bytes).unwrap();
+        assert_eq!(cm.dim(), (2, 3));
+        assert_eq!((cm[[0, 0]], cm[[1, 0]], cm[[0, 1]]), (3.0, 5.0, 7.0));
+        assert!(cm[[0, 2]].is_nan());
+    }
+
+    #[test]
+    fn raw_samples_past_the_end_are_refused_when_found() {
+        let bytes = [0u8; 10];
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        let e = c.raw_samples(3, 2, Sample::I16, Endian::Little, "heights").unwrap_err().to_string();
+        assert!(e.contains("need 12 bytes") && e.contains("10 left"), "{e}");
+        assert!(c.raw_samples(1 << 20, 1 << 20, Sample::U8, Endian::Little, "heights").is_err());
+        // A file that shrank after it was scanned fails cleanly.
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        let raw = c.raw_samples(5, 1, Sample::I16, Endian::Little, "heights").unwrap();
+        assert!(raw.decode(&bytes[..6]).is_err());
+        assert!(raw.decode_from(&mut std::io::Cursor::new(&bytes[..6])).is_err());
     }
 }

@@ -127,14 +127,14 @@ mod tests {
             let mut again = text.into_bytes();
             again.extend(std::iter::repeat_n(0u8, 4 - again.len() % 4));
             again.extend_from_slice(&buf[buf.len() - 21 * 4..]);
-            let map = read_gsf(&again).unwrap().channels.remove(0);
+            let map = read_gsf(&again).unwrap().into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
             assert_eq!(map.values.dim(), (3, 7));
             for (a, b) in map.values.iter().zip(values.iter()) {
                 assert_eq!(*a, *b as f32 as f64);
             }
             let (dx, dy) = map.pixel_size.unwrap();
             assert!((dx / 0.5e-6 - 1.0).abs() < 1e-15 && (dy / 0.25e-6 - 1.0).abs() < 1e-15);
-            assert_eq!(map.value_scale, Some(1.0));
+            assert_eq!(map.height_scale, Some(1.0));
         }
     }
 

@@ -28,9 +28,10 @@ use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
+pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
 pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
-pub use self::scan::{Channel, Scan};
+pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
 
 /// Formats asperity reads.
@@ -348,12 +349,15 @@ pub fn read_scan(path: &Path, options: &ReadOptions) -> Result<Scan, ReadError> 
 /// in `path`.
 pub fn read_height_map(path: &Path, options: &ReadOptions) -> Result<HeightMap, ReadError> {
     let scan = read_scan(path, options)?;
-    scan.into_map(options.channel.as_deref()).map_err(|problem| ReadError { path: path.to_path_buf(), problem })
+    // The file's bytes are gone by now: raw samples are read again from the
+    // file, for the one channel used.
+    scan.into_map(options.channel.as_deref(), SampleSource::File(path))
+        .map_err(|problem| ReadError { path: path.to_path_buf(), problem })
 }
 
 /// Reads one channel of a file held in memory.
 pub fn read_bytes(bytes: &[u8], options: &ReadOptions) -> Result<HeightMap, ReadProblem> {
-    scan_bytes(bytes, options)?.into_map(options.channel.as_deref())
+    scan_bytes(bytes, options)?.into_map(options.channel.as_deref(), SampleSource::Bytes(bytes))
 }
 
 /// The format of `bytes`, as the readers tell it (`None` for text that no
@@ -452,9 +456,9 @@ pub mod fuzzing {
     /// What a command does with a map that was read: scale it (a pixel size
     /// and height scale given where the file has none), level it, fill its
     /// holes and take its statistics.
-    fn downstream(scan: Result<super::Scan, super::ReadProblem>) {
+    fn downstream(bytes: &[u8], scan: Result<super::Scan, super::ReadProblem>) {
         let Ok(scan) = scan else { return };
-        let Ok(map) = scan.into_map(None) else { return };
+        let Ok(map) = scan.into_map(None, super::SampleSource::Bytes(bytes)) else { return };
         let overrides = super::Overrides {
             pixel_size: map.pixel_size.is_none().then_some(1e-6),
             height_scale: map.height_scale.is_none().then_some(1e-9),
@@ -468,24 +472,24 @@ pub mod fuzzing {
     }
     /// The TIFF reader (first page).
     pub fn tiff(bytes: &[u8]) {
-        downstream(super::tiff::read_tiff(bytes, 0));
+        downstream(bytes, super::tiff::read_tiff(bytes, 0));
     }
     /// The text readers (matrix, XYZ, line-scan detection).
     pub fn text(bytes: &[u8]) {
         if let Ok(s) = std::str::from_utf8(bytes) {
-            downstream(super::ascii::parse_text(s));
+            downstream(bytes, super::ascii::parse_text(s));
         }
     }
     /// The GSF reader.
     pub fn gsf(bytes: &[u8]) {
-        downstream(super::gsf::read_gsf(bytes));
+        downstream(bytes, super::gsf::read_gsf(bytes));
     }
     /// The X3P reader.
     pub fn x3p(bytes: &[u8]) {
-        downstream(super::x3p::read_x3p(bytes));
+        downstream(bytes, super::x3p::read_x3p(bytes));
     }
     /// Detection and dispatch, as for a file.
     pub fn any(bytes: &[u8]) {
-        downstream(super::scan_bytes(bytes, &super::ReadOptions::default()));
+        downstream(bytes, super::scan_bytes(bytes, &super::ReadOptions::default()));
     }
 }

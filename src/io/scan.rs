@@ -3,7 +3,28 @@
 
 use ndarray::Array2;
 
+use super::binary::RawSamples;
 use super::{Format, HeightMap, Quantity, ReadProblem};
+
+/// The values of a channel: decoded, or where the file stores them.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ChannelData {
+    /// Values as stored (times any gain the format defines), shape
+    /// `(ny, nx)` with rows = y; a profile has one row. NaN at undefined
+    /// points.
+    Values(Array2<f64>),
+    /// Samples in the file, decoded only when the channel is used.
+    Raw(RawSamples),
+}
+
+/// Where a scan's raw samples are read from when a channel is decoded.
+#[derive(Clone, Copy, Debug)]
+pub enum SampleSource<'a> {
+    /// The whole file, in memory.
+    Bytes(&'a [u8]),
+    /// The file on disk, read again for the samples alone.
+    File(&'a std::path::Path),
+}
 
 /// One data channel of a file: a map, or a profile (one row), with the
 /// values as stored and the scale the file states for them.
@@ -12,10 +33,8 @@ pub struct Channel {
     /// The channel's name as the file gives it (`Height`, `ZSensor`,
     /// `Phase`...), or a name the reader made up where the file has none.
     pub name: String,
-    /// Values as stored (times any gain the format defines), shape
-    /// `(ny, nx)` with rows = y; a profile has one row. NaN at undefined
-    /// points.
-    pub values: Array2<f64>,
+    /// The values, decoded or not yet.
+    pub data: ChannelData,
     /// SI units per stored value (metres for heights, pascals for
     /// pressures), when the file states the unit; `None` when it does not.
     pub value_scale: Option<f64>,
@@ -37,7 +56,7 @@ impl Channel {
     pub fn heights(name: impl Into<String>, values: Array2<f64>) -> Self {
         Channel {
             name: name.into(),
-            values,
+            data: ChannelData::Values(values),
             value_scale: None,
             pixel_size: None,
             integer: false,
@@ -46,15 +65,34 @@ impl Channel {
         }
     }
 
+    /// A channel of heights stored raw in the file, nothing stated yet.
+    #[allow(dead_code)] // until the instrument readers use it
+    pub(super) fn raw(name: impl Into<String>, raw: RawSamples) -> Self {
+        Channel { data: ChannelData::Raw(raw), ..Channel::heights(name, Array2::zeros((0, 0))) }
+    }
+
     /// True for a line scan (one row of values).
     pub fn is_profile(&self) -> bool {
-        self.values.nrows() == 1
+        self.points().1 == 1
     }
 
     /// Points `(nx, ny)`.
     pub fn points(&self) -> (usize, usize) {
-        let (ny, nx) = self.values.dim();
-        (nx, ny)
+        match &self.data {
+            ChannelData::Values(v) => (v.ncols(), v.nrows()),
+            ChannelData::Raw(r) => (r.nx, r.ny),
+        }
+    }
+
+    /// The values, decoded from `source` if they are not yet.
+    pub fn values(self, source: SampleSource<'_>) -> Result<Array2<f64>, ReadProblem> {
+        match self.data {
+            ChannelData::Values(v) => Ok(v),
+            ChannelData::Raw(raw) => match source {
+                SampleSource::Bytes(bytes) => raw.decode(bytes),
+                SampleSource::File(path) => raw.decode_from(&mut std::io::BufReader::new(std::fs::File::open(path)?)),
+            },
+        }
     }
 }
 
@@ -133,9 +171,10 @@ impl Scan {
         items.join(", ")
     }
 
-    /// The channel `selector` names (or the default one), with the file's
-    /// notes and warnings.
-    pub fn into_map(mut self, selector: Option<&str>) -> Result<HeightMap, ReadProblem> {
+    /// The channel `selector` names (or the default one), decoded from
+    /// `source` (the file this scan was read from), with the file's notes and
+    /// warnings.
+    pub fn into_map(mut self, selector: Option<&str>, source: SampleSource<'_>) -> Result<HeightMap, ReadProblem> {
         if self.channels.is_empty() {
             return Err(ReadProblem::NoData("the file holds no data channel".into()));
         }
@@ -148,17 +187,25 @@ impl Scan {
         if count > 1 {
             self.notes.push(format!("channel {index} '{}' of {count}", channel.name));
         }
+        let (name, value_scale, pixel_size, integer, quantity, unit) = (
+            channel.name.clone(),
+            channel.value_scale,
+            channel.pixel_size,
+            channel.integer,
+            channel.quantity,
+            channel.unit.clone(),
+        );
         Ok(HeightMap {
-            values: channel.values,
-            height_scale: channel.value_scale,
-            pixel_size: channel.pixel_size,
-            integer: channel.integer,
+            values: channel.values(source)?,
+            height_scale: value_scale,
+            pixel_size,
+            integer,
             format: self.format,
             notes: self.notes,
             warnings: self.warnings,
-            quantity: channel.quantity,
-            channel: channel.name,
-            unit: channel.unit,
+            quantity,
+            channel: name,
+            unit,
         })
     }
 }
@@ -168,7 +215,7 @@ impl From<HeightMap> for Scan {
     fn from(map: HeightMap) -> Self {
         let channel = Channel {
             name: map.channel,
-            values: map.values,
+            data: ChannelData::Values(map.values),
             value_scale: map.height_scale,
             pixel_size: map.pixel_size,
             integer: map.integer,
@@ -246,10 +293,10 @@ mod tests {
     #[test]
     fn the_chosen_channel_becomes_the_map_and_is_named() {
         let s = scan(&[("Phase", Quantity::Other), ("Height", Quantity::Length)]);
-        let m = s.clone().into_map(None).unwrap();
+        let m = s.clone().into_map(None, SampleSource::Bytes(&[])).unwrap();
         assert_eq!(m.channel, "Height");
         assert!(m.notes.iter().any(|n| n.contains("channel 1 'Height' of 2")), "{:?}", m.notes);
-        let m = s.into_map(Some("Phase")).unwrap();
+        let m = s.into_map(Some("Phase"), SampleSource::Bytes(&[])).unwrap();
         assert_eq!((m.channel.as_str(), m.quantity), ("Phase", Quantity::Other));
     }
 }

@@ -259,8 +259,8 @@ mod tests {
             };
             let map = read_x3p(&x3p_bytes(&Spec { offset: "<Offset>2e-9</Offset>", ..spec(nx, ny, z_type, &data) }))
                 .unwrap()
-                .channels
-                .remove(0);
+                .into_map(None, crate::io::SampleSource::Bytes(&[]))
+                .unwrap();
             assert_eq!(map.values.dim(), (3, 5));
             assert_eq!(map.pixel_size, Some((1.5e-6, 2.5e-6)));
             let expect = |k: usize| match z_type {
@@ -279,7 +279,7 @@ mod tests {
         let data: Vec<u8> = (0..4).flat_map(|k: i16| k.to_le_bytes()).collect();
         let map =
             read_x3p(&x3p_bytes(&Spec { offset: "<Offset/>", folder: "scan/", ..spec(2, 2, "I", &data) })).unwrap();
-        let map = &map.channels[0];
+        let map = map.into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
         assert!((map.values[[1, 1]] / 3e-9 - 1.0).abs() < 1e-15);
     }
 
@@ -302,7 +302,7 @@ mod tests {
         // Points 1 and 9 invalid.
         let valid = [0b1111_1101u8, 0b0000_0001];
         let map = read_x3p(&x3p_bytes(&Spec { valid: Some(&valid), ..spec(5, 2, "I", &data) })).unwrap();
-        let map = &map.channels[0];
+        let map = map.into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
         assert!(map.values[[0, 1]].is_nan() && map.values[[1, 4]].is_nan());
         assert_eq!(map.values.iter().filter(|v| v.is_nan()).count(), 2);
     }

@@ -109,7 +109,7 @@ mod tests {
         for x_fastest in [true, false] {
             let s = parse_text(&xyz_text(4, 3, x_fastest, "# x-unit: um\n")).unwrap();
             assert_eq!(s.format, Format::Xyz);
-            let m = &s.channels[0];
+            let m = s.into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
             assert_eq!(m.values.dim(), (3, 4));
             assert_eq!(m.values[[2, 3]], 23.0);
             assert_eq!(m.values[[1, 0]], 10.0);
