@@ -6,8 +6,11 @@ use std::path::{Path, PathBuf};
 use ndarray::Array2;
 
 use crate::elastic::Grid;
-use crate::io::{Format, Overrides, ReadError, ReadOptions, ScaleError, Source, read_height_map, to_surface};
-use crate::surface::{HolePolicy, Level, Surface, SurfaceError};
+use crate::io::{
+    Format, HeightMap, Overrides, Quantity, ReadError, ReadOptions, ScaleError, Source, read_height_map, to_profile,
+    to_surface,
+};
+use crate::surface::{HolePolicy, Level, Profile, Surface, SurfaceError};
 
 /// What to read and how to prepare it.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +23,9 @@ pub struct SurfaceSpec {
     pub overrides: Overrides,
     /// TIFF page.
     pub page: usize,
+    /// The channel of a multi-channel file, by name or index; `None` for the
+    /// first channel of heights.
+    pub channel: Option<String>,
     /// Levelling of each map before they are summed.
     pub level: Level,
     /// What to do with undefined points.
@@ -39,6 +45,8 @@ pub struct Prepared {
     pub format: Format,
     /// Format of the second map.
     pub second_format: Option<Format>,
+    /// The channel of the first map that was used.
+    pub channel: String,
     /// Undefined points of the composite before the hole policy.
     pub undefined_points: usize,
     /// Where the pixel size and the height scale of the first map came from.
@@ -71,6 +79,34 @@ pub enum PrepareError {
         /// Why.
         source: SurfaceError,
     },
+    /// The channel read does not hold heights.
+    #[error(
+        "{}: channel '{channel}' holds {}, not heights: choose a channel of heights (channels: {channels})",
+        path.display(),
+        unit.as_deref().map_or("values that are not lengths".to_string(), |u| format!("values in {u}"))
+    )]
+    NotHeights {
+        /// The file.
+        path: PathBuf,
+        /// The channel read.
+        channel: String,
+        /// Its unit, as the file names it.
+        unit: Option<String>,
+        /// The file's channels.
+        channels: String,
+    },
+    /// A profile where a map is needed.
+    #[error("{}: channel '{channel}' is a profile (a line scan of {points} points): {what}", path.display())]
+    Profile {
+        /// The file.
+        path: PathBuf,
+        /// The channel read.
+        channel: String,
+        /// Its points.
+        points: usize,
+        /// What cannot be done with a profile.
+        what: &'static str,
+    },
 }
 
 /// One map read, scaled and levelled.
@@ -86,37 +122,136 @@ pub struct Loaded {
     pub height_source: Source,
     /// Contradicting overrides and assumptions, each naming the file.
     pub warnings: Vec<String>,
-    /// What the values are (heights, or the pressures of a map).
-    pub quantity: crate::io::Quantity,
+    /// What the values are (heights, pressures of a map, or another quantity).
+    pub quantity: Quantity,
+    /// The channel read.
+    pub channel: String,
+    /// Its unit, as the file names it.
+    pub unit: Option<String>,
+    /// The file's channels, for messages.
+    pub channel_list: String,
 }
 
-/// Reads `path`, applies the overrides and levels it.
-pub fn load_levelled(path: &Path, overrides: &Overrides, page: usize, level: Level) -> Result<Loaded, PrepareError> {
-    let map = read_height_map(path, &ReadOptions { page, channel: None })?;
-    let format = map.format;
-    let scaled =
-        to_surface(map, overrides).map_err(|source| PrepareError::Scale { path: path.to_path_buf(), source })?;
-    let warnings = scaled.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect();
-    let levelled =
-        scaled.surface.level(level).map_err(|source| PrepareError::Surface { path: path.to_path_buf(), source })?;
-    Ok(Loaded {
+impl Loaded {
+    /// This map, if it holds heights; else an error naming the channels.
+    pub fn heights(self, path: &Path) -> Result<Loaded, PrepareError> {
+        if self.quantity == Quantity::Length {
+            return Ok(self);
+        }
+        Err(PrepareError::NotHeights {
+            path: path.to_path_buf(),
+            channel: self.channel,
+            unit: if self.quantity == Quantity::Pressure { Some("Pa".into()) } else { self.unit },
+            channels: self.channel_list,
+        })
+    }
+}
+
+/// One profile read, scaled and levelled.
+#[derive(Clone, Debug)]
+pub struct LoadedProfile {
+    /// The levelled profile (m; NaN at undefined points).
+    pub profile: Profile,
+    /// The format detected.
+    pub format: Format,
+    /// Origin of the spacing.
+    pub pixel_source: Source,
+    /// Origin of the height scale.
+    pub height_source: Source,
+    /// Contradicting overrides and assumptions, each naming the file.
+    pub warnings: Vec<String>,
+    /// What the values are.
+    pub quantity: Quantity,
+    /// The channel read.
+    pub channel: String,
+    /// Its unit, as the file names it.
+    pub unit: Option<String>,
+}
+
+/// A map or a profile, as the file holds it.
+#[derive(Clone, Debug)]
+pub enum LoadedAny {
+    /// A height map (or another map).
+    Map(Loaded),
+    /// A line scan.
+    Profile(LoadedProfile),
+}
+
+/// Reads the channel `read` names in `path`, applies the overrides and
+/// levels it (a profile by its line), whether it is a map or a profile.
+pub fn load_any(
+    path: &Path,
+    overrides: &Overrides,
+    read: &ReadOptions,
+    level: Level,
+) -> Result<LoadedAny, PrepareError> {
+    let map = read_height_map(path, read)?;
+    let scale_error = |source| PrepareError::Scale { path: path.to_path_buf(), source };
+    let surface_error = |source| PrepareError::Surface { path: path.to_path_buf(), source };
+    let named = |w: &Vec<String>| w.iter().map(|w| format!("{}: {w}", path.display())).collect();
+    let HeightMap { format, ref channel, ref unit, ref channel_list, .. } = map;
+    let (channel, unit, channel_list) = (channel.clone(), unit.clone(), channel_list.clone());
+    if map.is_profile() {
+        let scaled = to_profile(map, overrides).map_err(scale_error)?;
+        return Ok(LoadedAny::Profile(LoadedProfile {
+            profile: scaled.profile.level(level).map_err(surface_error)?,
+            format,
+            pixel_source: scaled.pixel_source,
+            height_source: scaled.height_source,
+            warnings: named(&scaled.warnings),
+            quantity: scaled.quantity,
+            channel,
+            unit,
+        }));
+    }
+    let scaled = to_surface(map, overrides).map_err(scale_error)?;
+    let levelled = scaled.surface.level(level).map_err(surface_error)?;
+    Ok(LoadedAny::Map(Loaded {
         surface: levelled.surface,
         format,
         pixel_source: scaled.pixel_source,
         height_source: scaled.height_source,
-        warnings,
+        warnings: named(&scaled.warnings),
         quantity: scaled.quantity,
-    })
+        channel,
+        unit,
+        channel_list,
+    }))
 }
+
+/// Reads the map `read` names in `path`, applies the overrides and levels
+/// it; a profile is refused, saying that `what` needs a map.
+pub fn load_levelled(
+    path: &Path,
+    overrides: &Overrides,
+    read: &ReadOptions,
+    level: Level,
+    what: &'static str,
+) -> Result<Loaded, PrepareError> {
+    match load_any(path, overrides, read, level)? {
+        LoadedAny::Map(map) => Ok(map),
+        LoadedAny::Profile(p) => Err(PrepareError::Profile {
+            path: path.to_path_buf(),
+            channel: p.channel,
+            points: p.profile.heights().len(),
+            what,
+        }),
+    }
+}
+
+/// What a contact solve says of a profile.
+const PROFILE_SOLVE: &str = "solving the contact of a profile (plane-strain line contact) is not supported yet";
 
 /// Reads and prepares the surface of `spec`.
 pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
-    let first = load_levelled(&spec.path, &spec.overrides, spec.page, spec.level)?;
+    let read = ReadOptions { page: spec.page, channel: spec.channel.clone() };
+    let first = load_levelled(&spec.path, &spec.overrides, &read, spec.level, PROFILE_SOLVE)?.heights(&spec.path)?;
+    let channel = first.channel.clone();
     let mut warnings = first.warnings;
     let mut surface = first.surface;
     let mut second_format = None;
     if let Some(second) = &spec.second {
-        let other = load_levelled(second, &spec.overrides, spec.page, spec.level)?;
+        let other = load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE)?.heights(second)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
         surface = surface.composite(&other.surface).map_err(|source| PrepareError::Surface {
@@ -133,6 +268,7 @@ pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
         grid: surface.grid(),
         format: first.format,
         second_format,
+        channel,
         undefined_points,
         pixel_source: first.pixel_source,
         height_source: first.height_source,

@@ -89,6 +89,32 @@ impl<'de, const D: u8> Deserialize<'de> for Quantity<D> {
 type Length = Quantity<LENGTH>;
 type Pressure = Quantity<PRESSURE>;
 
+/// A channel in the manifest: its name (`"ZSensor"`) or its index (`2`).
+#[derive(Clone, Debug, PartialEq)]
+struct ChannelName(String);
+
+impl<'de> Deserialize<'de> for ChannelName {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = ChannelName;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a channel name such as \"ZSensor\" or an index from 0")
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(ChannelName(v.to_string()))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Err(E::custom(format!("channel index {v} is negative")))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                Ok(ChannelName(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawManifest {
@@ -158,6 +184,7 @@ struct RawSurface {
     height_scale: Option<Length>,
     height_unit: Option<String>,
     page: Option<usize>,
+    channel: Option<ChannelName>,
     level: Option<String>,
     holes: Option<String>,
 }
@@ -400,6 +427,7 @@ impl Plan {
                         second: second.clone(),
                         overrides,
                         page: s.page.unwrap_or(0),
+                        channel: s.channel.as_ref().map(|c| c.0.clone()),
                         level,
                         holes,
                     },
@@ -446,10 +474,14 @@ impl Plan {
             self.options.max_iter,
             bits(Some(pressure))
         );
-        // The default restart adds nothing, so keys of earlier runs stay valid.
+        // The default restart and channel add nothing, so keys of earlier runs stay valid.
         let text = match self.options.restart {
             Restart::Never => text,
             other => format!("{text}\nrestart {}", other.name()),
+        };
+        let text = match &s.spec.channel {
+            None => text,
+            Some(c) => format!("{text}\nchannel {c}"),
         };
         Md5::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
     }

@@ -5,8 +5,8 @@ use std::path::Path;
 use anyhow::Result;
 use clap::Args;
 
-use asperity::io::Overrides;
-use asperity::prepare::{Loaded, load_levelled};
+use asperity::io::{Overrides, ReadOptions};
+use asperity::prepare::{LoadedAny, load_any};
 use asperity::surface::Level;
 use asperity::units::length_unit_factor;
 
@@ -29,6 +29,10 @@ pub struct InputArgs {
     /// Page of a multi-page TIFF, from 0.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub page: usize,
+    /// Channel of a multi-channel file, by name (ZSensor) or index from 0 [default: the first
+    /// channel of heights]; `asperity info FILE` lists them.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub channel: Option<String>,
 }
 
 /// `WxH` with lengths, e.g. `100umx80um` or `1e-4x8e-5`.
@@ -52,6 +56,11 @@ impl InputArgs {
             height_unit: self.height_unit,
         }
     }
+
+    /// Which page and channel to read.
+    pub fn read_options(&self) -> ReadOptions {
+        ReadOptions { page: self.page, channel: self.channel.clone() }
+    }
 }
 
 /// Prints warnings about a surface on stderr.
@@ -61,9 +70,13 @@ pub fn warn(warnings: &[String]) {
     }
 }
 
-/// Reads `path` with the scale flags, reports warnings on stderr, levels it.
-pub fn load(path: &Path, input: &InputArgs, level: Level) -> Result<Loaded> {
-    let loaded = load_levelled(path, &input.overrides(), input.page, level)?;
-    warn(&loaded.warnings);
+/// Reads `path` (a map or a profile) with the scale flags, reports warnings
+/// on stderr, levels it.
+pub fn load(path: &Path, input: &InputArgs, level: Level) -> Result<LoadedAny> {
+    let loaded = load_any(path, &input.overrides(), &input.read_options(), level)?;
+    match &loaded {
+        LoadedAny::Map(m) => warn(&m.warnings),
+        LoadedAny::Profile(p) => warn(&p.warnings),
+    }
     Ok(loaded)
 }

@@ -2,6 +2,7 @@
 
 mod batch;
 mod generate;
+mod info;
 mod input;
 mod render;
 mod solve;
@@ -46,6 +47,8 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Draw any surface or map as a PNG with a colour bar and a scale bar.
     Render(render::RenderArgs),
+    /// What a file holds: format, channels (name, unit, grid, size), instrument metadata.
+    Info(info::InfoArgs),
 }
 
 /// Exit status of a command that ran to its end.
@@ -67,6 +70,7 @@ pub fn main() -> ExitCode {
         Command::Merge(args) => batch::run_merge(args),
         Command::Generate(args) => generate::run(args),
         Command::Render(args) => render::run(args),
+        Command::Info(args) => info::run(args),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

@@ -6,9 +6,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use asperity::export::maps::{FieldStyle, field_map};
+use asperity::export::plots::{Axis, Plot, Series, palette, to_canvas, to_svg};
 use asperity::export::scale::Colormap;
 use asperity::io::{Quantity, write_atomically};
-use asperity::prepare::load_levelled;
+use asperity::prepare::{LoadedAny, LoadedProfile, load_any};
 use asperity::surface::Level;
 use asperity::units::{Dimension, parse_quantity};
 
@@ -17,11 +18,12 @@ use super::input::{InputArgs, warn};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A surface or a map (pressure.tiff, gap.tiff) in any format asperity reads.
+    /// A surface, a map (pressure.tiff, gap.tiff) or a profile in any format asperity reads;
+    /// a profile is drawn as a line plot.
     pub file: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
-    /// The PNG to write.
+    /// The picture to write: PNG (or, for a profile, SVG by its extension).
     #[arg(short = 'o', long = "out", value_name = "OUT.png")]
     pub out: PathBuf,
     /// Colour map: viridis, inferno, magma, plasma, cividis, greys [default: inferno for
@@ -40,7 +42,10 @@ pub struct RenderArgs {
 }
 
 pub fn run(args: RenderArgs) -> Result<Outcome> {
-    let loaded = load_levelled(&args.file, &args.input.overrides(), args.input.page, args.level)?;
+    let loaded = match load_any(&args.file, &args.input.overrides(), &args.input.read_options(), args.level)? {
+        LoadedAny::Map(map) => map,
+        LoadedAny::Profile(profile) => return render_profile(&args, profile),
+    };
     warn(&loaded.warnings);
     let dimension = match loaded.quantity {
         Quantity::Length => Some(Dimension::Length),
@@ -82,7 +87,10 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
         }),
         range,
         log: args.log,
-        unit: loaded.quantity.unit().to_string(),
+        unit: match loaded.quantity {
+            Quantity::Other => loaded.unit.clone().unwrap_or_default(),
+            q => q.unit().to_string(),
+        },
         title: vec![
             format!("{name}: {what}"),
             format!("{} x {} points, levelling {}, {} undefined", g.nx, g.ny, args.level, surface.undefined_points()),
@@ -91,5 +99,58 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let picture = field_map(surface.heights(), g.dx, &style);
     write_atomically(&args.out, &picture.canvas.png()).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: {} x {} px", args.out.display(), picture.canvas.image.width(), picture.canvas.image.height());
+    Ok(Outcome::Success)
+}
+
+/// A profile as a line plot of its heights along x.
+fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
+    warn(&loaded.warnings);
+    if args.colormap.is_some() || args.log {
+        bail!("--colormap and --log draw maps; {} holds a profile, drawn as a line", args.file.display());
+    }
+    let p = &loaded.profile;
+    let heights = loaded.quantity == Quantity::Length;
+    let (unit, label) = if heights {
+        (Some("m".to_string()), "height (m)".to_string())
+    } else {
+        let u = loaded.unit.clone().unwrap_or_default();
+        (None, format!("{} ({u})", loaded.channel))
+    };
+    let range = match &args.range {
+        None => None,
+        Some(text) => {
+            let (lo, hi) = text.split_once(':').with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
+            let parse = |t: &str| -> Result<f64> {
+                if heights {
+                    Ok(parse_quantity(t, Dimension::Length)?)
+                } else {
+                    t.trim().parse::<f64>().with_context(|| format!("'{t}' is not a number"))
+                }
+            };
+            let (lo, hi) = (parse(lo)?, parse(hi)?);
+            if hi <= lo {
+                bail!("--range {text}: need MIN < MAX");
+            }
+            Some((lo, hi))
+        }
+    };
+    let name =
+        args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
+    let plot = Plot {
+        title: format!("{name}: profile '{}', {} points, levelling {}", loaded.channel, p.heights().len(), args.level),
+        x: Axis { label: "x (m)".into(), unit: Some("m".into()), log: false, range: None },
+        y: Axis { label, unit, log: false, range },
+        series: vec![Series {
+            label: loaded.channel.clone(),
+            points: p.heights().iter().enumerate().map(|(i, &h)| (i as f64 * p.dx(), h)).collect(),
+            colour: palette(0),
+            dashed: false,
+            markers: false,
+        }],
+    };
+    let svg = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    let bytes = if svg { to_svg(&plot).into_bytes() } else { to_canvas(&plot).png() };
+    write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
+    println!("{}: profile of {} points", args.out.display(), p.heights().len());
     Ok(Outcome::Success)
 }

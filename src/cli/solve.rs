@@ -22,7 +22,8 @@ use super::{Outcome, pressure};
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
 pub struct SolveArgs {
-    /// Height map: TIFF, ASCII matrix, XYZ list, GSF or X3P (format detected from the content).
+    /// Height map in any format asperity reads (detected from the content; `asperity info` lists
+    /// a file's channels).
     pub surface: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
@@ -107,6 +108,7 @@ pub(super) fn holes(text: &str) -> Result<HolePolicy, String> {
 struct Report {
     surface: String,
     format: String,
+    channel: String,
     second: Option<String>,
     second_format: Option<String>,
     nx: usize,
@@ -226,6 +228,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         second: args.second.clone(),
         overrides: args.input.overrides(),
         page: args.input.page,
+        channel: args.input.channel.clone(),
         level,
         holes: args.holes,
     })?;
@@ -328,6 +331,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let report = Report {
         surface: args.surface.display().to_string(),
         format: prepared.format.to_string(),
+        channel: prepared.channel.clone(),
         second: args.second.as_ref().map(|p| p.display().to_string()),
         second_format: prepared.second_format.map(|f| f.to_string()),
         nx: grid.nx,
@@ -361,9 +365,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
 fn print_table(r: &Report) {
     let second = r.second.as_ref().map(|s| format!(" + {s}")).unwrap_or_default();
     println!(
-        "surface   {}{second} ({}, {} x {} points, pixel {} x {})",
+        "surface   {}{second} ({}, channel '{}', {} x {} points, pixel {} x {})",
         r.surface,
         r.format,
+        r.channel,
         r.nx,
         r.ny,
         format_length(r.pixel_size_m[0]),

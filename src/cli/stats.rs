@@ -7,6 +7,8 @@ use clap::Args;
 use serde::Serialize;
 
 use asperity::batch::write_atomically;
+use asperity::io::Quantity;
+use asperity::prepare::{LoadedAny, LoadedProfile, PrepareError};
 use asperity::surface::Level;
 use asperity::units::format_length;
 
@@ -15,7 +17,7 @@ use super::input::{InputArgs, load};
 
 #[derive(Args, Debug)]
 pub struct StatsArgs {
-    /// Height map: TIFF, ASCII matrix, XYZ list, GSF or X3P (format detected from the content).
+    /// Height map or profile in any format asperity reads (detected from the content).
     pub surface: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
@@ -33,11 +35,12 @@ pub struct StatsArgs {
     pub periodic: bool,
 }
 
-/// The JSON document of `asperity stats --json`.
+/// The JSON document of `asperity stats --json` for a map.
 #[derive(Serialize)]
 struct Report {
     surface: String,
     format: String,
+    channel: String,
     nx: usize,
     ny: usize,
     pixel_size_m: [f64; 2],
@@ -57,8 +60,35 @@ struct Report {
     sdr: f64,
 }
 
+/// The JSON document of `asperity stats --json` for a profile (ISO 4287).
+#[derive(Serialize)]
+struct ProfileReport {
+    surface: String,
+    format: String,
+    channel: String,
+    nx: usize,
+    ny: usize,
+    pixel_size_m: [f64; 2],
+    size_m: [f64; 2],
+    pixel_size_source: String,
+    height_scale_source: String,
+    undefined_points: usize,
+    levelling: String,
+    ra_m: f64,
+    rq_m: f64,
+    rp_m: f64,
+    rv_m: f64,
+    rz_m: f64,
+    rsk: f64,
+    rku: f64,
+    rdq: f64,
+}
+
 pub fn run(args: StatsArgs) -> Result<Outcome> {
-    let loaded = load(&args.surface, &args.input, args.level)?;
+    let loaded = match load(&args.surface, &args.input, args.level)? {
+        LoadedAny::Map(map) => map.heights(&args.surface)?,
+        LoadedAny::Profile(profile) => return run_profile(&args, profile),
+    };
     let surface = &loaded.surface;
     let grid = surface.grid();
     let st = surface.stats();
@@ -66,6 +96,7 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
     let report = Report {
         surface: args.surface.display().to_string(),
         format: loaded.format.to_string(),
+        channel: loaded.channel.clone(),
         nx: grid.nx,
         ny: grid.ny,
         pixel_size_m: [grid.dx, grid.dy],
@@ -92,6 +123,70 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
     } else {
         print_table(&report);
     }
+    Ok(Outcome::Success)
+}
+
+fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
+    if loaded.quantity != Quantity::Length {
+        return Err(PrepareError::NotHeights {
+            path: args.surface.clone(),
+            channel: loaded.channel,
+            unit: loaded.unit,
+            channels: "see asperity info".into(),
+        }
+        .into());
+    }
+    if args.psd.is_some() {
+        anyhow::bail!("{}: --psd is written for maps; this file holds a profile", args.surface.display());
+    }
+    // "plane" levels a profile by its least-squares line.
+    let levelling = if args.level == Level::Plane { "line".to_string() } else { args.level.to_string() };
+    let p = &loaded.profile;
+    let st = p.stats();
+    let report = ProfileReport {
+        surface: args.surface.display().to_string(),
+        format: loaded.format.to_string(),
+        channel: loaded.channel.clone(),
+        nx: p.heights().len(),
+        ny: 1,
+        pixel_size_m: [p.dx(), 0.0],
+        size_m: [p.length(), 0.0],
+        pixel_size_source: loaded.pixel_source.to_string(),
+        height_scale_source: loaded.height_source.to_string(),
+        undefined_points: p.undefined_points(),
+        levelling,
+        ra_m: st.ra,
+        rq_m: st.rq,
+        rp_m: st.rp,
+        rv_m: st.rv,
+        rz_m: st.rz,
+        rsk: st.rsk,
+        rku: st.rku,
+        rdq: st.rdq,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(Outcome::Success);
+    }
+    println!(
+        "profile   {} ({}, channel '{}', {} points, spacing {}, length {})",
+        report.surface,
+        report.format,
+        report.channel,
+        report.nx,
+        format_length(report.pixel_size_m[0]),
+        format_length(report.size_m[0])
+    );
+    println!("          levelling {}, {} undefined points", report.levelling, report.undefined_points);
+    println!();
+    for (name, value) in
+        [("Ra", report.ra_m), ("Rq", report.rq_m), ("Rp", report.rp_m), ("Rv", report.rv_m), ("Rz", report.rz_m)]
+    {
+        println!("{name:>4}  {}", format_length(value));
+    }
+    println!("{:>4}  {:.4}", "Rsk", report.rsk);
+    println!("{:>4}  {:.4}", "Rku", report.rku);
+    println!("{:>4}  {:.5}", "Rdq", report.rdq);
     Ok(Outcome::Success)
 }
 
@@ -124,9 +219,10 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
 
 fn print_table(r: &Report) {
     println!(
-        "surface   {} ({}, {} x {} points, pixel {} x {}, size {} x {})",
+        "surface   {} ({}, channel '{}', {} x {} points, pixel {} x {}, size {} x {})",
         r.surface,
         r.format,
+        r.channel,
         r.nx,
         r.ny,
         format_length(r.pixel_size_m[0]),

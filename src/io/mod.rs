@@ -30,7 +30,7 @@ use ndarray::Array2;
 
 pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
-pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
+pub use self::scale::{Overrides, ScaleError, Scaled, ScaledProfile, Source, to_profile, to_surface};
 pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
 
@@ -236,6 +236,9 @@ pub struct HeightMap {
     pub channel: String,
     /// The unit of the values as the file names it, where it names one.
     pub unit: Option<String>,
+    /// Every channel of the file, `0 'Height' (nm), 1 'Phase' (deg)`, for
+    /// messages that ask the user to choose one.
+    pub channel_list: String,
 }
 
 impl HeightMap {

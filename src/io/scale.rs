@@ -9,8 +9,8 @@
 
 use std::fmt;
 
-use super::HeightMap;
-use crate::surface::{Surface, SurfaceError};
+use super::{HeightMap, Quantity};
+use crate::surface::{Profile, Surface, SurfaceError};
 use crate::units::format_length;
 
 /// What the user gives on top of (or instead of) the file's scale.
@@ -79,6 +79,9 @@ pub enum ScaleError {
     /// A scale that is zero, negative or not finite.
     #[error("{0} must be positive, got {1} m")]
     NotPositive(&'static str, f64),
+    /// A profile where a map is needed, or a map where a profile is.
+    #[error("{0}")]
+    Shape(String),
     /// The surface itself is invalid.
     #[error(transparent)]
     Surface(#[from] SurfaceError),
@@ -88,11 +91,7 @@ fn differs(a: f64, b: f64) -> bool {
     (a - b).abs() > 1e-6 * a.abs().max(b.abs())
 }
 
-/// Applies the file's scale and the user's overrides to `map`.
-pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
-    let (ny, nx) = map.values.dim();
-    let quantity = map.quantity;
-    let mut warnings = map.warnings.clone();
+fn check_overrides(o: &Overrides) -> Result<(), ScaleError> {
     for (name, v) in
         [("--pixel-size", o.pixel_size), ("--height-scale", o.height_scale), ("--height-unit", o.height_unit)]
     {
@@ -107,14 +106,21 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
             }
         }
     }
+    Ok(())
+}
 
-    let user_pixel = match (o.pixel_size, o.size) {
+/// The pixel size `(dx, dy)` from the overrides or the file, for `nx x ny`
+/// points (a profile: `ny = 1`, and `--size` gives its length).
+fn pixel_size(map: &HeightMap, o: &Overrides, warnings: &mut Vec<String>) -> Result<((f64, f64), Source), ScaleError> {
+    let (ny, nx) = map.values.dim();
+    let user = match (o.pixel_size, o.size) {
         (Some(_), Some(_)) => return Err(ScaleError::Conflict("--pixel-size", "--size", "pixel size")),
         (Some(p), None) => Some((p, p)),
+        (None, Some((w, _))) if ny == 1 => Some((w / nx as f64, w / nx as f64)),
         (None, Some((w, h))) => Some((w / nx as f64, h / ny as f64)),
         (None, None) => None,
     };
-    let ((dx, dy), pixel_source) = match (user_pixel, map.pixel_size) {
+    match (user, map.pixel_size) {
         (Some(u), file) => {
             if let Some(f) = file.filter(|f| differs(f.0, u.0) || differs(f.1, u.1)) {
                 warnings.push(format!(
@@ -125,20 +131,47 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
                     format_length(u.1)
                 ));
             }
-            (u, Source::User)
+            Ok((u, Source::User))
         }
-        (None, Some(f)) => (f, Source::File),
+        (None, Some(f)) => Ok((f, Source::File)),
         (None, None) => {
-            let hint = map.notes.iter().find(|n| n.starts_with("XYZ")).map(|n| format!(" ({n})")).unwrap_or_default();
-            return Err(ScaleError::NoPixelSize(hint));
+            let hint = map
+                .notes
+                .iter()
+                .find(|n| n.starts_with("XYZ") || n.starts_with("profile of"))
+                .map(|n| format!(" ({n})"))
+                .unwrap_or_default();
+            Err(ScaleError::NoPixelSize(hint))
         }
-    };
+    }
+}
 
-    let user_height = match (o.height_scale, o.height_unit) {
+/// Units per stored value, where that came from, and what the values are
+/// (a height scale given for values the file calls something else makes
+/// them heights, with a warning).
+fn value_scale(
+    map: &HeightMap,
+    o: &Overrides,
+    warnings: &mut Vec<String>,
+) -> Result<(f64, Source, Quantity), ScaleError> {
+    let user = match (o.height_scale, o.height_unit) {
         (Some(_), Some(_)) => return Err(ScaleError::Conflict("--height-scale", "--height-unit", "height scale")),
         (a, b) => a.or(b),
     };
-    let (scale, height_source) = match (user_height, map.height_scale) {
+    match (user, map.quantity) {
+        (Some(u), Quantity::Other) => {
+            warnings.push(format!(
+                "the file says channel '{}' holds {}; taken as heights of {} per value as given",
+                map.channel,
+                map.unit.as_deref().unwrap_or("values that are not heights"),
+                format_length(u)
+            ));
+            return Ok((u, Source::User, Quantity::Length));
+        }
+        (None, Quantity::Other) => return Ok((1.0, Source::File, Quantity::Other)),
+        _ => {}
+    }
+    match (user, map.height_scale) {
         (Some(u), file) => {
             if let Some(f) = file.filter(|&f| differs(f, u)) {
                 warnings.push(format!(
@@ -147,15 +180,31 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
                     format_length(u)
                 ));
             }
-            (u, Source::User)
+            Ok((u, Source::User, map.quantity))
         }
-        (None, Some(f)) => (f, Source::File),
-        (None, None) if map.integer => return Err(ScaleError::IntegerNeedsScale),
+        (None, Some(f)) => Ok((f, Source::File, map.quantity)),
+        (None, None) if map.integer => Err(ScaleError::IntegerNeedsScale),
         (None, None) => {
             warnings.push("heights taken as metres: the file does not state their unit (--height-unit sets it)".into());
-            (1.0, Source::Assumed)
+            Ok((1.0, Source::Assumed, map.quantity))
         }
-    };
+    }
+}
+
+/// Applies the file's scale and the user's overrides to `map`, a map (not a
+/// profile).
+pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
+    check_overrides(o)?;
+    if map.is_profile() {
+        return Err(ScaleError::Shape(format!(
+            "channel '{}' is a profile (a line scan of {} points), not a map",
+            map.channel,
+            map.values.ncols()
+        )));
+    }
+    let mut warnings = map.warnings.clone();
+    let ((dx, dy), pixel_source) = pixel_size(&map, o, &mut warnings)?;
+    let (scale, height_source, quantity) = value_scale(&map, o, &mut warnings)?;
     let heights = if scale == 1.0 { map.values } else { map.values.mapv(|v| v * scale) };
     Ok(Scaled {
         surface: Surface::new(heights, dx, dy)?,
@@ -165,6 +214,38 @@ pub fn to_surface(map: HeightMap, o: &Overrides) -> Result<Scaled, ScaleError> {
         warnings,
         quantity,
     })
+}
+
+/// A profile in metres, with where its scales came from.
+#[derive(Clone, Debug)]
+pub struct ScaledProfile {
+    /// Heights (m) and spacing (m).
+    pub profile: Profile,
+    /// Origin of the spacing.
+    pub pixel_source: Source,
+    /// Origin of the height scale.
+    pub height_source: Source,
+    /// Overrides that contradict the file, and assumptions made.
+    pub warnings: Vec<String>,
+    /// What the values are.
+    pub quantity: Quantity,
+}
+
+/// Applies the file's scale and the user's overrides to `map`, a profile.
+pub fn to_profile(map: HeightMap, o: &Overrides) -> Result<ScaledProfile, ScaleError> {
+    check_overrides(o)?;
+    if !map.is_profile() {
+        let (ny, nx) = map.values.dim();
+        return Err(ScaleError::Shape(format!(
+            "channel '{}' is a map of {nx} x {ny} points, not a profile",
+            map.channel
+        )));
+    }
+    let mut warnings = map.warnings.clone();
+    let ((dx, _), pixel_source) = pixel_size(&map, o, &mut warnings)?;
+    let (scale, height_source, quantity) = value_scale(&map, o, &mut warnings)?;
+    let heights = map.values.row(0).mapv(|v| v * scale);
+    Ok(ScaledProfile { profile: Profile::new(heights, dx)?, pixel_source, height_source, warnings, quantity })
 }
 
 #[cfg(test)]
@@ -185,6 +266,7 @@ mod tests {
             quantity: Default::default(),
             channel: "Default".into(),
             unit: None,
+            channel_list: String::new(),
         }
     }
 

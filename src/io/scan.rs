@@ -183,6 +183,7 @@ impl Scan {
             None => self.default_channel(),
         };
         let count = self.channels.len();
+        let channel_list = self.channel_list();
         let channel = self.channels.swap_remove(index);
         if count > 1 {
             self.notes.push(format!("channel {index} '{}' of {count}", channel.name));
@@ -206,6 +207,7 @@ impl Scan {
             quantity,
             channel: name,
             unit,
+            channel_list,
         })
     }
 }

@@ -124,6 +124,7 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
         quantity: Default::default(),
         channel: "Default".into(),
         unit: None,
+        channel_list: String::new(),
     };
     let description = match decoder.find_tag(Tag::ImageDescription) {
         Ok(Some(v)) => v.into_string().ok(),
@@ -265,6 +266,7 @@ fn read_park(decoder: &mut Decoder<Cursor<&[u8]>>) -> Result<Option<HeightMap>, 
         quantity: Default::default(),
         channel: header.source.clone(),
         unit: Some(header.z_unit.clone()),
+        channel_list: String::new(),
     }))
 }
 

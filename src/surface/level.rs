@@ -129,7 +129,7 @@ pub(super) fn level(surface: &Surface, level: Level) -> Result<Levelled, Surface
 
 /// Solves the `n x n` system `a x = b` by Gaussian elimination with partial
 /// pivoting; `None` when it is singular.
-fn solve(a: &mut [[f64; 6]; 6], b: &mut [f64; 6], n: usize) -> Option<[f64; 6]> {
+pub(super) fn solve(a: &mut [[f64; 6]; 6], b: &mut [f64; 6], n: usize) -> Option<[f64; 6]> {
     let norm = (0..n).map(|i| a[i][i].abs()).fold(0.0f64, f64::max);
     for col in 0..n {
         let pivot = (col..n).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))?;

@@ -4,6 +4,7 @@
 mod fourier;
 mod holes;
 mod level;
+pub mod profile;
 pub mod psd;
 pub mod stats;
 pub mod synthetic;
@@ -11,6 +12,7 @@ pub mod synthetic;
 use ndarray::{Array2, Zip};
 
 pub use level::{Level, Levelled};
+pub use profile::{Profile, ProfileStats};
 
 use crate::elastic::Grid;
 

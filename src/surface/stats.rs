@@ -40,7 +40,12 @@ pub struct Moments {
 
 /// Height moments over the defined (non-NaN) values.
 pub fn moments(h: &Array2<f64>) -> Moments {
-    let defined: Vec<f64> = h.iter().copied().filter(|v| !v.is_nan()).collect();
+    moments_of(h.iter())
+}
+
+/// Height moments over the defined (non-NaN) values of any sequence.
+pub fn moments_of<'a>(values: impl Iterator<Item = &'a f64>) -> Moments {
+    let defined: Vec<f64> = values.copied().filter(|v| !v.is_nan()).collect();
     let n = defined.len();
     if n == 0 {
         return Moments::default();
