@@ -1,86 +1,115 @@
-//! Every third-party scan in `../shared/samples/` (MANIFEST.json lists what
-//! SurfaceTopography 1.27 reads from each): it reads with the manifest's grid,
-//! physical size and unit, and its plane-levelled Sq (within 0.1 %) and Sdq
-//! (within 0.5 %) agree; or, for formats not read yet, it fails with
-//! `unsupported format: <what was detected>`.
+//! Every third-party scan and profile in `../shared/samples/` (MANIFEST.json
+//! lists what SurfaceTopography 1.27 reads from each) is read with the
+//! manifest's grid, physical size and undefined points, and its levelled
+//! statistics agree: maps by plane-levelled Sq (0.1 %, 1 % with holes) and
+//! Sdq (0.5 %, 2 % with holes), profiles by line-levelled Rq and Rdq. Files
+//! whose manifest states no unit are read as the user would read them, with
+//! the height unit m and the manifest's pixel size given.
 //!
-//! Sdq is compared with the manifest on the scans without undefined points.
-//! On the scan with holes the manifest's Sdq comes from SurfaceTopography's
-//! default derivative, which evaluates the stencil through a bilinear
-//! interpolator: a NaN in a neighbouring cell poisons defined differences too
-//! (4305 of them here). SurfaceTopography's own differences on the grid
+//! Where holes make two Sdq definitions the manifest lists both:
+//! SurfaceTopography's default derivative evaluates the stencil through a
+//! bilinear interpolator, so a NaN in a neighbouring cell poisons defined
+//! differences too; its differences on the grid
 //! (`derivative(1, interpolation='disable')`, every difference whose points
-//! are defined, the definition of the issue) are asperity's to 14 digits:
-//! that value is pinned below (`bench/surfacetopography_sdq.py` prints both;
-//! docs/formats.md has the numbers). Sq is compared on every scan.
+//! are defined) are asperity's definition. The X3P scan with holes is pinned
+//! to that value below to 14 digits (`bench/surfacetopography_sdq.py` prints
+//! both; docs/formats.md has the numbers).
 
 mod common;
 
-use asperity::io::{Overrides, ReadOptions, ReadProblem, read_height_map, to_surface};
+use asperity::io::{Overrides, ReadOptions, read_height_map, to_profile, to_surface};
 use asperity::surface::Level;
 use asperity::units::length_unit_factor;
 use serde_json::Value;
 
+/// What one sample is checked against.
+fn check_sample(dir: &std::path::Path, entry: &Value) -> Result<(), String> {
+    let name = entry["file"].as_str().unwrap();
+    let st = &entry["st"];
+    let map = read_height_map(&dir.join(name), &ReadOptions::default()).map_err(|e| e.to_string())?;
+    let unit = st["unit"].as_str();
+    let overrides = match unit {
+        Some(_) => Overrides::default(),
+        None => Overrides {
+            height_unit: Some(1.0),
+            pixel_size: Some(st["pixel_size"][0].as_f64().unwrap()),
+            ..Default::default()
+        },
+    };
+    let k = unit.map_or(1.0, |u| length_unit_factor(u).unwrap());
+    let holes_listed = st["n_undefined"].as_u64().unwrap() as usize;
+    let (tq, td) = if holes_listed > 0 { (1e-2, 2e-2) } else { (1e-3, 5e-3) };
+    let close = |got: f64, want: f64, tol: f64, floor: f64| (got - want).abs() <= (tol * want.abs()).max(floor);
+    let mut wrong = Vec::new();
+    if st["dim"] == 1 {
+        let scaled = to_profile(map, &overrides).map_err(|e| e.to_string())?;
+        let p = scaled.profile.level(Level::Plane).map_err(|e| e.to_string())?;
+        let points = st["nb_grid_pts"][0].as_u64().unwrap() as usize;
+        if p.heights().len() != points {
+            wrong.push(format!("{} points, manifest {points}", p.heights().len()));
+        }
+        let length = st["physical_sizes"][0].as_f64().unwrap() * k;
+        if !close(p.length(), length, 1e-6, 0.0) {
+            wrong.push(format!("length {} m, manifest {length} m", p.length()));
+        }
+        let stats = p.stats();
+        let rq = st["rms_height_Rq_line_detrended"].as_f64().unwrap() * k;
+        if !close(stats.rq, rq, tq, 0.0) {
+            wrong.push(format!("Rq {} m, manifest {rq} m", stats.rq));
+        }
+        let rdq = st["rms_slope_Rdq_line_detrended"].as_f64().unwrap();
+        if !close(stats.rdq, rdq, td, 0.0) {
+            wrong.push(format!("Rdq {}, manifest {rdq}", stats.rdq));
+        }
+    } else {
+        let nb = &st["nb_grid_pts"];
+        let (nx, ny) = (nb[0].as_u64().unwrap() as usize, nb[1].as_u64().unwrap() as usize);
+        if map.values.dim() != (ny, nx) {
+            return Err(format!("grid (ny, nx) = {:?}, manifest ({ny}, {nx})", map.values.dim()));
+        }
+        let scaled = to_surface(map, &overrides).map_err(|e| e.to_string())?;
+        let (lx, ly) = scaled.surface.size();
+        let size = &st["physical_sizes"];
+        for (got, want) in [(lx, size[0].as_f64().unwrap() * k), (ly, size[1].as_f64().unwrap() * k)] {
+            if !close(got, want, 1e-6, 0.0) {
+                wrong.push(format!("size {got} m, manifest {want} m"));
+            }
+        }
+        let holes = scaled.surface.undefined_points();
+        if holes != holes_listed {
+            wrong.push(format!("{holes} undefined points, manifest {holes_listed}"));
+        }
+        let stats = scaled.surface.level(Level::Plane).map_err(|e| e.to_string())?.surface.stats();
+        let sq = st["rms_height_Sq_plane_detrended"].as_f64().unwrap() * k;
+        // A plane levels to round-off, not to a ratio.
+        let floor = 1e-9 * st["rms_height_Sq_raw"].as_f64().unwrap() * k;
+        if !close(stats.moments.sq, sq, tq, floor) {
+            wrong.push(format!("Sq {} m, manifest {sq} m", stats.moments.sq));
+        }
+        let sdqs: Vec<f64> = ["rms_gradient_Sdq_plane_detrended", "rms_gradient_Sdq_on_grid_plane_detrended"]
+            .iter()
+            .filter_map(|key| st[key].as_f64())
+            .collect();
+        let sfloor = 1e-9 * st["rms_gradient_Sdq_raw"].as_f64().unwrap();
+        if !sdqs.iter().any(|&want| close(stats.slopes.sdq, want, td, sfloor)) {
+            wrong.push(format!("Sdq {}, manifest {:?}", stats.slopes.sdq, sdqs));
+        }
+    }
+    if wrong.is_empty() { Ok(()) } else { Err(wrong.join("; ")) }
+}
+
 #[test]
-fn every_sample_reads_right_or_is_refused_as_unsupported() {
+fn every_sample_reads_with_the_grid_size_and_statistics_surfacetopography_reads() {
     let Some(shared) = common::shared_dir() else { return };
     let dir = shared.join("samples");
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("MANIFEST.json")).unwrap()).unwrap();
-    let mut failures = Vec::new();
-    let mut read = 0;
-    for entry in manifest["files"].as_array().unwrap() {
-        let name = entry["file"].as_str().unwrap();
-        let st = &entry["st"];
-        let result = read_height_map(&dir.join(name), &ReadOptions::default());
-        let two_d = st["dim"] == 2;
-        let supported = two_d
-            && !["Digital Surf", "Nanoscope", "Wyko", "GWY"]
-                .iter()
-                .any(|f| entry["format"].as_str().unwrap().contains(f));
-        match (supported, result) {
-            (false, Err(e)) => {
-                let text = e.to_string();
-                if !matches!(e.problem, ReadProblem::Unsupported(_)) || !text.contains("unsupported format: ") {
-                    failures.push(format!("{name}: expected 'unsupported format', got {text}"));
-                }
-            }
-            (false, Ok(m)) => failures.push(format!("{name}: read as {} but should be refused", m.format)),
-            (true, Err(e)) => failures.push(format!("{name}: {e}")),
-            (true, Ok(map)) => {
-                read += 1;
-                let nb = &st["nb_grid_pts"];
-                let (nx, ny) = (nb[0].as_u64().unwrap() as usize, nb[1].as_u64().unwrap() as usize);
-                if map.values.dim() != (ny, nx) {
-                    failures.push(format!("{name}: grid {:?}, manifest (ny, nx) = ({ny}, {nx})", map.values.dim()));
-                    continue;
-                }
-                let unit = length_unit_factor(st["unit"].as_str().unwrap()).unwrap();
-                let scaled = to_surface(map, &Overrides::default()).unwrap();
-                let (lx, ly) = scaled.surface.size();
-                let size = &st["physical_sizes"];
-                for (got, want) in [(lx, size[0].as_f64().unwrap() * unit), (ly, size[1].as_f64().unwrap() * unit)] {
-                    if (got / want - 1.0).abs() > 1e-6 {
-                        failures.push(format!("{name}: size {got} m, manifest {want} m"));
-                    }
-                }
-                let holes = scaled.surface.undefined_points();
-                if holes != st["n_undefined"].as_u64().unwrap() as usize {
-                    failures.push(format!("{name}: {holes} undefined points, manifest {}", st["n_undefined"]));
-                }
-                let stats = scaled.surface.level(Level::Plane).unwrap().surface.stats();
-                let sq = st["rms_height_Sq_plane_detrended"].as_f64().unwrap() * unit;
-                if (stats.moments.sq / sq - 1.0).abs() > 1e-3 {
-                    failures.push(format!("{name}: Sq {} m, manifest {sq} m", stats.moments.sq));
-                }
-                let sdq = st["rms_gradient_Sdq_plane_detrended"].as_f64().unwrap();
-                if holes == 0 && (stats.slopes.sdq / sdq - 1.0).abs() > 5e-3 {
-                    failures.push(format!("{name}: Sdq {}, manifest {sdq}", stats.slopes.sdq));
-                }
-            }
-        }
-    }
-    assert!(read >= 4, "only {read} samples read");
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    let entries: Vec<&Value> = manifest["files"].as_array().unwrap().iter().filter(|e| e["st"].is_object()).collect();
+    let failures: Vec<String> = entries
+        .iter()
+        .filter_map(|e| check_sample(&dir, e).err().map(|m| format!("{}: {m}", e["file"].as_str().unwrap())))
+        .collect();
+    assert!(entries.len() >= 31, "only {} samples in the manifest", entries.len());
+    assert!(failures.is_empty(), "{} of {} samples:\n{}", failures.len(), entries.len(), failures.join("\n"));
 }
 
 #[test]

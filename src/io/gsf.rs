@@ -7,6 +7,7 @@ use std::io::Write;
 
 use ndarray::Array2;
 
+use super::binary::{Cursor, Endian, Sample};
 use super::{Channel, Format, ReadProblem, Scan};
 use crate::units::length_unit_factor;
 
@@ -56,11 +57,10 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<Scan, ReadProblem> {
             bytes.len() - start.min(bytes.len())
         )));
     }
-    let values: Vec<f64> = bytes[start..start + need]
-        .chunks_exact(4)
-        .map(|c| f64::from(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-        .map(|v| if v.is_finite() { v } else { f64::NAN })
-        .collect();
+    // Decoded later, for the channel used, straight from the file.
+    let mut cursor = Cursor::new(bytes, Format::Gsf);
+    cursor.seek(start)?;
+    let samples = cursor.raw_samples(nx, ny, Sample::F32, Endian::Little, "heights")?;
     let unit = |key: &str| -> Result<Option<f64>, ReadProblem> {
         fields
             .get(key)
@@ -82,7 +82,7 @@ pub(super) fn read_gsf(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         value_scale: unit("ZUnits")?,
         pixel_size,
         unit: fields.get("ZUnits").cloned(),
-        ..Channel::heights(name, Array2::from_shape_vec((ny, nx), values).expect("length checked"))
+        ..Channel::raw(name, samples)
     };
     let mut scan = Scan::single(Format::Gsf, channel);
     scan.notes = notes;
@@ -127,7 +127,7 @@ mod tests {
             let mut again = text.into_bytes();
             again.extend(std::iter::repeat_n(0u8, 4 - again.len() % 4));
             again.extend_from_slice(&buf[buf.len() - 21 * 4..]);
-            let map = read_gsf(&again).unwrap().into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
+            let map = read_gsf(&again).unwrap().into_map(None, crate::io::SampleSource::Bytes(&again)).unwrap();
             assert_eq!(map.values.dim(), (3, 7));
             for (a, b) in map.values.iter().zip(values.iter()) {
                 assert_eq!(*a, *b as f32 as f64);

@@ -454,30 +454,50 @@ mod tests {
 /// Entry points for the fuzz targets (`fuzz/`): each reader on raw input.
 #[doc(hidden)]
 pub mod fuzzing {
+    use super::{Format, READERS, ReadOptions, SampleSource, Scan};
     use crate::surface::{HolePolicy, Level};
 
-    /// What a command does with a map that was read: scale it (a pixel size
-    /// and height scale given where the file has none), level it, fill its
-    /// holes and take its statistics.
-    fn downstream(bytes: &[u8], scan: Result<super::Scan, super::ReadProblem>) {
+    /// What the commands do with a file that was read: every channel
+    /// decoded, scaled (a pixel size and height scale given where the file
+    /// has none), levelled, its holes filled and its statistics taken.
+    fn downstream(bytes: &[u8], scan: Result<Scan, super::ReadProblem>) {
         let Ok(scan) = scan else { return };
-        let Ok(map) = scan.into_map(None, super::SampleSource::Bytes(bytes)) else { return };
-        let overrides = super::Overrides {
-            pixel_size: map.pixel_size.is_none().then_some(1e-6),
-            height_scale: map.height_scale.is_none().then_some(1e-9),
-            ..Default::default()
-        };
-        let Ok(scaled) = super::to_surface(map, &overrides) else { return };
-        let _ = scaled.surface.stats();
-        if let Ok(levelled) = scaled.surface.level(Level::Plane) {
-            let _ = levelled.surface.for_contact(HolePolicy::Fill);
+        let _ = scan.default_channel();
+        for index in 0..scan.channels.len() {
+            let Ok(map) = scan.clone().into_map(Some(&index.to_string()), SampleSource::Bytes(bytes)) else {
+                continue;
+            };
+            let overrides = super::Overrides {
+                pixel_size: map.pixel_size.is_none().then_some(1e-6),
+                height_scale: map.height_scale.is_none().then_some(1e-9),
+                ..Default::default()
+            };
+            if map.is_profile() {
+                if let Ok(p) = super::to_profile(map, &overrides) {
+                    let _ = p.profile.level(Level::Plane).map(|l| l.stats());
+                }
+                continue;
+            }
+            let Ok(scaled) = super::to_surface(map, &overrides) else { continue };
+            let _ = scaled.surface.stats();
+            if let Ok(levelled) = scaled.surface.level(Level::Plane) {
+                let _ = levelled.surface.for_contact(HolePolicy::Fill);
+            }
         }
+    }
+
+    /// The reader of `format` on `bytes`, whatever its detection says, then
+    /// what the commands do with the result.
+    pub fn read_as(format: Format, bytes: &[u8]) {
+        let reader = READERS.iter().find(|r| r.format == format).expect("every fuzzed format has a reader");
+        let _ = (reader.sniff)(bytes);
+        downstream(bytes, (reader.read)(bytes, &ReadOptions::default()));
     }
     /// The TIFF reader (first page).
     pub fn tiff(bytes: &[u8]) {
-        downstream(bytes, super::tiff::read_tiff(bytes, 0));
+        read_as(Format::Tiff, bytes);
     }
-    /// The text readers (matrix, XYZ, line-scan detection).
+    /// The text readers (matrix, XYZ, profiles).
     pub fn text(bytes: &[u8]) {
         if let Ok(s) = std::str::from_utf8(bytes) {
             downstream(bytes, super::ascii::parse_text(s));
@@ -485,14 +505,14 @@ pub mod fuzzing {
     }
     /// The GSF reader.
     pub fn gsf(bytes: &[u8]) {
-        downstream(bytes, super::gsf::read_gsf(bytes));
+        read_as(Format::Gsf, bytes);
     }
     /// The X3P reader.
     pub fn x3p(bytes: &[u8]) {
-        downstream(bytes, super::x3p::read_x3p(bytes));
+        read_as(Format::X3p, bytes);
     }
     /// Detection and dispatch, as for a file.
     pub fn any(bytes: &[u8]) {
-        downstream(bytes, super::scan_bytes(bytes, &super::ReadOptions::default()));
+        downstream(bytes, super::scan_bytes(bytes, &ReadOptions::default()));
     }
 }

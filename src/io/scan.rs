@@ -66,7 +66,6 @@ impl Channel {
     }
 
     /// A channel of heights stored raw in the file, nothing stated yet.
-    #[allow(dead_code)] // until the instrument readers use it
     pub(super) fn raw(name: impl Into<String>, raw: RawSamples) -> Self {
         Channel { data: ChannelData::Raw(raw), ..Channel::heights(name, Array2::zeros((0, 0))) }
     }

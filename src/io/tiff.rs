@@ -23,7 +23,8 @@ use tiff::decoder::{Decoder, DecodingResult, Limits};
 use tiff::encoder::{Rational, TiffEncoder, colortype};
 use tiff::tags::{ResolutionUnit, Tag};
 
-use super::{Format, HeightMap, Quantity, ReadProblem, Scan};
+use super::binary::{Endian, RawSamples, Sample};
+use super::{ChannelData, Format, HeightMap, Quantity, ReadProblem, Scan};
 use crate::units::length_unit_factor;
 
 /// Park Systems magic number in tag 50432.
@@ -54,10 +55,61 @@ pub(super) fn sniff(bytes: &[u8]) -> bool {
 
 /// Decodes page `page` (from 0) of a TIFF file held in memory.
 pub(super) fn read_tiff(bytes: &[u8], page: usize) -> Result<Scan, ReadProblem> {
-    read_page(bytes, page).map(Scan::from)
+    let (map, raw) = read_page(bytes, page)?;
+    let mut scan = Scan::from(map);
+    if let Some(raw) = raw {
+        scan.channels[0].data = ChannelData::Raw(raw);
+    }
+    Ok(scan)
 }
 
-fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
+/// Where the samples of an uncompressed page lie, when they lie in one run
+/// of whole samples (one sample per pixel, strips back to back, no
+/// predictor): they are then decoded later, straight from the file.
+fn uncompressed_run(decoder: &mut Decoder<Cursor<&[u8]>>, bytes: &[u8], nx: usize, ny: usize) -> Option<RawSamples> {
+    let unsigned = |decoder: &mut Decoder<Cursor<&[u8]>>, tag: Tag, default: u64| -> Option<u64> {
+        match decoder.find_tag_unsigned::<u64>(tag) {
+            Ok(Some(v)) => Some(v),
+            Ok(None) => Some(default),
+            Err(_) => None,
+        }
+    };
+    let plain = unsigned(decoder, Tag::Compression, 1)? == 1
+        && unsigned(decoder, Tag::SamplesPerPixel, 1)? == 1
+        && unsigned(decoder, Tag::Predictor, 1)? == 1
+        && matches!(decoder.find_tag(Tag::TileWidth), Ok(None));
+    if !plain {
+        return None;
+    }
+    let sample = match (unsigned(decoder, Tag::SampleFormat, 1)?, unsigned(decoder, Tag::BitsPerSample, 1)?) {
+        (1, 8) => Sample::U8,
+        (1, 16) => Sample::U16,
+        (1, 32) => Sample::U32,
+        (1, 64) => Sample::U64,
+        (2, 8) => Sample::I8,
+        (2, 16) => Sample::I16,
+        (2, 32) => Sample::I32,
+        (2, 64) => Sample::I64,
+        (3, 32) => Sample::F32,
+        (3, 64) => Sample::F64,
+        _ => return None,
+    };
+    let offsets = decoder.get_tag_u64_vec(Tag::StripOffsets).ok()?;
+    let counts = decoder.get_tag_u64_vec(Tag::StripByteCounts).ok()?;
+    let first = *offsets.first()?;
+    let back_to_back = offsets.len() == counts.len()
+        && offsets.windows(2).zip(&counts).all(|(w, &c)| w[0].checked_add(c) == Some(w[1]));
+    let total: u64 = counts.iter().sum();
+    if !back_to_back || total != (nx * ny * sample.size()) as u64 {
+        return None;
+    }
+    let endian = if bytes.starts_with(b"II") { Endian::Little } else { Endian::Big };
+    let mut cursor = super::binary::Cursor::new(bytes, Format::Tiff);
+    cursor.seek(usize::try_from(first).ok()?).ok()?;
+    cursor.raw_samples(nx, ny, sample, endian, "TIFF samples").ok()
+}
+
+fn read_page(bytes: &[u8], page: usize) -> Result<(HeightMap, Option<RawSamples>), ReadProblem> {
     let mut limits = Limits::default();
     // Tag values cannot be larger than the file; Park data live in a tag.
     limits.ifd_value_size = bytes.len().max(1 << 20);
@@ -67,7 +119,7 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
         decoder.seek_to_image(page).map_err(|e| ReadProblem::Tiff(format!("page {page}: {e}")))?;
     }
     if let Some(map) = read_park(&mut decoder)? {
-        return Ok(map);
+        return Ok((map, None));
     }
     let (width, height) = decoder.dimensions().map_err(tiff_err)?;
     if (width as u64) * (height as u64) > MAX_POINTS {
@@ -91,7 +143,24 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
         )));
     }
     let (nx, ny) = (width as usize, height as usize);
-    let (values, integer, kind) = match decoder.read_image().map_err(tiff_err)? {
+    let raw = uncompressed_run(&mut decoder, bytes, nx, ny);
+    let decoded = match &raw {
+        // An empty result stands for the samples read later.
+        Some(r) => match r.sample {
+            Sample::F32 => DecodingResult::F32(Vec::new()),
+            Sample::F64 => DecodingResult::F64(Vec::new()),
+            Sample::U8 => DecodingResult::U8(Vec::new()),
+            Sample::U16 => DecodingResult::U16(Vec::new()),
+            Sample::U32 => DecodingResult::U32(Vec::new()),
+            Sample::U64 => DecodingResult::U64(Vec::new()),
+            Sample::I8 => DecodingResult::I8(Vec::new()),
+            Sample::I16 => DecodingResult::I16(Vec::new()),
+            Sample::I32 => DecodingResult::I32(Vec::new()),
+            Sample::I64 => DecodingResult::I64(Vec::new()),
+        },
+        None => decoder.read_image().map_err(tiff_err)?,
+    };
+    let (values, integer, kind) = match decoded {
         DecodingResult::U8(v) => (v.into_iter().map(f64::from).collect::<Vec<_>>(), true, "8-bit unsigned"),
         DecodingResult::U16(v) => (v.into_iter().map(f64::from).collect(), true, "16-bit unsigned"),
         DecodingResult::U32(v) => (v.into_iter().map(f64::from).collect(), true, "32-bit unsigned"),
@@ -104,7 +173,8 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
         DecodingResult::F32(v) => (v.into_iter().map(f64::from).collect(), false, "32-bit float"),
         DecodingResult::F64(v) => (v, false, "64-bit float"),
     };
-    if values.len() != nx * ny {
+    let expected = if raw.is_some() { 0 } else { nx * ny };
+    if values.len() != expected {
         return Err(ReadProblem::Tiff(format!(
             "expected {} samples for {nx} x {ny}, decoded {}",
             nx * ny,
@@ -113,8 +183,9 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
     }
     // Infinite samples are missing points too.
     let values: Vec<f64> = values.into_iter().map(|v| if v.is_finite() { v } else { f64::NAN }).collect();
+    let shape = if raw.is_some() { (0, 0) } else { (ny, nx) };
     let mut map = HeightMap {
-        values: Array2::from_shape_vec((ny, nx), values).expect("length checked"),
+        values: Array2::from_shape_vec(shape, values).expect("length checked"),
         height_scale: None,
         pixel_size: None,
         integer,
@@ -146,7 +217,7 @@ fn read_page(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
             }
         }
     }
-    Ok(map)
+    Ok((map, raw))
 }
 
 /// Reads asperity's and ImageJ's keys from an ImageDescription.
@@ -406,6 +477,11 @@ fn per_micron(d: f64) -> Rational {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The page decoded, as a command reads it.
+    fn read_map(bytes: &[u8], page: usize) -> Result<HeightMap, ReadProblem> {
+        read_tiff(bytes, page)?.into_map(None, crate::io::SampleSource::Bytes(bytes))
+    }
     use tiff::encoder::{Compression, DeflateLevel};
     use tiff::tags::Predictor;
 
@@ -418,7 +494,7 @@ mod tests {
     #[test]
     fn float_tiff_round_trips_with_its_pixel_size() {
         let values = Array2::from_shape_fn((3, 5), |(i, j)| (i as f64 - 2.0 * j as f64) * 0.25e-6);
-        let map = read_page(&float_tiff(&values, Some((3.90625e-7, 4.1e-7))), 0).unwrap();
+        let map = read_map(&float_tiff(&values, Some((3.90625e-7, 4.1e-7))), 0).unwrap();
         assert_eq!(map.values.dim(), (3, 5));
         for (a, b) in map.values.iter().zip(values.iter()) {
             assert_eq!(*a, *b as f32 as f64);
@@ -434,13 +510,13 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         let notes = [("asperity_converged", "false".to_string()), ("asperity_error", "3e-2".into())];
         write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
-        let map = read_page(&buf.into_inner(), 0).unwrap();
+        let map = read_map(&buf.into_inner(), 0).unwrap();
         assert_eq!(map.warnings.len(), 1, "{:?}", map.warnings);
         assert!(map.warnings[0].contains("did not converge (error 3e-2, residual ?)"), "{:?}", map.warnings);
         let mut buf = Cursor::new(Vec::new());
         let notes = [("asperity_converged", "true".to_string())];
         write_float_tiff_annotated(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure, &notes).unwrap();
-        assert!(read_page(&buf.into_inner(), 0).unwrap().warnings.is_empty());
+        assert!(read_map(&buf.into_inner(), 0).unwrap().warnings.is_empty());
     }
 
     #[test]
@@ -448,7 +524,7 @@ mod tests {
         let values = Array2::from_shape_fn((4, 3), |(i, j)| (i * 3 + j) as f64 * 1.25e8);
         let mut buf = Cursor::new(Vec::new());
         write_float_tiff_with_unit(&mut buf, &values, Some((1e-6, 1e-6)), Quantity::Pressure).unwrap();
-        let map = read_page(buf.get_ref(), 0).unwrap();
+        let map = read_map(buf.get_ref(), 0).unwrap();
         assert_eq!(map.quantity, Quantity::Pressure);
         assert_eq!(map.height_scale, Some(1.0));
         assert!(map.values.iter().zip(values.iter()).all(|(a, b)| *a == *b as f32 as f64));
@@ -456,7 +532,7 @@ mod tests {
 
     #[test]
     fn plain_float_tiff_states_no_scale() {
-        let map = read_page(&float_tiff(&Array2::zeros((4, 4)), None), 0).unwrap();
+        let map = read_map(&float_tiff(&Array2::zeros((4, 4)), None), 0).unwrap();
         assert_eq!((map.pixel_size, map.height_scale), (None, None));
     }
 
@@ -482,7 +558,7 @@ mod tests {
                         enc = enc.with_predictor(Predictor::Horizontal);
                     }
                     enc.write_image::<$ct>(nx, ny, &data).unwrap();
-                    let map = read_page(buf.get_ref(), 0).unwrap();
+                    let map = read_map(buf.get_ref(), 0).unwrap();
                     assert!(map.integer);
                     assert_eq!(map.values.dim(), (ny as usize, nx as usize));
                     for (a, b) in map.values.iter().zip(data.iter()) {
@@ -505,11 +581,11 @@ mod tests {
         let data64: Vec<f64> = (0..30).map(|k| k as f64 * 0.37e-6 - 4e-6).collect();
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray32Float>(6, 5, &data32).unwrap();
-        let map = read_page(buf.get_ref(), 0).unwrap();
+        let map = read_map(buf.get_ref(), 0).unwrap();
         assert!(map.values.iter().zip(&data32).all(|(a, b)| *a == f64::from(*b)) && !map.integer);
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::Gray64Float>(6, 5, &data64).unwrap();
-        assert!(read_page(buf.get_ref(), 0).unwrap().values.iter().zip(&data64).all(|(a, b)| a == b));
+        assert!(read_map(buf.get_ref(), 0).unwrap().values.iter().zip(&data64).all(|(a, b)| a == b));
     }
 
     #[test]
@@ -518,7 +594,7 @@ mod tests {
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new_big(&mut buf).unwrap().write_image::<colortype::Gray32Float>(4, 3, &data).unwrap();
         assert_eq!(&buf.get_ref()[..4], b"II+\0");
-        let map = read_page(buf.get_ref(), 0).unwrap();
+        let map = read_map(buf.get_ref(), 0).unwrap();
         assert_eq!(map.values[[2, 3]], 11.0);
     }
 
@@ -578,7 +654,7 @@ mod tests {
     #[test]
     fn tiled_tiff_decodes_in_place() {
         let f = |x: u32, y: u32| (x * 100 + y) as u16;
-        let map = read_page(&tiled_u16(40, 35, 16, f), 0).unwrap();
+        let map = read_map(&tiled_u16(40, 35, 16, f), 0).unwrap();
         assert_eq!(map.values.dim(), (35, 40));
         for ((i, j), v) in map.values.indexed_iter() {
             assert_eq!(*v, f64::from(f(j as u32, i as u32)));
@@ -591,26 +667,90 @@ mod tests {
         let mut enc = TiffEncoder::new(&mut buf).unwrap();
         enc.write_image::<colortype::Gray32Float>(2, 2, &[1.0, 1.0, 1.0, 1.0]).unwrap();
         enc.write_image::<colortype::Gray32Float>(3, 2, &[2.0; 6]).unwrap();
-        let first = read_page(buf.get_ref(), 0).unwrap();
-        let second = read_page(buf.get_ref(), 1).unwrap();
+        let first = read_map(buf.get_ref(), 0).unwrap();
+        let second = read_map(buf.get_ref(), 1).unwrap();
         assert_eq!(first.values.dim(), (2, 2));
         assert_eq!(second.values.dim(), (2, 3));
-        assert!(read_page(buf.get_ref(), 2).is_err());
+        assert!(read_map(buf.get_ref(), 2).is_err());
     }
 
     #[test]
     fn rgb_tiff_is_refused() {
         let mut buf = Cursor::new(Vec::new());
         TiffEncoder::new(&mut buf).unwrap().write_image::<colortype::RGB8>(2, 2, &[0u8; 12]).unwrap();
-        let e = read_page(buf.get_ref(), 0).unwrap_err().to_string();
+        let e = read_map(buf.get_ref(), 0).unwrap_err().to_string();
         assert!(e.contains("one channel"), "{e}");
+    }
+
+    /// A big-endian TIFF of `nx x ny` int16 in `strips` strips, written by hand.
+    fn big_endian_i16(nx: u16, ny: u16, strips: u16, values: &[i16]) -> Vec<u8> {
+        let rows = ny / strips;
+        let mut out = b"MM\0*".to_vec();
+        out.extend_from_slice(&8u32.to_be_bytes());
+        let entries: u16 = 9;
+        let ifd_len = 2 + entries as usize * 12 + 4;
+        let arrays = 8 + ifd_len;
+        let data = arrays + 8 * strips as usize;
+        let mut ifd = entries.to_be_bytes().to_vec();
+        let mut entry = |tag: u16, kind: u16, count: u32, value: u32| {
+            ifd.extend_from_slice(&tag.to_be_bytes());
+            ifd.extend_from_slice(&kind.to_be_bytes());
+            ifd.extend_from_slice(&count.to_be_bytes());
+            // A SHORT value sits in the first two bytes of the field.
+            if kind == 3 && count == 1 {
+                ifd.extend_from_slice(&(value as u16).to_be_bytes());
+                ifd.extend_from_slice(&[0, 0]);
+            } else {
+                ifd.extend_from_slice(&value.to_be_bytes());
+            }
+        };
+        entry(256, 3, 1, nx as u32);
+        entry(257, 3, 1, ny as u32);
+        entry(258, 3, 1, 16);
+        entry(259, 3, 1, 1);
+        entry(262, 3, 1, 1);
+        entry(273, 4, strips as u32, arrays as u32);
+        entry(278, 3, 1, rows as u32);
+        entry(279, 4, strips as u32, arrays as u32 + 4 * strips as u32);
+        entry(339, 3, 1, 2);
+        ifd.extend_from_slice(&0u32.to_be_bytes());
+        out.extend_from_slice(&ifd);
+        let strip_bytes = nx as u32 * rows as u32 * 2;
+        for k in 0..strips as u32 {
+            out.extend_from_slice(&(data as u32 + k * strip_bytes).to_be_bytes());
+        }
+        for _ in 0..strips {
+            out.extend_from_slice(&strip_bytes.to_be_bytes());
+        }
+        for v in values {
+            out.extend_from_slice(&v.to_be_bytes());
+        }
+        out
+    }
+
+    #[test]
+    fn uncompressed_big_endian_strips_are_read_from_the_file_as_they_lie() {
+        let values: Vec<i16> = (0..12).map(|k| k * 100 - 600).collect();
+        let bytes = big_endian_i16(4, 3, 3, &values);
+        let scan = read_tiff(&bytes, 0).unwrap();
+        assert!(matches!(scan.channels[0].data, ChannelData::Raw(_)), "read in place");
+        let map = read_map(&bytes, 0).unwrap();
+        assert_eq!(map.values.dim(), (3, 4));
+        assert!(map.integer);
+        for (k, v) in map.values.iter().enumerate() {
+            assert_eq!(*v, f64::from(values[k]));
+        }
+        // Every cut of the file is an error, never a panic or a short map.
+        for cut in 0..bytes.len() {
+            assert!(read_map(&bytes[..cut], 0).is_err(), "cut at {cut}");
+        }
     }
 
     #[test]
     fn truncated_tiff_is_an_error_not_a_panic() {
         let bytes = float_tiff(&Array2::zeros((8, 8)), Some((1e-6, 1e-6)));
         for cut in [4, 8, 20, bytes.len() / 2, bytes.len() - 3] {
-            assert!(read_page(&bytes[..cut], 0).is_err(), "cut at {cut}");
+            assert!(read_map(&bytes[..cut], 0).is_err(), "cut at {cut}");
         }
     }
 
@@ -648,7 +788,7 @@ mod tests {
     fn park_tiff_reads_the_heights_tag_with_gain_unit_and_scan_size() {
         let (nx, ny) = (6, 5);
         let heights: Vec<f32> = (0..30).map(|k| k as f32 * 0.25 - 3.0).collect();
-        let map = read_page(&park_tiff(&heights, nx, ny, -2.0, "nm"), 0).unwrap();
+        let map = read_map(&park_tiff(&heights, nx, ny, -2.0, "nm"), 0).unwrap();
         assert_eq!(map.format, Format::ParkTiff);
         assert_eq!(map.values.dim(), (5, 6));
         for (v, h) in map.values.iter().zip(&heights) {
@@ -658,8 +798,8 @@ mod tests {
         let (dx, dy) = map.pixel_size.unwrap();
         assert!((dx - 3e-6 / 6.0).abs() < 1e-20 && (dy - 2.5e-6 / 5.0).abs() < 1e-20);
         // A header that does not fit its data is refused.
-        assert!(read_page(&park_tiff(&heights[..20], nx, ny, 1.0, "nm"), 0).is_err());
-        assert!(read_page(&park_tiff(&heights, nx, ny, 1.0, "V"), 0).unwrap_err().to_string().contains("not a length"));
+        assert!(read_map(&park_tiff(&heights[..20], nx, ny, 1.0, "nm"), 0).is_err());
+        assert!(read_map(&park_tiff(&heights, nx, ny, 1.0, "V"), 0).unwrap_err().to_string().contains("not a length"));
     }
 
     #[test]
@@ -671,7 +811,7 @@ mod tests {
         image.x_resolution(Rational { n: 2, d: 1 });
         image.y_resolution(Rational { n: 4, d: 1 });
         image.write_data(&[0.0f32; 6]).unwrap();
-        let map = read_page(buf.get_ref(), 0).unwrap();
+        let map = read_map(buf.get_ref(), 0).unwrap();
         assert_eq!(map.pixel_size, Some((0.5e-6, 0.25e-6)));
         assert_eq!(map.height_scale, None);
 
@@ -680,7 +820,7 @@ mod tests {
         let mut image = enc.new_image::<colortype::Gray16>(3, 2).unwrap();
         image.encoder().write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &[2e-6f64, 3e-6, 1e-9][..]).unwrap();
         image.write_data(&[1u16; 6]).unwrap();
-        let map = read_page(buf.get_ref(), 0).unwrap();
+        let map = read_map(buf.get_ref(), 0).unwrap();
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));
         assert_eq!(map.height_scale, Some(1e-9));
         assert!(map.integer);
@@ -717,15 +857,15 @@ mod tests {
     #[test]
     fn absurd_dimensions_are_refused_before_decoding() {
         // 4e9 points: over the point cap.
-        let e = read_page(&claiming(65536, 65536), 0).unwrap_err().to_string();
+        let e = read_map(&claiming(65536, 65536), 0).unwrap_err().to_string();
         assert!(e.contains("more than"), "{e}");
         // 1e8 points (400 MB) in a 150-byte file: refused by the size check.
         let t = std::time::Instant::now();
-        let e = read_page(&claiming(10000, 10000), 0).unwrap_err().to_string();
+        let e = read_map(&claiming(10000, 10000), 0).unwrap_err().to_string();
         assert!(e.contains("far more than a file"), "{e}");
         assert!(t.elapsed().as_secs_f64() < 1.0);
         // A consistent header is read.
-        assert!(read_page(&claiming(2, 1), 0).is_ok());
+        assert!(read_map(&claiming(2, 1), 0).is_ok());
     }
 
     #[test]
