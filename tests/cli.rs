@@ -378,9 +378,12 @@ fn unreadable_inputs_give_one_line_errors_naming_the_file() {
     let binary = dir.path().join("noise.bin");
     std::fs::write(&binary, [0u8, 159, 146, 150, 255, 1, 2]).unwrap();
     expect_error(&solve_args(binary.to_str().unwrap(), &[]), &["noise.bin", "unsupported format: binary data"]);
-    let sur = dir.path().join("scan.sur");
-    std::fs::write(&sur, b"DIGITAL SURF\0\0\0\0").unwrap();
-    expect_error(&solve_args(sur.to_str().unwrap(), &[]), &["scan.sur", "unsupported format: Digital Surf SUR"]);
+    let vk4 = dir.path().join("scan.vk4");
+    std::fs::write(&vk4, b"VK4_\0\0\0\0").unwrap();
+    expect_error(
+        &solve_args(vk4.to_str().unwrap(), &[]),
+        &["scan.vk4", "unsupported format: Keyence VK3/VK4 file: not supported", "export it as GSF or X3P"],
+    );
 }
 
 #[test]
@@ -394,8 +397,9 @@ fn malformed_ascii_names_the_line() {
     expect_error(&solve_args(nan.to_str().unwrap(), &["--holes", "error"]), &["nan.txt", "undefined points"]);
     let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
     expect_error(&solve_args(all.to_str().unwrap(), &[]), &["all.txt", "no point of the surface is defined"]);
+    // One row of heights is a profile, which a contact solve does not take yet.
     let line = write_text(dir.path(), "line.txt", "0 1e-7 0 0\n");
-    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "at least 2 x 2"]);
+    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "profile (a line scan of 4 points)"]);
     let header = write_text(dir.path(), "header.txt", "# Width: 10 um\n# Height: 10 um\n");
     expect_error(&solve_args(header.to_str().unwrap(), &[]), &["header.txt", "no data"]);
 }
@@ -461,4 +465,88 @@ fn integer_tiff_needs_a_height_scale() {
     expect_error(&solve_args(p, &[]), &["int.tiff", "integer heights need a height scale"]);
     let v = json(&asperity(&solve_args(p, &["--height-scale", "1nm", "--json"])));
     assert_eq!(v["height_scale_source"], "user");
+}
+
+/// A profile `x (um), height (nm)` of a sine, 2 periods over 200 points.
+fn profile_text() -> String {
+    let mut s = String::from("x [um],z [nm]\n");
+    for i in 0..200 {
+        let x = i as f64 * 0.05;
+        s.push_str(&format!("{x:.2},{:.6}\n", 10.0 * (2.0 * std::f64::consts::PI * x / 5.0).sin()));
+    }
+    s
+}
+
+#[test]
+fn stats_of_a_profile_gives_the_iso_4287_parameters() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_text(dir.path(), "profile.csv", &profile_text());
+    assert_eq!(json(&asperity(&["stats", path.to_str().unwrap(), "--json"]))["levelling"], "line");
+    // Two whole periods: about their mean the closed forms hold (a line fit would tilt them).
+    let v = json(&asperity(&["stats", path.to_str().unwrap(), "--level", "mean", "--json"]));
+    assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(200), Some(1)));
+    assert_eq!(v["format"], "text-profile");
+    let size = v["size_m"].as_array().unwrap();
+    assert!((size[0].as_f64().unwrap() / 10e-6 - 1.0).abs() < 1e-9 && size[1] == 0.0, "{size:?}");
+    // A sine of amplitude 10 nm: Rq = A / sqrt 2, Rp = Rv = A, Rz = 2 A, Rku = 3/2.
+    let rq = v["rq_m"].as_f64().unwrap();
+    assert!((rq / (10e-9 / 2f64.sqrt()) - 1.0).abs() < 1e-3, "{rq}");
+    for key in ["ra_m", "rp_m", "rv_m", "rz_m", "rsk", "rku", "rdq"] {
+        assert!(v[key].is_number(), "{key} missing: {v}");
+    }
+    assert!((v["rku"].as_f64().unwrap() - 1.5).abs() < 1e-2);
+    let table = asperity(&["stats", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(text.contains("Rq") && text.contains("Rdq") && text.contains("200 points"), "{text}");
+}
+
+#[test]
+fn solve_refuses_a_profile_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_text(dir.path(), "profile.csv", &profile_text());
+    expect_error(
+        &["solve", path.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"],
+        &["profile.csv", "profile (a line scan of 200 points)", "not supported yet"],
+    );
+}
+
+#[test]
+fn render_draws_a_profile_as_a_line_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_text(dir.path(), "profile.csv", &profile_text());
+    for name in ["p.png", "p.svg"] {
+        let out = dir.path().join(name);
+        let o = asperity(&["render", path.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        if name.ends_with(".png") {
+            assert!(bytes.starts_with(b"\x89PNG"));
+        } else {
+            assert!(String::from_utf8_lossy(&bytes).contains("<svg"));
+        }
+    }
+}
+
+#[test]
+fn info_lists_the_channels_and_channel_selects_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_text(
+        dir.path(),
+        "m.txt",
+        "# Channel: ZSensor\n# Width: 4 um\n# Height: 2 um\n# Value units: nm\n1 2\n3 4\n",
+    );
+    let p = path.to_str().unwrap();
+    let v = json(&asperity(&["info", p, "--json"]));
+    assert_eq!(v["format"], "ascii-matrix");
+    let c = &v["channels"][0];
+    assert_eq!(
+        (c["name"].as_str(), c["unit"].as_str(), c["nx"].as_u64(), c["ny"].as_u64()),
+        (Some("ZSensor"), Some("nm"), Some(2), Some(2))
+    );
+    assert_eq!(c["default"], true);
+    assert_eq!(c["size_m"][0].as_f64(), Some(4e-6));
+    let s = json(&asperity(&["stats", p, "--channel", "ZSensor", "--json"]));
+    assert_eq!(s["channel"], "ZSensor");
+    assert_eq!(json(&asperity(&["stats", p, "--channel", "0", "--json"]))["channel"], "ZSensor");
+    expect_error(&["stats", p, "--channel", "Phase"], &["m.txt", "no channel 'Phase'", "0 'ZSensor' (nm)"]);
 }

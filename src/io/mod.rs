@@ -301,20 +301,32 @@ const READERS: &[Reader] = &[
 fn known_unsupported(bytes: &[u8]) -> Option<String> {
     const EXPORT: &str = "open it in Gwyddion (or the instrument's software) and export it as GSF or X3P";
     let starts = |m: &[u8]| bytes.starts_with(m);
-    let what = if starts(b"VK4_") {
-        "Keyence VK4 file"
-    } else if starts(b"VK6_") || starts(b"VK7_") {
+    let what = if starts(b"VK3_") || starts(b"VK4_") {
+        "Keyence VK3/VK4 file"
+    } else if starts(b"VK6") || starts(b"VK7") {
         "Keyence VK6/VK7 file"
+    } else if starts(b"KPK0") || starts(b"KPK1") {
+        "Keyence ZON file"
     } else if starts(b"\x89HDF\r\n\x1a\n") {
-        "HDF5 file (NetCDF 4, Zygo DATX or another HDF5 layout)"
-    } else if starts(b"MNT") || starts(b"DSMNT") {
-        "Digital Surf MountainsMap document"
-    } else if starts(b"\x01\xb0\x04\xe0") {
+        "HDF5 file (Zygo DATX, NetCDF 4 or another HDF5 layout)"
+    } else if starts(b"\xd0\xcf\x11\xe0\xa1\xb1\x1a\xe1") {
+        "OLE compound file (Digital Surf MountainsMap .mnt, or an Office document)"
+    } else if starts(b"\x01\xb0\x93\xff") {
         "NT-MDT MDT file"
+    } else if starts(b"OLYMPUSRAWFORMAT") {
+        "Olympus OIR file"
+    } else if starts(b"OmniSurf3D") {
+        "OmniSurf3D file"
+    } else if starts(b"Zeta-Instruments") {
+        "Zeta Instruments ZMG file"
+    } else if starts(b"\x93NUMPY") {
+        "NumPy array file"
+    } else if starts(b"MATLAB ") {
+        "MATLAB MAT-file"
     } else if starts(b"PK\x03\x04") {
         "zip archive that is neither X3P (main.xml) nor Sensofar PLUx (index.xml)"
-    } else if starts(b"\x89PNG") || starts(b"\xff\xd8\xff") || starts(b"BM") {
-        "picture (PNG, JPEG or BMP) without height values"
+    } else if starts(b"\x89PNG") || starts(b"\xff\xd8\xff") {
+        "picture (PNG or JPEG) without height values"
     } else {
         return None;
     };
