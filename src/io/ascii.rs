@@ -450,11 +450,11 @@ fn profile(
     let heights: Vec<f64> = values.chunks_exact(ncols).map(|r| r[ncols - 1]).collect();
     let mut notes = Vec::new();
     let (mut value_scale, quantity, mut unit) = header.value_scale();
-    if let Some(u) = columns.units.get(ncols - 1).copied().flatten() {
-        if header.conversion.is_none() {
-            value_scale = Some(u);
-            unit = columns.unit_names[ncols - 1].clone();
-        }
+    if let Some(u) = columns.units.get(ncols - 1).copied().flatten()
+        && header.conversion.is_none()
+    {
+        value_scale = Some(u);
+        unit = columns.unit_names[ncols - 1].clone();
     }
     let pixel = if ncols == 2 {
         let step = fitted_step(&values, ncols);

@@ -338,7 +338,7 @@ impl RawSamples {
         })?;
         let mut out = vec![0.0; self.nx * self.ny];
         self.decode_run(&file[self.offset..end], 0, &mut out);
-        Ok(self.into_array(out))
+        Ok(self.arrange(out))
     }
 
     /// Decodes the samples reading them from `file` in runs, so that only the
@@ -371,11 +371,11 @@ impl RawSamples {
             self.decode_run(bytes, done, &mut out);
             done += count;
         }
-        Ok(self.into_array(out))
+        Ok(self.arrange(out))
     }
 
     /// Decodes the stored samples `first..` held in `bytes` into `out`
-    /// (stored order; rows are put in place by `into_array`).
+    /// (stored order; rows are put in place by `arrange`).
     fn decode_run(&self, bytes: &[u8], first: usize, out: &mut [f64]) {
         let (scale, shift, invalid) = (self.scale, self.shift, self.invalid);
         let dst = &mut out[first..first + bytes.len() / self.sample.size()];
@@ -411,7 +411,7 @@ impl RawSamples {
     }
 
     /// The stored samples as a map, rows = y from the top.
-    fn into_array(&self, stored: Vec<f64>) -> ndarray::Array2<f64> {
+    fn arrange(&self, stored: Vec<f64>) -> ndarray::Array2<f64> {
         let (nx, ny) = (self.nx, self.ny);
         let mut map = if self.column_major {
             ndarray::Array2::from_shape_vec((nx, ny), stored)
