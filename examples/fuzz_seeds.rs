@@ -1,5 +1,10 @@
-//! Writes the seed corpora of the fuzz targets (`fuzz/corpus/<target>/`),
-//! all generated here: `cargo run --release --example fuzz_seeds`.
+//! Writes the seed corpora of the fuzz targets (`fuzz/corpus/<target>/`):
+//! `cargo run --release --example fuzz_seeds`. The formats asperity writes
+//! are generated here; the instrument formats are seeded from the shared
+//! samples (`../shared/samples`, or `$ASPERITY_SHARED/samples`), each file
+//! under the target of the format it is detected as, and cut to its first
+//! 64 kB when larger (the header is what a mutation explores; the corpus is
+//! not committed).
 
 use std::io::Write;
 use std::path::Path;
@@ -111,5 +116,27 @@ fn main() {
           [[surface]]\npath = \"a.tiff\"\nsecond = \"b.tiff\"\nname = \"ab\"\npixel_size = \"0.39um\"\nsize = [\"1mm\", \"1mm\"]\n\
           height_unit = \"nm\"\npage = 0\nlevel = \"plane\"\nholes = \"low\"\n",
     );
+    seed_from_samples(&root);
     println!("seeds written to {}", root.display());
+}
+
+/// The shared samples, each under the target of its format.
+fn seed_from_samples(root: &Path) {
+    let shared = std::env::var_os("ASPERITY_SHARED")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let Ok(entries) = std::fs::read_dir(shared.join("samples")) else {
+        println!("no shared samples at {}: instrument formats have no seeds", shared.display());
+        return;
+    };
+    for entry in entries.flatten() {
+        let Ok(bytes) = std::fs::read(entry.path()) else { continue };
+        let Some(format) = asperity::io::detect_format(&bytes) else { continue };
+        let target = match format.to_string().as_str() {
+            "park-tiff" => "tiff".to_string(),
+            other => other.to_string(),
+        };
+        let cut = &bytes[..bytes.len().min(64 << 10)];
+        put(&root.join(target), &entry.file_name().to_string_lossy(), cut);
+    }
 }

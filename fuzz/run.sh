@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Usage: fuzz/run.sh [SECONDS [TARGET...]]
-# Runs each fuzz target (default: all six) for SECONDS (default 600) on the
+# Runs each fuzz target (default: all of them) for SECONDS (default 600) on the
 # seed corpora, one after the other; prints each target's executions and
 # whether it crashed.
 # cargo-fuzz on the stable toolchain: RUSTC_BOOTSTRAP=1, no sanitizer (the
@@ -9,7 +9,7 @@ set -uo pipefail
 seconds="${1:-600}"
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(tiff ascii xyz gsf x3p manifest)
+[[ ${#targets[@]} -gt 0 ]] || targets=(tiff ascii xyz gsf x3p sur nanoscope gwy opd opdx ibw nid wsxm frt plu plux metropro sdf al3d mi bcr tmd netcdf manifest)
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$here/.."
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked

@@ -1,0 +1,5 @@
+//! Fuzz target: the al3d reader on arbitrary bytes must return, never panic or hang.
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    asperity::io::fuzzing::read_as(asperity::io::Format::Al3d, data);
+});
