@@ -19,6 +19,7 @@ mod binary;
 mod gsf;
 pub mod scale;
 mod scan;
+mod sur;
 mod tiff;
 mod x3p;
 mod xyz;
@@ -291,6 +292,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Tiff, sniff: tiff::sniff, read: |b, o| tiff::read_tiff(b, o.page) },
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
+    Reader { format: Format::Sur, sniff: sur::sniff, read: |b, _| sur::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
