@@ -17,6 +17,7 @@ mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod gsf;
+mod opd;
 pub mod scale;
 mod scan;
 mod sur;
@@ -293,6 +294,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Sur, sniff: sur::sniff, read: |b, _| sur::read(b) },
+    Reader { format: Format::Opd, sniff: opd::sniff, read: |b, _| opd::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
