@@ -16,6 +16,7 @@ mod archive;
 mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
+mod frt;
 mod gsf;
 mod opd;
 pub mod scale;
@@ -295,6 +296,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Sur, sniff: sur::sniff, read: |b, _| sur::read(b) },
     Reader { format: Format::Opd, sniff: opd::sniff, read: |b, _| opd::read(b) },
+    Reader { format: Format::Frt, sniff: frt::sniff, read: |b, _| frt::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
