@@ -19,6 +19,7 @@ mod binary;
 mod frt;
 mod gsf;
 mod opd;
+mod opdx;
 pub mod scale;
 mod scan;
 mod sur;
@@ -296,6 +297,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Sur, sniff: sur::sniff, read: |b, _| sur::read(b) },
     Reader { format: Format::Opd, sniff: opd::sniff, read: |b, _| opd::read(b) },
+    Reader { format: Format::Opdx, sniff: opdx::sniff, read: |b, _| opdx::read(b) },
     Reader { format: Format::Frt, sniff: frt::sniff, read: |b, _| frt::read(b) },
 ];
 
