@@ -36,6 +36,9 @@ const TYPE_MASK: u32 = 0x0000_FFDF;
 const HEIGHT_TYPES: u32 = 0x0004 | 0x0080 | 0x0800 | 0x1000;
 const BOTTOM_SENSOR: u32 = 0x1000_0000;
 const COUNTER_MASK: u32 = 0x0F00_0000;
+const EXTENDED: u32 = 0x0001_0000;
+const COMPUTED: u32 = 0x0002_0000;
+const FILTERED: u32 = 0x0000_0020;
 
 /// True for an FRT MicroProf file.
 pub(super) fn sniff(bytes: &[u8]) -> bool {
@@ -74,11 +77,18 @@ fn type_name(kind: u32) -> &'static str {
     }
 }
 
-/// The name of a buffer: its type, sensor and number (`Topography (top
-/// sensor) 1`).
+/// The name of a buffer: its type, sensor, number and processing
+/// (`Topography (top sensor) 1`, `Intensity (bottom sensor) 2, filtered`).
 fn buffer_name(kind: u32) -> String {
     let sensor = if kind & BOTTOM_SENSOR != 0 { "bottom" } else { "top" };
-    format!("{} ({sensor} sensor) {}", type_name(kind), ((kind & COUNTER_MASK) >> 24) + 1)
+    let mut name = format!("{} ({sensor} sensor) {}", type_name(kind), ((kind & COUNTER_MASK) >> 24) + 1);
+    for (flag, what) in [(EXTENDED, "extended"), (COMPUTED, "computed"), (FILTERED, "filtered")] {
+        if kind & flag != 0 {
+            name.push_str(", ");
+            name.push_str(what);
+        }
+    }
+    name
 }
 
 /// The blocks of the file, each inside it.
@@ -436,7 +446,7 @@ mod tests {
     fn the_buffers_of_the_multi_image_block_are_channels() {
         let (nx, ny) = (2usize, 2usize);
         let mut multi = [0u16, 0, 4, 0].iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>();
-        for (kind, bits, base) in [(0x0002u32, 16u32, 50i64), (0x1000_0004, 32, -7), (0x0100_0004, 16, 9)] {
+        for (kind, bits, base) in [(0x0002u32, 16u32, 50i64), (0x1000_0004, 32, -7), (0x0102_0024, 16, 9)] {
             multi.extend(kind.to_le_bytes());
             multi.extend(grid(nx as u32, ny as u32, bits));
             multi.extend(samples(nx, ny, bits, |x, y| base + (2 * y + x) as i64));
@@ -453,7 +463,14 @@ mod tests {
         );
         let scan = read(&bytes).unwrap();
         let names: Vec<&str> = scan.channels.iter().map(|c| c.name.as_str()).collect();
-        assert_eq!(names, ["Intensity (top sensor) 1", "Topography (bottom sensor) 1", "Topography (top sensor) 2"]);
+        assert_eq!(
+            names,
+            [
+                "Intensity (top sensor) 1",
+                "Topography (bottom sensor) 1",
+                "Topography (top sensor) 2, computed, filtered"
+            ]
+        );
         assert_eq!(scan.channels[0].quantity, Quantity::Other);
         let m = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
         assert_eq!(m.channel, "Topography (bottom sensor) 1");

@@ -679,6 +679,29 @@ mod tests {
     }
 
     #[test]
+    fn long_items_take_four_byte_lengths() {
+        let (nx, ny) = (130, 140);
+        let values: Vec<f32> = (0..nx * ny).map(|k| (k % 97) as f32).collect();
+        let bytes = file(&[container(
+            "2D_Data",
+            &[container(
+                "Big",
+                &[
+                    quantity("DataScale", 1.0, "um"),
+                    quantity("Dimension1Extent", 139.0, "um"),
+                    quantity("Dimension2Extent", 129.0, "um"),
+                    matrix("Matrix", false, nx, ny, &values),
+                ],
+            )],
+        )]);
+        let m = read(&bytes).unwrap().into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!(m.values.dim(), (ny, nx));
+        assert_eq!(m.values[[139, 129]], ((nx * ny - 1) % 97) as f64);
+        let (dx, dy) = m.pixel_size.unwrap();
+        assert!((dx - 1e-6).abs() < 1e-18 && (dy - 1e-6).abs() < 1e-18);
+    }
+
+    #[test]
     fn scales_in_other_units_are_not_heights() {
         let bytes = file(&[container(
             "2D_Data",

@@ -7,7 +7,7 @@
 //! `DSCOMPRESSED` (points in zlib streams), the number of objects (14), the
 //! object type (18: profile, surface, series, image layers...), object and
 //! operator names (20, 50), channels per object (80), acquisition type
-//! (82), non-measured points flag (86), spectral points per pixel (94),
+//! (82), non-measured points flag (86), values per point of spectra (94),
 //! bits per point (98: 16 or 32, signed; 8 for image layers, unsigned), the
 //! smallest point value (100), points per line and lines (108, 112), total
 //! points (116), the x, y and z steps (120-128, float32) in the step units
@@ -411,7 +411,10 @@ fn read_object(bytes: &[u8], o: &Object, index: usize, single: bool, scan: &mut 
             )));
         }
     };
-    let layers = usize::try_from(o.w_size.max(1)).unwrap_or(1);
+    // Values per point: only spectral objects have several (older files
+    // leave other bytes at this place).
+    let spectral = matches!(o.kind, 20 | 21);
+    let layers = if spectral { usize::try_from(o.w_size.max(1)).unwrap_or(1) } else { 1 };
     let points = (o.nx * o.ny).checked_mul(layers).filter(|&n| n <= MAX_POINTS).ok_or_else(|| {
         bad(format!("object {index}: {} x {} points of {layers} values each is more than a file holds", o.nx, o.ny))
     })?;
@@ -448,7 +451,7 @@ fn read_object(bytes: &[u8], o: &Object, index: usize, single: bool, scan: &mut 
             bytes.len() - end
         ));
     }
-    if layers > 1 || matches!(o.kind, 20 | 21) {
+    if spectral {
         scan.warnings.push(format!("{what}: a {} of {layers} values per point is not read", type_name(o.kind)));
         return Ok(if data_start == o.data { end } else { bytes.len() });
     }
@@ -784,6 +787,21 @@ mod tests {
     }
 
     #[test]
+    fn spectra_are_skipped_and_other_objects_ignore_the_values_per_point_field() {
+        let mut bytes = write(&obj(2, 1, 16, vec![1, 2]));
+        bytes[94..98].copy_from_slice(&7i32.to_le_bytes());
+        assert_eq!(values(&bytes, None).values[[0, 1]], 4.0);
+        let a = Obj { n_objects: 2, kind: 20, ..obj(2, 1, 16, vec![1, 2, 3, 4, 5, 6]) };
+        let mut bytes = write(&a);
+        bytes[94..98].copy_from_slice(&3i32.to_le_bytes());
+        bytes.extend(write(&obj(2, 1, 16, vec![5, 6])));
+        let scan = read(&bytes).unwrap();
+        assert_eq!(scan.channels.len(), 1);
+        assert!(scan.warnings.iter().any(|w| w.contains("spectrum of 3 values")), "{:?}", scan.warnings);
+        assert_eq!(scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap().values[[0, 0]], 10.0);
+    }
+
+    #[test]
     fn comment_and_private_zone_are_skipped_and_the_comment_kept() {
         let o = Obj { comment: b"polished steel", private: 33, ..obj(2, 2, 32, vec![1, 2, 3, 4]) };
         let bytes = write(&o);
@@ -803,6 +821,16 @@ mod tests {
         assert!(scan.warnings.iter().any(|w| w.contains("end of the file")), "{:?}", scan.warnings);
         let m = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
         assert_eq!((m.values[[0, 0]], m.values[[0, 1]]), (6.0, 8.0));
+    }
+
+    #[test]
+    fn image_layers_of_unsigned_bytes_are_not_heights() {
+        let o = Obj { kind: 10, units: ["um", "um", ""], z_name: "Intensity", ..obj(2, 2, 8, vec![0, 128, 255, 7]) };
+        let bytes = write(&o);
+        let scan = read(&bytes).unwrap();
+        assert_eq!((scan.channels[0].quantity, scan.channels[0].name.as_str()), (Quantity::Other, "Intensity"));
+        let m = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!((m.values[[0, 1]], m.values[[1, 0]]), (256.0, 510.0));
     }
 
     #[test]
