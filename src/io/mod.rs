@@ -16,9 +16,13 @@ mod archive;
 mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
+mod frt;
 mod gsf;
+mod opd;
+mod opdx;
 pub mod scale;
 mod scan;
+mod sur;
 mod tiff;
 mod x3p;
 mod xyz;
@@ -294,6 +298,10 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Tiff, sniff: tiff::sniff, read: |b, o| tiff::read_tiff(b, o.page) },
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
+    Reader { format: Format::Sur, sniff: sur::sniff, read: |b, _| sur::read(b) },
+    Reader { format: Format::Opd, sniff: opd::sniff, read: |b, _| opd::read(b) },
+    Reader { format: Format::Opdx, sniff: opdx::sniff, read: |b, _| opdx::read(b) },
+    Reader { format: Format::Frt, sniff: frt::sniff, read: |b, _| frt::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
