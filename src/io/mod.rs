@@ -21,6 +21,7 @@ mod nid;
 pub mod scale;
 mod scan;
 mod tiff;
+mod wsxm;
 mod x3p;
 mod xyz;
 
@@ -293,6 +294,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Nid, sniff: nid::sniff, read: |b, _| nid::read(b) },
+    Reader { format: Format::Wsxm, sniff: wsxm::sniff, read: |b, _| wsxm::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
