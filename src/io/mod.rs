@@ -17,6 +17,7 @@ mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod gsf;
+mod mi;
 mod nid;
 pub mod scale;
 mod scan;
@@ -295,6 +296,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Nid, sniff: nid::sniff, read: |b, _| nid::read(b) },
     Reader { format: Format::Wsxm, sniff: wsxm::sniff, read: |b, _| wsxm::read(b) },
+    Reader { format: Format::Mi, sniff: mi::sniff, read: |b, _| mi::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
