@@ -14,6 +14,7 @@
 
 mod archive;
 mod ascii;
+mod bcr;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod gsf;
@@ -297,6 +298,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Nid, sniff: nid::sniff, read: |b, _| nid::read(b) },
     Reader { format: Format::Wsxm, sniff: wsxm::sniff, read: |b, _| wsxm::read(b) },
     Reader { format: Format::Mi, sniff: mi::sniff, read: |b, _| mi::read(b) },
+    Reader { format: Format::Bcr, sniff: bcr::sniff, read: |b, _| bcr::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
