@@ -12,6 +12,7 @@
 //! [`scale::to_surface`] turns that into a [`crate::surface::Surface`] in
 //! metres with what the user gives.
 
+mod al3d;
 mod archive;
 mod ascii;
 mod bcr;
@@ -299,6 +300,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Wsxm, sniff: wsxm::sniff, read: |b, _| wsxm::read(b) },
     Reader { format: Format::Mi, sniff: mi::sniff, read: |b, _| mi::read(b) },
     Reader { format: Format::Bcr, sniff: bcr::sniff, read: |b, _| bcr::read(b) },
+    Reader { format: Format::Al3d, sniff: al3d::sniff, read: |b, _| al3d::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
