@@ -11,8 +11,8 @@
 //! missing `Y Amplitude` is taken equal to `X Amplitude`, with a warning).
 //! Floating-point samples are heights in the unit of `Z Amplitude`; integer
 //! samples are counts, scaled so that their range (`[Miscellaneous]`
-//! `Maximum` - `Minimum`, in counts, else the range of the samples) spans `Z
-//! Amplitude`. WSxM stores the image turned by 180 degrees (the first sample
+//! `Maximum` - `Minimum` in counts, else, or where those disagree with the
+//! samples, the range of the samples) spans `Z Amplitude`. WSxM stores the image turned by 180 degrees (the first sample
 //! is the bottom right corner): rows and columns are put back in the order
 //! Gwyddion shows them, so the samples are decoded when the file is read. A
 //! `Z Amplitude` in `a.u.` states no unit.
@@ -179,21 +179,35 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let gain = if sample.is_integer() {
         match &z {
             Some((amplitude, _)) => {
+                let (lo, hi) =
+                    stored.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                let samples_range = (hi > lo).then_some(hi - lo);
                 let header_range =
                     match (header.number("Miscellaneous", "Maximum"), header.number("Miscellaneous", "Minimum")) {
                         (Some(max), Some(min)) if max > min => Some(max - min),
                         _ => None,
                     };
-                let range = header_range.or_else(|| {
-                    let (lo, hi) =
-                        stored.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-                    (hi > lo).then(|| {
-                        notes.push(
-                            "no [Miscellaneous] Maximum and Minimum: the counts' range is that of the samples".into(),
-                        );
-                        hi - lo
-                    })
-                });
+                // The header's range in counts, where it is that of the
+                // samples (some writers give it in the Z Amplitude unit).
+                let range = match (header_range, samples_range) {
+                    (Some(h), Some(d)) if (h - d).abs() <= 1.0 + 1e-3 * d => Some(h),
+                    (Some(h), Some(d)) => {
+                        warnings.push(format!(
+                            "[Miscellaneous] Maximum - Minimum is {h}, the samples span {d} counts: \
+                             the Z Amplitude is taken to span the samples"
+                        ));
+                        Some(d)
+                    }
+                    (h, d) => {
+                        if h.is_none() && d.is_some() {
+                            notes.push(
+                                "no [Miscellaneous] Maximum and Minimum: the counts' range is that of the samples"
+                                    .into(),
+                            );
+                        }
+                        h.or(d)
+                    }
+                };
                 match range {
                     Some(r) => amplitude / r,
                     None => {
@@ -372,6 +386,16 @@ mod tests {
         assert!(scan.notes.iter().any(|n| n.contains("range is that of the samples")));
         let m = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
         assert_eq!(m.values.row(0).to_vec(), [1.5, 0.5]);
+    }
+
+    #[test]
+    fn a_header_range_that_is_not_the_samples_range_in_counts_is_not_used() {
+        // Maximum and Minimum in nm, not counts: the samples' 400 counts span 8 nm.
+        let misc = "    Maximum: 6.5\r\n    Minimum: -1.5\r\n";
+        let scan = read(&wsxm(Some("short"), 2, 1, &[-100.0, 300.0], "    Z Amplitude: 8 nm\r\n", misc)).unwrap();
+        assert!(scan.warnings.iter().any(|w| w.contains("span the samples")), "{:?}", scan.warnings);
+        let ChannelData::Values(v) = &scan.channels[0].data else { panic!("decoded when read") };
+        assert_eq!(v.row(0).to_vec(), [6.0, -2.0]);
     }
 
     #[test]
