@@ -121,7 +121,6 @@ const META_KEYS: &[&str] = &[
     "bias",
     "xOffset",
     "yOffset",
-    "acMac",
 ];
 
 pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {

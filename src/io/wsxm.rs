@@ -211,7 +211,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 match range {
                     Some(r) => amplitude / r,
                     None => {
-                        warnings.push("the image is flat (a range of 0 counts): heights are the stored counts".into());
+                        warnings.push("all samples are equal (a flat image): the counts are not scaled".into());
                         1.0
                     }
                 }
@@ -232,9 +232,6 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let values: Vec<f64> = stored.iter().rev().map(|&v| v * gain).collect();
     let values = Array2::from_shape_vec((ny, nx), values).expect("nx * ny samples");
     let pixel_size = pixel_size(&header, nx, ny, &mut warnings)?;
-    if quantity == Quantity::Other {
-        value_scale = None;
-    }
     notes.insert(0, format!("WSxM image, {nx} x {ny} samples of type {kind}, data from byte {header_size}"));
     let channel = Channel { name, data: ChannelData::Values(values), value_scale, pixel_size, integer, quantity, unit };
     let mut metadata = Vec::new();
