@@ -12,18 +12,23 @@
 //! [`scale::to_surface`] turns that into a [`crate::surface::Surface`] in
 //! metres with what the user gives.
 
+mod al3d;
 mod archive;
 mod ascii;
+mod bcr;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod frt;
 mod gsf;
+mod mi;
+mod nid;
 mod opd;
 mod opdx;
 pub mod scale;
 mod scan;
 mod sur;
 mod tiff;
+mod wsxm;
 mod x3p;
 mod xyz;
 
@@ -302,6 +307,11 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Opd, sniff: opd::sniff, read: |b, _| opd::read(b) },
     Reader { format: Format::Opdx, sniff: opdx::sniff, read: |b, _| opdx::read(b) },
     Reader { format: Format::Frt, sniff: frt::sniff, read: |b, _| frt::read(b) },
+    Reader { format: Format::Nid, sniff: nid::sniff, read: |b, _| nid::read(b) },
+    Reader { format: Format::Wsxm, sniff: wsxm::sniff, read: |b, _| wsxm::read(b) },
+    Reader { format: Format::Mi, sniff: mi::sniff, read: |b, _| mi::read(b) },
+    Reader { format: Format::Bcr, sniff: bcr::sniff, read: |b, _| bcr::read(b) },
+    Reader { format: Format::Al3d, sniff: al3d::sniff, read: |b, _| al3d::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
