@@ -18,6 +18,7 @@ mod ascii;
 mod binary;
 mod gsf;
 mod gwy;
+mod ibw;
 mod nanoscope;
 pub mod scale;
 mod scan;
@@ -295,6 +296,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Nanoscope, sniff: nanoscope::sniff, read: |b, _| nanoscope::read(b) },
     Reader { format: Format::Gwy, sniff: gwy::sniff, read: |b, _| gwy::read(b) },
+    Reader { format: Format::Ibw, sniff: ibw::sniff, read: |b, _| ibw::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
