@@ -300,6 +300,10 @@ fn field_channel(bytes: &[u8], f: &Object, name: String, notes: &mut Vec<String>
         {
             Some((lx * u / nx as f64, ly * u / ny as f64))
         }
+        ((Quantity::Length, Some(_)), lx, ly) => {
+            notes.push(format!("'{name}': xreal {lx:?} x yreal {ly:?} {xy}: pixel size not stated"));
+            None
+        }
         _ => {
             notes.push(format!(
                 "'{name}': lateral unit '{xy}' {}: pixel size not stated",

@@ -515,16 +515,25 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         }
     } else {
         let cursor = Cursor::new(bytes, Format::Nanoscope);
+        // Samples past the end of a file whose header lines end in LF: the
+        // file was most likely converted as text.
+        let hint = |e: ReadProblem| match e {
+            ReadProblem::Malformed { message, .. } if header.lf_only => bad(format!(
+                "{message} (the header's lines end in LF, not CR LF: the file was probably converted as text, which \
+                 damages its binary data; use the original file)"
+            )),
+            e => e,
+        };
         for l in &layouts {
             let what = format!("channel '{}' (\\Data offset {})", l.name, l.offset);
             let mut c = cursor.at(l.offset).map_err(|_| {
-                bad(format!(
+                hint(bad(format!(
                     "{what}: the samples start at byte {}, past the end of the file ({} bytes): truncated?",
                     l.offset,
                     bytes.len()
-                ))
+                )))
             })?;
-            let raw = c.raw_samples(l.nx, l.ny, sample_type(l.bytes_per_pixel), Endian::Little, &what)?;
+            let raw = c.raw_samples(l.nx, l.ny, sample_type(l.bytes_per_pixel), Endian::Little, &what).map_err(hint)?;
             let (quantity, value_scale) = quantity(&l.z);
             channels.push(Channel {
                 name: l.name.clone(),
@@ -1025,6 +1034,24 @@ mod tests {
         assert!(e.contains("File list end"), "{e}");
         let e = damaged("\\Samps/line: 3\r\n\\Number of lines: 2", "\\Samps/line: 300000\r\n\\Number of lines: 200000");
         assert!(e.contains("300000 x 200000"), "{e}");
+    }
+
+    #[test]
+    fn a_file_converted_to_lf_line_ends_is_named_as_such() {
+        let good = nanoscope(
+            "\\*File list",
+            SCANNER,
+            &[image("Height", 2, "\\@2:Z scale: V [Sens. Zsens] (0.0067 V/LSB) 655.36 V\r\n", vec![1; 6])],
+        );
+        let converted: Vec<u8> = String::from_utf8_lossy(&good).replace("\r\n", "\n").trim_end_matches('\0').into();
+        let e = read(&converted).unwrap_err().to_string();
+        assert!(e.contains("converted as text"), "{e}");
+        // A file whose header alone is in LF still reads, with a warning.
+        let mut lf = String::from_utf8_lossy(&good[..2048]).replace("\r\n", "\n").into_bytes();
+        lf.resize(2048, 0);
+        lf.extend_from_slice(&good[2048..]);
+        let scan = read(&lf).unwrap();
+        assert!(scan.warnings.iter().any(|w| w.contains("LF")), "{:?}", scan.warnings);
     }
 
     #[test]
