@@ -559,11 +559,14 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         });
     }
     if !named_by_asylum.is_empty() {
-        warnings.push(format!(
+        let text = format!(
             "units from Asylum Research's channel names (the wave states {} for all layers): {}",
             if w.data_unit.is_empty() { "none".to_string() } else { format!("'{}'", w.data_unit) },
             named_by_asylum.join(", ")
-        ));
+        );
+        // Heights given a unit the wave does not state are an assumption;
+        // other channels taken out of the wave's length unit are not heights.
+        if w.data_unit.is_empty() { warnings.push(text) } else { notes.push(text) }
     }
     Ok(Scan { format: Format::Ibw, channels, metadata, notes, warnings })
 }
@@ -749,7 +752,8 @@ mod tests {
                 ("UserIn0Trace", Some("V"), Quantity::Other)
             ]
         );
-        assert!(scan.warnings.iter().any(|w| w.contains("PhaseRetrace deg")), "{:?}", scan.warnings);
+        assert!(scan.notes.iter().any(|w| w.contains("PhaseRetrace deg")), "{:?}", scan.notes);
+        assert!(scan.warnings.is_empty(), "{:?}", scan.warnings);
         assert!(scan.metadata.contains(&("MicroscopeModel".into(), "Cypher".into())), "{:?}", scan.metadata);
         assert!(scan.metadata.iter().any(|(k, v)| k == "created" && v.starts_with("1999-")), "{:?}", scan.metadata);
         let m = scan.into_map(Some("UserIn0Trace"), SampleSource::Bytes(&bytes)).unwrap();
@@ -774,6 +778,19 @@ mod tests {
         assert!(scan.channels.iter().all(|c| c.is_profile()));
         let m = scan.into_map(Some("Defl"), SampleSource::Bytes(&bytes)).unwrap();
         assert_eq!(m.values, ndarray::arr2(&[[10.0, 20.0, 30.0]]));
+    }
+
+    #[test]
+    fn asylum_heights_of_a_wave_without_units_are_metres_with_a_warning() {
+        let s = Spec {
+            labels: &["HeightTrace", "PhaseTrace"],
+            note: "ScanSize: 1e-6\r",
+            data_unit: "",
+            ..spec(5, Endian::Little, 2, [1, 1, 2, 0], floats(&[1.0, 2.0], Endian::Little))
+        };
+        let scan = read(&ibw(&s)).unwrap();
+        assert_eq!(scan.channels[0].unit.as_deref(), Some("m"));
+        assert!(scan.warnings.iter().any(|w| w.contains("HeightTrace m") && w.contains("states none")));
     }
 
     #[test]
