@@ -21,7 +21,7 @@
 //! the unit of each layer comes from the note's `<channel>Unit` entry or
 //! from the channel's name (Height, ZSensor, Deflection, Amplitude: m;
 //! Phase: deg; Current: A; Frequency: Hz; Capacitance: F; Potential and
-//! others: V), with a warning where that changes what the wave states. The
+//! others: V), as a note (a warning where the wave states no unit). The
 //! note's `key: value` lines (ScanSize, ScanRate, ...) are the metadata.
 //!
 //! Refused: text waves, complex waves, 4-D waves, waves whose points are not

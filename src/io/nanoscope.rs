@@ -637,9 +637,8 @@ fn layout(
 
     let size_field = image.get("Scan Size").or_else(|| scan_list.and_then(|s| s.get("Scan Size")));
     let (mut lx, mut ly, mut size_unit) = (None, None, String::new());
-    if let Some(v) = size_field {
-        let (x, y, u) = scan_size(v)
-            .ok_or_else(|| bad(format!("{}: '\\Scan Size: {v}' is not 'width [height] unit'", image.place())))?;
+    // A scan size that cannot be read leaves the pixel size unstated (noted below).
+    if let Some((x, y, u)) = size_field.and_then(scan_size) {
         lx = Some(x);
         ly = y;
         size_unit = u;
@@ -1030,6 +1029,9 @@ mod tests {
         let scan = read(text.as_bytes()).unwrap();
         assert!(scan.warnings.iter().any(|w| w.contains("Z scale") && w.contains("lotsof V")), "{:?}", scan.warnings);
         assert_eq!((scan.channels[0].value_scale, scan.channels[0].integer), (None, true));
+        let scan = read(text.replacen("\\Scan Size: 300 200 nm", "\\Scan Size: 300 200 ??", 1).as_bytes()).unwrap();
+        assert_eq!(scan.channels[0].pixel_size, None);
+        assert!(scan.notes.iter().any(|n| n.contains("300 200 ??")), "{:?}", scan.notes);
         let e = damaged("\\*File list end", "\\*File list ending");
         assert!(e.contains("File list end"), "{e}");
         let e = damaged("\\Samps/line: 3\r\n\\Number of lines: 2", "\\Samps/line: 300000\r\n\\Number of lines: 200000");
