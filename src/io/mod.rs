@@ -20,7 +20,10 @@ mod bcr;
 mod binary;
 mod frt;
 mod gsf;
+mod gwy;
+mod ibw;
 mod mi;
+mod nanoscope;
 mod nid;
 mod opd;
 mod opdx;
@@ -312,6 +315,9 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Mi, sniff: mi::sniff, read: |b, _| mi::read(b) },
     Reader { format: Format::Bcr, sniff: bcr::sniff, read: |b, _| bcr::read(b) },
     Reader { format: Format::Al3d, sniff: al3d::sniff, read: |b, _| al3d::read(b) },
+    Reader { format: Format::Nanoscope, sniff: nanoscope::sniff, read: |b, _| nanoscope::read(b) },
+    Reader { format: Format::Gwy, sniff: gwy::sniff, read: |b, _| gwy::read(b) },
+    Reader { format: Format::Ibw, sniff: ibw::sniff, read: |b, _| ibw::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
