@@ -17,6 +17,7 @@ mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod gsf;
+mod plu;
 pub mod scale;
 mod scan;
 mod tiff;
@@ -291,6 +292,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Tiff, sniff: tiff::sniff, read: |b, o| tiff::read_tiff(b, o.page) },
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
+    Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
