@@ -18,6 +18,7 @@ mod ascii;
 mod binary;
 mod gsf;
 mod plu;
+mod plux;
 pub mod scale;
 mod scan;
 mod tiff;
@@ -292,6 +293,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Tiff, sniff: tiff::sniff, read: |b, o| tiff::read_tiff(b, o.page) },
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
+    Reader { format: Format::Plux, sniff: plux::sniff, read: |b, _| plux::read(b) },
     Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
