@@ -17,6 +17,7 @@ mod ascii;
 #[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod gsf;
+mod metropro;
 mod plu;
 mod plux;
 pub mod scale;
@@ -294,6 +295,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Gsf, sniff: gsf::sniff, read: |b, _| gsf::read_gsf(b) },
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Plux, sniff: plux::sniff, read: |b, _| plux::read(b) },
+    Reader { format: Format::MetroPro, sniff: metropro::sniff, read: |b, _| metropro::read(b) },
     Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
