@@ -22,6 +22,7 @@ mod plu;
 mod plux;
 pub mod scale;
 mod scan;
+mod sdf;
 mod tiff;
 mod x3p;
 mod xyz;
@@ -296,6 +297,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::X3p, sniff: x3p::sniff, read: |b, _| x3p::read_x3p(b) },
     Reader { format: Format::Plux, sniff: plux::sniff, read: |b, _| plux::read(b) },
     Reader { format: Format::MetroPro, sniff: metropro::sniff, read: |b, _| metropro::read(b) },
+    Reader { format: Format::Sdf, sniff: sdf::sniff, read: |b, _| sdf::read(b) },
     Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
