@@ -24,6 +24,7 @@ pub mod scale;
 mod scan;
 mod sdf;
 mod tiff;
+mod tmd;
 mod x3p;
 mod xyz;
 
@@ -298,6 +299,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Plux, sniff: plux::sniff, read: |b, _| plux::read(b) },
     Reader { format: Format::MetroPro, sniff: metropro::sniff, read: |b, _| metropro::read(b) },
     Reader { format: Format::Sdf, sniff: sdf::sniff, read: |b, _| sdf::read(b) },
+    Reader { format: Format::Tmd, sniff: tmd::sniff, read: |b, _| tmd::read(b) },
     Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
