@@ -18,6 +18,7 @@ mod ascii;
 mod binary;
 mod gsf;
 mod metropro;
+mod netcdf;
 mod plu;
 mod plux;
 pub mod scale;
@@ -35,6 +36,7 @@ use ndarray::Array2;
 
 pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
+pub use self::netcdf::write_netcdf;
 pub use self::scale::{Overrides, ScaleError, Scaled, Source, to_surface};
 pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
@@ -300,6 +302,7 @@ const READERS: &[Reader] = &[
     Reader { format: Format::MetroPro, sniff: metropro::sniff, read: |b, _| metropro::read(b) },
     Reader { format: Format::Sdf, sniff: sdf::sniff, read: |b, _| sdf::read(b) },
     Reader { format: Format::Tmd, sniff: tmd::sniff, read: |b, _| tmd::read(b) },
+    Reader { format: Format::NetCdf, sniff: netcdf::sniff, read: |b, _| netcdf::read(b) },
     Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
