@@ -57,17 +57,10 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         notes: Vec::new(),
         warnings: Vec::new(),
     };
-    if header_size < MIN_HEADER || header_size > bytes.len() {
+    if header_size < MIN_HEADER {
         return Err(c.problem(format!(
-            "header_size (byte 6) is {header_size}: not between the {MIN_HEADER} bytes of the fields read and the {} bytes of the file",
-            bytes.len()
+            "header_size (byte 6) is {header_size}, fewer than the {MIN_HEADER} bytes of the fields read"
         )));
-    }
-    if header_size != expected_header || usize::from(header_format) != usize::from(format) {
-        scan.warnings.push(format!(
-            "header format {header_format} of {header_size} bytes, where the magic number says format {format} of \
-             {expected_header} bytes; the data are taken from byte {header_size}"
-        ));
     }
     let software_type = c.i16(BE)?;
     let software_date = c.text(30)?;
@@ -110,7 +103,6 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     };
 
     // Intensity data, one array per bucket.
-    let mut data = c.at(header_size)?;
     let ac_points = ac_w.checked_mul(ac_h).filter(|&n| n <= MAX_POINTS).ok_or_else(|| {
         c.problem(format!("the intensity arrays (bytes 52-55) are {ac_w} x {ac_h} points (a damaged header?)"))
     })?;
@@ -123,6 +115,36 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
              take {intensity_bytes}; the phase data are taken after the latter"
         ));
     }
+    let cn_points = cn_w.checked_mul(cn_h).filter(|&n| n <= MAX_POINTS).ok_or_else(|| {
+        c.problem(format!("the phase array (bytes 68-71) is {cn_w} x {cn_h} points (a damaged header?)"))
+    })?;
+    // The data follow the header: at header_size, or where that leaves the
+    // file too short or too long and the size of the magic number's format
+    // fits it exactly, there.
+    let data_len = intensity_bytes.checked_add(cn_points * 4);
+    let fills = |start: usize| data_len.and_then(|n| n.checked_add(start)) == Some(bytes.len());
+    let data_start = if !fills(header_size) && header_size != expected_header && fills(expected_header) {
+        scan.warnings.push(format!(
+            "header_size (byte 6) says {header_size} bytes, but the data fill the file after the {expected_header} \
+             bytes of header format {format}: taken from there"
+        ));
+        expected_header
+    } else {
+        if header_size != expected_header || header_format != format {
+            scan.warnings.push(format!(
+                "header format {header_format} of {header_size} bytes, where the magic number says format {format} \
+                 of {expected_header} bytes; the data are taken from byte {header_size}"
+            ));
+        }
+        header_size
+    };
+    if data_start > bytes.len() {
+        return Err(c.problem(format!(
+            "header_size (byte 6) is {data_start}, past the end of the file ({} bytes): truncated?",
+            bytes.len()
+        )));
+    }
+    let mut data = c.at(data_start)?;
     if ac_points > 0 {
         for bucket in 0..buckets {
             let what = format!("intensity bucket {bucket} of {buckets}");
@@ -139,9 +161,6 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     }
 
     // Phase data, as heights.
-    let cn_points = cn_w.checked_mul(cn_h).filter(|&n| n <= MAX_POINTS).ok_or_else(|| {
-        c.problem(format!("the phase array (bytes 68-71) is {cn_w} x {cn_h} points (a damaged header?)"))
-    })?;
     if cn_points > 0 {
         let steps = match phase_res {
             0 => 4096.0,
@@ -162,9 +181,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 cn_points * 4
             ));
         }
-        data.seek(header_size.checked_add(intensity_bytes).filter(|&o| o <= bytes.len()).ok_or_else(|| {
+        data.seek(data_start.checked_add(intensity_bytes).filter(|&o| o <= bytes.len()).ok_or_else(|| {
             c.problem(format!(
-                "the phase data should start after {intensity_bytes} bytes of intensity data at byte {header_size}, \
+                "the phase data should start after {intensity_bytes} bytes of intensity data at byte {data_start}, \
                  past the end of the file ({} bytes): truncated?",
                 bytes.len()
             ))
@@ -377,6 +396,24 @@ mod tests {
         assert!(e.contains("phase data") && e.contains("truncated"), "{e}");
         let e = read(&bytes[..840]).unwrap_err().to_string();
         assert!(e.contains("intensity bucket 0"), "{e}");
+    }
+
+    #[test]
+    fn a_header_size_that_disagrees_with_the_magic_number_is_checked_against_the_file() {
+        let mut bytes = dat_bytes(&spec(), &PHASE);
+        bytes[6..10].copy_from_slice(&4096u32.to_be_bytes());
+        let scan = read(&bytes).unwrap();
+        assert!(scan.warnings.iter().any(|w| w.contains("taken from there")), "{:?}", scan.warnings);
+        let map = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!(map.values[[0, 1]], 1000.0 * 0.5 * f64::from(WAVELENGTH) / 32768.0);
+        // A header of 900 bytes whose data fill the file is taken as it is.
+        let mut bytes = dat_bytes(&spec(), &PHASE);
+        bytes[6..10].copy_from_slice(&900u32.to_be_bytes());
+        bytes.splice(834..834, [0u8; 66]);
+        let scan = read(&bytes).unwrap();
+        assert!(scan.warnings.iter().any(|w| w.contains("taken from byte 900")), "{:?}", scan.warnings);
+        let map = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!(map.values[[0, 1]], 1000.0 * 0.5 * f64::from(WAVELENGTH) / 32768.0);
     }
 
     #[test]
