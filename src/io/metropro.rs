@@ -200,7 +200,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         });
         scan.notes.push(format!(
             "Zygo MetroPro header format {format}, phase {cn_w} x {cn_h} int32 to metres by {intf_scale_factor} x \
-             {obliquity_factor} x {wavelength_in} m / {steps}{}",
+             {obliquity_factor} x {wavelength_in:e} m / {steps}{}",
             if sign != 0 { ", inverted" } else { "" }
         ));
     } else {
@@ -239,9 +239,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     put("scan description", scan_description);
     put("system type", sys_type.to_string());
     put("system serial number", sys_serial.to_string());
-    put("wavelength", format!("{wavelength_in} m"));
-    put("numerical aperture", numerical_aperture.to_string());
-    put("magnification", magnification.to_string());
+    put("wavelength", format!("{:.2} nm", wavelength_in * 1e9));
+    if numerical_aperture != 0.0 {
+        put("numerical aperture", numerical_aperture.to_string());
+    }
+    if magnification != 0.0 {
+        put("magnification", magnification.to_string());
+    }
     put("intensity range", ac_range.to_string());
     Ok(scan)
 }

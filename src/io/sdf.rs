@@ -133,7 +133,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         None
     };
     scan.notes.push(format!(
-        "SDF ({}), {} x {} points of {:?}, heights = value x Zscale {} m",
+        "SDF ({}), {} x {} points of {:?}, heights = value x Zscale {:e} m",
         if bytes.starts_with(BINARY_MAGIC) { "binary" } else { "ASCII" },
         head.nx,
         head.ny,
@@ -218,7 +218,9 @@ fn text_metadata(
             m.push((k.to_string(), v.trim().to_string()));
         }
     }
-    m.push(("Zresolution".into(), zresolution.to_string()));
+    if zresolution.is_finite() {
+        m.push(("Zresolution".into(), format!("{zresolution:e} m")));
+    }
     m.push(("CheckType".into(), check_type.to_string()));
     m
 }
