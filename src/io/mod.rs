@@ -16,21 +16,26 @@ mod al3d;
 mod archive;
 mod ascii;
 mod bcr;
-#[allow(dead_code)] // until the instrument readers use every helper
 mod binary;
 mod frt;
 mod gsf;
 mod gwy;
 mod ibw;
+mod metropro;
 mod mi;
 mod nanoscope;
+mod netcdf;
 mod nid;
 mod opd;
 mod opdx;
+mod plu;
+mod plux;
 pub mod scale;
 mod scan;
+mod sdf;
 mod sur;
 mod tiff;
+mod tmd;
 mod wsxm;
 mod x3p;
 mod xyz;
@@ -42,6 +47,7 @@ use ndarray::Array2;
 
 pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
+pub use self::netcdf::write_netcdf;
 pub use self::scale::{Overrides, ScaleError, Scaled, ScaledProfile, Source, to_profile, to_surface};
 pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
@@ -318,6 +324,12 @@ const READERS: &[Reader] = &[
     Reader { format: Format::Nanoscope, sniff: nanoscope::sniff, read: |b, _| nanoscope::read(b) },
     Reader { format: Format::Gwy, sniff: gwy::sniff, read: |b, _| gwy::read(b) },
     Reader { format: Format::Ibw, sniff: ibw::sniff, read: |b, _| ibw::read(b) },
+    Reader { format: Format::Plux, sniff: plux::sniff, read: |b, _| plux::read(b) },
+    Reader { format: Format::MetroPro, sniff: metropro::sniff, read: |b, _| metropro::read(b) },
+    Reader { format: Format::Sdf, sniff: sdf::sniff, read: |b, _| sdf::read(b) },
+    Reader { format: Format::Tmd, sniff: tmd::sniff, read: |b, _| tmd::read(b) },
+    Reader { format: Format::NetCdf, sniff: netcdf::sniff, read: |b, _| netcdf::read(b) },
+    Reader { format: Format::Plu, sniff: plu::sniff, read: |b, _| plu::read(b) },
 ];
 
 /// Formats known by their first bytes that asperity does not read, with
