@@ -156,7 +156,11 @@ fn x3p_without_its_data_or_with_a_wrong_checksum_is_refused() {
     let mut z = zip::ZipWriter::new(std::fs::File::create(&zip_only).unwrap());
     z.start_file("readme.txt", zip::write::SimpleFileOptions::default()).unwrap();
     z.finish().unwrap();
-    refused(&solve(&zip_only, &[]), 1, &["other.zip", "unsupported format: zip archive without main.xml"]);
+    refused(
+        &solve(&zip_only, &[]),
+        1,
+        &["other.zip", "unsupported format: zip archive that is neither X3P (main.xml) nor Sensofar PLUx"],
+    );
 }
 
 #[test]
@@ -255,13 +259,13 @@ fn ascii_grids_that_are_empty_ragged_textual_or_all_missing_are_refused() {
 }
 
 #[test]
-fn a_grid_of_one_row_or_one_column_is_refused_naming_its_shape() {
+fn one_row_or_one_column_of_heights_is_a_profile_that_solve_refuses_naming_its_points() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, text, shape) in [("row.txt", "1 2 3 4 5 6 7 8\n", "8 x 1"), ("column.txt", "1\n2\n3\n4\n5\n", "1 x 5")] {
+    for (name, text, points) in [("row.txt", "1 2 3 4 5 6 7 8\n", 8), ("column.txt", "1\n2\n3\n4\n5\n", 5)] {
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
-        let needle = format!("the surface must have at least 2 x 2 points, got {shape}");
-        refused(&solve(&path, &["--height-unit", "um"]), 1, &[name, &needle]);
+        let needle = format!("is a profile (a line scan of {points} points)");
+        refused(&solve(&path, &["--height-unit", "um"]), 1, &[name, &needle, "not supported yet"]);
     }
 }
 

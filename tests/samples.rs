@@ -11,9 +11,10 @@
 //! bilinear interpolator, so a NaN in a neighbouring cell poisons defined
 //! differences too; its differences on the grid
 //! (`derivative(1, interpolation='disable')`, every difference whose points
-//! are defined) are asperity's definition. The X3P scan with holes is pinned
-//! to that value below to 14 digits (`bench/surfacetopography_sdq.py` prints
-//! both; docs/formats.md has the numbers).
+//! are defined) are asperity's definition. Where the manifest lists only the
+//! interpolating value (the SUR and FRT scans), SurfaceTopography's value on
+//! the grid is pinned in `ON_THE_GRID` (`bench/surfacetopography_sdq.py FILE`
+//! prints both; docs/formats.md has the numbers).
 
 mod common;
 
@@ -21,6 +22,13 @@ use asperity::io::{Overrides, ReadOptions, read_height_map, to_profile, to_surfa
 use asperity::surface::Level;
 use asperity::units::length_unit_factor;
 use serde_json::Value;
+
+/// SurfaceTopography 1.27.1's rms gradient taken on the grid
+/// (`derivative(1, interpolation='disable')` of the plane-levelled heights
+/// with NaN at the undefined points) for the scans with holes whose manifest
+/// entry lists only its interpolating value.
+const ON_THE_GRID: &[(&str, f64)] =
+    &[("ST__sur-2.sur", 0.0031058461517814643), ("ST__frt-1.frt", 0.012458149780914434)];
 
 /// What one sample is checked against.
 fn check_sample(dir: &std::path::Path, entry: &Value) -> Result<(), String> {
@@ -91,8 +99,11 @@ fn check_sample(dir: &std::path::Path, entry: &Value) -> Result<(), String> {
             .filter_map(|key| st[key].as_f64())
             .collect();
         let sfloor = 1e-9 * st["rms_gradient_Sdq_raw"].as_f64().unwrap();
-        if !sdqs.iter().any(|&want| close(stats.slopes.sdq, want, td, sfloor)) {
-            wrong.push(format!("Sdq {}, manifest {:?}", stats.slopes.sdq, sdqs));
+        let pinned = ON_THE_GRID.iter().find(|(f, _)| *f == name).map(|&(_, v)| v);
+        let matches_manifest = sdqs.iter().any(|&want| close(stats.slopes.sdq, want, td, sfloor));
+        let matches_pinned = pinned.is_some_and(|want| close(stats.slopes.sdq, want, 1e-9, 0.0));
+        if !(matches_manifest || matches_pinned) {
+            wrong.push(format!("Sdq {}, manifest {sdqs:?}, on the grid {pinned:?}", stats.slopes.sdq));
         }
     }
     if wrong.is_empty() { Ok(()) } else { Err(wrong.join("; ")) }

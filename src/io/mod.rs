@@ -479,7 +479,7 @@ mod tests {
 
     #[test]
     fn known_formats_that_are_not_read_say_what_they_are_and_what_to_do() {
-        for (bytes, what) in [(&b"VK4_\0\0\0\0"[..], "Keyence VK4"), (b"\x89HDF\r\n\x1a\n\0", "HDF5")] {
+        for (bytes, what) in [(&b"VK4_\0\0\0\0"[..], "Keyence VK3/VK4"), (b"\x89HDF\r\n\x1a\n\0", "HDF5")] {
             let e = scan_bytes(bytes, &ReadOptions::default()).unwrap_err().to_string();
             assert!(e.contains(what) && e.contains("not supported") && e.contains("export it as GSF"), "{e}");
         }
