@@ -159,3 +159,78 @@ fn park_tiff_gives_the_tag_50434_heights_not_the_preview() {
     assert_eq!(map.height_scale, Some(1e-6));
     assert!(map.values.iter().any(|v| v.fract() != 0.0));
 }
+
+fn asperity(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
+}
+
+#[test]
+fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
+    let Some(shared) = common::shared_dir() else { return };
+    let dir = shared.join("samples");
+    // (file, channels in the file's order, the default one)
+    let files: [(&str, &[&str], usize); 3] = [
+        ("ST__di-1.di", &["Height", "Height", "Phase", "AmplitudeError"], 0),
+        (
+            "ST__spot_1-1000nm.ibw",
+            &[
+                "HeightTrace",
+                "HeightRetrace",
+                "AmplitudeTrace",
+                "AmplitudeRetrace",
+                "PhaseTrace",
+                "PhaseRetrace",
+                "NapPotentialTrace",
+                "NapPotentialRetrace",
+            ],
+            0,
+        ),
+        (
+            "ST__nid-1.nid",
+            &[
+                "Scan forward (Deflection)",
+                "Scan forward (Z-Axis)",
+                "Scan forward (Friction force)",
+                "Scan forward (Z-AxisSensor)",
+                "Scan backward (Deflection)",
+                "Scan backward (Z-Axis)",
+                "Scan backward (Friction force)",
+                "Scan backward (Z-AxisSensor)",
+            ],
+            1,
+        ),
+    ];
+    for (file, names, default) in files {
+        let path = dir.join(file);
+        let p = path.to_str().unwrap();
+        let out = asperity(&["info", p, "--json"]);
+        assert!(out.status.success(), "{file}: {}", String::from_utf8_lossy(&out.stderr));
+        let info: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let channels = info["channels"].as_array().unwrap();
+        let listed: Vec<&str> = channels.iter().map(|c| c["name"].as_str().unwrap()).collect();
+        assert_eq!(listed, names, "{file}");
+        assert_eq!(channels.iter().position(|c| c["default"] == true), Some(default), "{file}");
+        for (index, c) in channels.iter().enumerate() {
+            let out = asperity(&["stats", p, "--channel", &index.to_string(), "--json"]);
+            if c["quantity"] == "length" {
+                assert!(out.status.success(), "{file} channel {index}: {}", String::from_utf8_lossy(&out.stderr));
+                let stats: Value = serde_json::from_slice(&out.stdout).unwrap();
+                assert_eq!(stats["channel"], c["name"], "{file} channel {index}");
+            } else {
+                // A channel of phases or volts is not heights: stats says so and names the channels.
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert_eq!(out.status.code(), Some(1), "{file} channel {index}: {err}");
+                assert!(err.contains("not heights") && err.contains(names[default]), "{err}");
+            }
+        }
+    }
+    // Two channels of one name need the index.
+    let di = dir.join("ST__di-1.di");
+    let out = asperity(&["stats", di.to_str().unwrap(), "--channel", "Height"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("channels 0, 1 are all named 'Height'"));
+    // A channel that is not heights can still be drawn.
+    let png = tempfile::tempdir().unwrap();
+    let target = png.path().join("phase.png");
+    let out = asperity(&["render", di.to_str().unwrap(), "--channel", "Phase", "-o", target.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

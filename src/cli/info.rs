@@ -115,7 +115,7 @@ fn print_table(r: &Report) {
     println!("format    {} ({})", r.format_name, r.format);
     println!();
     println!(
-        "{:>3}  {:<28} {:<8} {:>11}  {:<26} {:<26} {:>9}",
+        "{:>3}  {:<32} {:<8} {:>11}  {:<26} {:<26} {:>9}",
         "#", "channel", "unit", "points", "pixel", "size", "undefined"
     );
     for c in &r.channels {
@@ -133,7 +133,7 @@ fn print_table(r: &Report) {
         let unit = c.unit.clone().unwrap_or_else(|| "not stated".into());
         let mark = if c.default { "*" } else { " " };
         println!(
-            "{:>2}{mark}  {:<28} {:<8} {:>11}  {:<26} {:<26} {:>9}",
+            "{:>2}{mark}  {:<32} {:<8} {:>11}  {:<26} {:<26} {:>9}",
             c.index, c.name, unit, points, pixel, size, c.undefined_points
         );
     }
@@ -141,7 +141,7 @@ fn print_table(r: &Report) {
     if !r.metadata.is_empty() {
         println!();
         for e in &r.metadata {
-            println!("{:<28} {}", e.key, e.value);
+            println!("{:<32} {}", e.key, e.value);
         }
     }
     for n in &r.notes {
