@@ -550,3 +550,31 @@ fn info_lists_the_channels_and_channel_selects_one() {
     assert_eq!(json(&asperity(&["stats", p, "--channel", "0", "--json"]))["channel"], "ZSensor");
     expect_error(&["stats", p, "--channel", "Phase"], &["m.txt", "no channel 'Phase'", "0 'ZSensor' (nm)"]);
 }
+
+#[test]
+fn generate_writes_netcdf_that_reads_back_with_its_size_and_heights() {
+    let dir = tempfile::tempdir().unwrap();
+    let (nc, gsf) = (dir.path().join("s.nc"), dir.path().join("s.gsf"));
+    for path in [&nc, &gsf] {
+        let o = asperity(&[
+            "generate",
+            "-o",
+            path.to_str().unwrap(),
+            "--grid",
+            "32x24",
+            "--pixel-size",
+            "0.5um",
+            "--seed",
+            "4",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let a = json(&asperity(&["stats", nc.to_str().unwrap(), "--json"]));
+    let b = json(&asperity(&["stats", gsf.to_str().unwrap(), "--json"]));
+    assert_eq!(a["format"], "netcdf");
+    assert_eq!((a["nx"].as_u64(), a["ny"].as_u64()), (Some(32), Some(24)));
+    assert_eq!(a["size_m"], b["size_m"]);
+    // GSF stores float32, NetCDF float64.
+    let (sa, sb) = (a["sq_m"].as_f64().unwrap(), b["sq_m"].as_f64().unwrap());
+    assert!((sa / sb - 1.0).abs() < 1e-6, "{sa} {sb}");
+}

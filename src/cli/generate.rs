@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use asperity::batch::write_atomically;
-use asperity::io::{write_float_tiff, write_gsf};
+use asperity::io::{write_float_tiff, write_gsf, write_netcdf};
 use asperity::reference::{Profile, RoundedCone, RoundedPunch, Sphere};
 use asperity::surface::Surface;
 use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
@@ -17,7 +17,8 @@ use super::{Outcome, length};
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// Output file: .tif/.tiff (float32 with the pixel size), .gsf, or .txt (ASCII matrix with header).
+    /// Output file: .tif/.tiff (float32 with the pixel size), .gsf, .nc (NetCDF as
+    /// contact.engineering reads it), or .txt (ASCII matrix with header).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: PathBuf,
     /// Points, N (square) or NXxNY.
@@ -142,6 +143,7 @@ fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<
         "tif" | "tiff" => write_float_tiff(std::io::Cursor::new(&mut bytes), surface.heights(), Some((dx, dx)))
             .map_err(|e| anyhow::anyhow!("TIFF: {e}"))?,
         "gsf" => write_gsf(&mut bytes, surface.heights(), dx, dx)?,
+        "nc" => write_netcdf(&mut bytes, surface.heights(), dx, dx)?,
         "txt" | "asc" => {
             let (lx, ly) = surface.size();
             writeln!(bytes, "# asperity generate: {what}")?;
@@ -151,7 +153,7 @@ fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<
                 writeln!(bytes, "{}", line.join(" "))?;
             }
         }
-        _ => bail!("{}: give a .tif, .tiff, .gsf or .txt file name", args.out.display()),
+        _ => bail!("{}: give a .tif, .tiff, .gsf, .nc or .txt file name", args.out.display()),
     }
     write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
     let stats = surface.stats();
