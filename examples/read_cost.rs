@@ -12,7 +12,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use asperity::io::{ReadOptions, read_height_map, write_float_tiff, write_gsf};
+use asperity::io::{ReadOptions, read_height_map, write_float_tiff, write_gsf, write_netcdf};
 use ndarray::Array2;
 
 /// Resident memory now and at its peak (kB), from /proc/self/status.
@@ -38,6 +38,26 @@ fn read_one(path: &Path) {
     println!("{seconds} {} {}", peak.saturating_sub(before), map.values.len());
 }
 
+/// A binary SDF file of `nx x ny` int16 counts (ISO 25178-71: the 81-byte
+/// header, then the points x fastest).
+fn sdf_int16(nx: usize, ny: usize) -> Vec<u8> {
+    let mut b = b"bISO-1.0".to_vec();
+    b.extend_from_slice(&[b' '; 10]); // manufacturer
+    b.extend_from_slice(b"151220261200"); // created
+    b.extend_from_slice(b"151220261200"); // modified
+    b.extend_from_slice(&(nx as u16).to_le_bytes());
+    b.extend_from_slice(&(ny as u16).to_le_bytes());
+    for scale in [1e-7f64, 1e-7, 1e-10, 1e-10] {
+        b.extend_from_slice(&scale.to_le_bytes()); // x, y, z scale, z resolution
+    }
+    b.extend_from_slice(&[0, 5, 0]); // no compression, int16, no check
+    b.reserve(nx * ny * 2);
+    for k in 0..nx * ny {
+        b.extend_from_slice(&(((k % 1999) as i16) - 999).to_le_bytes());
+    }
+    b
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() == 3 && args[1] == "--read" {
@@ -57,6 +77,18 @@ fn main() {
     write_float_tiff(std::io::BufWriter::new(std::fs::File::create(&tiff).unwrap()), &z, Some((1e-7, 1e-7))).unwrap();
     files.push(("TIFF (float32)", tiff));
     drop(z);
+    // float64, stored x-major (column after column of the map).
+    let n = ((megabytes * 1e6 / 8.0).sqrt()) as usize;
+    let z = Array2::from_shape_fn((n, n), |(i, j)| 1e-7 * ((i as f64 * 0.013).sin() + (j as f64 * 0.007).cos()));
+    let nc = dir.path().join("scan.nc");
+    write_netcdf(std::io::BufWriter::new(std::fs::File::create(&nc).unwrap()), &z, 1e-7, 1e-7).unwrap();
+    files.push(("NetCDF (float64)", nc));
+    drop(z);
+    // int16 counts in a binary ISO 25178-71 SDF file.
+    let n = ((megabytes * 1e6 / 2.0).sqrt()) as usize;
+    let sdf = dir.path().join("scan.sdf");
+    std::fs::write(&sdf, sdf_int16(n, n)).unwrap();
+    files.push(("SDF (int16)", sdf));
 
     println!("{:<18} {:>10} {:>12} {:>9} {:>14}", "format", "file (MB)", "decoded (MB)", "seconds", "peak / decoded");
     let me = std::env::current_exe().expect("this program");

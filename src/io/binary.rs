@@ -347,13 +347,21 @@ impl RawSamples {
         &self,
         file: &mut (impl std::io::Read + std::io::Seek),
     ) -> Result<ndarray::Array2<f64>, ReadProblem> {
+        // Runs of whole samples, about 4 MB each.
+        self.decode_in_runs(file, ((4 << 20) / self.sample.size()).max(1))
+    }
+
+    /// [`Self::decode_from`] in runs of `run` samples.
+    fn decode_in_runs(
+        &self,
+        file: &mut (impl std::io::Read + std::io::Seek),
+        run: usize,
+    ) -> Result<ndarray::Array2<f64>, ReadProblem> {
         use std::io::SeekFrom;
         file.seek(SeekFrom::Start(self.offset as u64))?;
         let size = self.sample.size();
         let total = self.nx * self.ny;
         let mut out = vec![0.0; total];
-        // Runs of whole samples, about 4 MB each.
-        let run = ((4 << 20) / size).max(1);
         let mut buffer = vec![0u8; run.min(total) * size];
         let mut done = 0;
         while done < total {
@@ -374,12 +382,11 @@ impl RawSamples {
         Ok(self.arrange(out))
     }
 
-    /// Decodes the stored samples `first..` held in `bytes` into `out`
-    /// (stored order; rows are put in place by `arrange`).
+    /// Decodes the stored samples `first..` held in `bytes` straight into
+    /// their places in the map `out` (rows = y from the top, x fastest).
     fn decode_run(&self, bytes: &[u8], first: usize, out: &mut [f64]) {
         let (scale, shift, invalid) = (self.scale, self.shift, self.invalid);
-        let dst = &mut out[first..first + bytes.len() / self.sample.size()];
-        let finish = |v: f64| -> f64 {
+        let finish = move |v: f64| -> f64 {
             let bad = match invalid {
                 Invalid::NonFinite => false,
                 Invalid::Equal(x) => v == x,
@@ -391,14 +398,12 @@ impl RawSamples {
             ($t:ty, $n:expr) => {{
                 let conv: fn([u8; $n]) -> $t =
                     if self.endian == Endian::Little { <$t>::from_le_bytes } else { <$t>::from_be_bytes };
-                for (d, c) in dst.iter_mut().zip(bytes.chunks_exact($n)) {
-                    *d = finish(conv(c.try_into().expect("sample width")) as f64);
-                }
+                self.place(bytes, first, out, $n, |c| finish(conv(c.try_into().expect("sample width")) as f64))
             }};
         }
         match self.sample {
-            Sample::U8 => dst.iter_mut().zip(bytes).for_each(|(d, &b)| *d = finish(f64::from(b))),
-            Sample::I8 => dst.iter_mut().zip(bytes).for_each(|(d, &b)| *d = finish(f64::from(b as i8))),
+            Sample::U8 => self.place(bytes, first, out, 1, |c| finish(f64::from(c[0]))),
+            Sample::I8 => self.place(bytes, first, out, 1, |c| finish(f64::from(c[0] as i8))),
             Sample::U16 => run!(u16, 2),
             Sample::I16 => run!(i16, 2),
             Sample::U32 => run!(u32, 4),
@@ -410,23 +415,36 @@ impl RawSamples {
         }
     }
 
-    /// The stored samples as a map, rows = y from the top.
-    fn arrange(&self, stored: Vec<f64>) -> ndarray::Array2<f64> {
+    /// Puts the value of each stored sample (`size` bytes) where it belongs:
+    /// stored rows go to their row (from the bottom with `bottom_up`) in
+    /// contiguous runs; stored columns go down their column.
+    fn place(&self, bytes: &[u8], first: usize, out: &mut [f64], size: usize, value: impl Fn(&[u8]) -> f64) {
         let (nx, ny) = (self.nx, self.ny);
-        let mut map = if self.column_major {
-            ndarray::Array2::from_shape_vec((nx, ny), stored)
-                .expect("nx * ny samples")
-                .reversed_axes()
-                .as_standard_layout()
-                .into_owned()
-        } else {
-            ndarray::Array2::from_shape_vec((ny, nx), stored).expect("nx * ny samples")
-        };
-        if self.bottom_up {
-            map.invert_axis(ndarray::Axis(0));
-            map = map.as_standard_layout().into_owned();
+        let row_of = |r: usize| if self.bottom_up { ny - 1 - r } else { r };
+        let mut samples = bytes.chunks_exact(size);
+        let end = first + bytes.len() / size;
+        let mut k = first;
+        if self.column_major {
+            for c in samples {
+                out[row_of(k % ny) * nx + k / ny] = value(c);
+                k += 1;
+            }
+            return;
         }
-        map
+        while k < end {
+            let (row, col) = (k / nx, k % nx);
+            let len = (nx - col).min(end - k);
+            let at = row_of(row) * nx + col;
+            for (d, c) in out[at..at + len].iter_mut().zip(samples.by_ref()) {
+                *d = value(c);
+            }
+            k += len;
+        }
+    }
+
+    /// The decoded samples, already in place, as a map.
+    fn arrange(&self, values: Vec<f64>) -> ndarray::Array2<f64> {
+        ndarray::Array2::from_shape_vec((self.ny, self.nx), values).expect("nx * ny samples")
     }
 }
 
@@ -564,5 +582,21 @@ mod tests {
         let raw = c.raw_samples(5, 1, Sample::I16, Endian::Little, "heights").unwrap();
         assert!(raw.decode(&bytes[..6]).is_err());
         assert!(raw.decode_from(&mut std::io::Cursor::new(&bytes[..6])).is_err());
+    }
+
+    #[test]
+    fn runs_that_split_rows_and_columns_decode_like_one_run() {
+        // 5 x 3 float32 little-endian.
+        let bytes: Vec<u8> = (0..15).flat_map(|k| (k as f32).to_le_bytes()).collect();
+        let mut c = Cursor::new(&bytes, Format::Tiff);
+        let raw = c.raw_samples(5, 3, Sample::F32, Endian::Little, "heights").unwrap();
+        for layout in [raw.clone(), raw.clone().bottom_up(), raw.clone().column_major(), raw.column_major().bottom_up()]
+        {
+            let whole = layout.decode(&bytes).unwrap();
+            for run in 1..16 {
+                let parts = layout.decode_in_runs(&mut std::io::Cursor::new(&bytes), run).unwrap();
+                assert_eq!(parts, whole, "run of {run}");
+            }
+        }
     }
 }
