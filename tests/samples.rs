@@ -234,3 +234,31 @@ fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
     let out = asperity(&["render", di.to_str().unwrap(), "--channel", "Phase", "-o", target.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn every_map_of_the_samples_solves_to_convergence() {
+    let Some(shared) = common::shared_dir() else { return };
+    let dir = shared.join("samples");
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("MANIFEST.json")).unwrap()).unwrap();
+    let mut failures = Vec::new();
+    for entry in manifest["files"].as_array().unwrap().iter().filter(|e| e["st"]["dim"] == 2) {
+        let name = entry["file"].as_str().unwrap();
+        let path = dir.join(name);
+        let mut args =
+            vec!["solve", path.to_str().unwrap(), "--modulus", "100GPa", "--pmax", "3GPa", "--pressure", "10MPa"];
+        // Files that state no units are solved as a user would: with units given.
+        if entry["st"]["unit"].is_null() {
+            args.extend_from_slice(&["--height-unit", "nm", "--pixel-size", "1um"]);
+        }
+        args.push("--json");
+        let out = asperity(&args);
+        let report: Option<Value> = serde_json::from_slice(&out.stdout).ok();
+        match report {
+            Some(r) if out.status.success() && r["cases"][0]["converged"] == true => {}
+            _ => {
+                failures.push(format!("{name}: exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr)))
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
