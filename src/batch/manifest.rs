@@ -10,7 +10,7 @@
 //! pressures = ["10MPa", "100MPa", "1GPa"]
 //! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
-//! path = "scans/a.tiff" # height_unit, page, level, holes
+//! path = "scans/a.tiff" # height_unit, page, channel (a name or an index), level, holes
 //! pixel_size = "0.39um"
 //! ```
 //!
@@ -105,7 +105,10 @@ impl<'de> Deserialize<'de> for ChannelName {
                 Ok(ChannelName(v.to_string()))
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
-                Err(E::custom(format!("channel index {v} is negative")))
+                if v < 0 {
+                    return Err(E::custom(format!("channel index {v} is negative")));
+                }
+                Ok(ChannelName(v.to_string()))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
                 Ok(ChannelName(v.to_string()))
@@ -604,5 +607,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("restart must be \"never\" or \"entry\""), "{e}");
+    }
+
+    #[test]
+    fn channel_is_a_name_or_an_index_and_changes_the_case_key() {
+        let d = with_files(&["a.txt"]);
+        let entry = |channel: &str| format!("{BASE}[[surface]]\npath = \"a.txt\"\n{channel}");
+        let none = plan(d.path(), &entry("")).unwrap();
+        let named = plan(d.path(), &entry("channel = \"ZSensor\"\n")).unwrap();
+        let index = plan(d.path(), &entry("channel = 2\n")).unwrap();
+        assert_eq!(none.surfaces[0].spec.channel, None);
+        assert_eq!(named.surfaces[0].spec.channel.as_deref(), Some("ZSensor"));
+        assert_eq!(index.surfaces[0].spec.channel.as_deref(), Some("2"));
+        let key = |p: &Plan| p.case_key(&p.surfaces[0], 10e6);
+        assert_ne!(key(&none), key(&named));
+        assert_ne!(key(&named), key(&index));
+        let e = plan(d.path(), &entry("channel = -1\n")).unwrap_err().to_string();
+        assert!(e.contains("channel index -1 is negative"), "{e}");
     }
 }

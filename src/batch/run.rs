@@ -295,6 +295,7 @@ fn run_task(
                 holes: surface.spec.holes.name().to_string(),
                 undefined_points: prepared.undefined_points,
                 key: key.clone(),
+                channel: prepared.channel.clone(),
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {

@@ -99,11 +99,15 @@ pub struct ResultRow {
     pub undefined_points: usize,
     /// Case key (content and parameters).
     pub key: String,
+    /// The channel of the first map that was solved (empty in rows written
+    /// before channels were reported).
+    #[serde(default)]
+    pub channel: String,
 }
 
 const CSV_HEADER: &str = "surface,second,nx,ny,pixel_size_m,pixel_size_y_m,modulus_pa,pmax_pa,periodic,\
 mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,approach_m,mean_gap_m,\
-iterations,converged,seconds,max_pressure_pa,error,residual,edge_contact_nodes,levelling,holes,undefined_points,key";
+iterations,converged,seconds,max_pressure_pa,error,residual,edge_contact_nodes,levelling,holes,undefined_points,key,channel";
 
 const CURVE_HEADER: &str = "mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,\
 approach_m,mean_gap_m,iterations,converged";
@@ -150,6 +154,7 @@ impl ResultRow {
             text(&self.holes),
             self.undefined_points.to_string(),
             self.key.clone(),
+            text(&self.channel),
         ]
         .join(",")
     }
@@ -430,7 +435,18 @@ mod tests {
             holes: "fill".into(),
             undefined_points: 0,
             key: format!("{surface}-{p}"),
+            channel: "Height".into(),
         }
+    }
+
+    #[test]
+    fn rows_written_before_channels_were_reported_still_read() {
+        let mut json = serde_json::to_value(row("a", 1.0)).unwrap();
+        json.as_object_mut().unwrap().remove("channel");
+        let old: ResultRow = serde_json::from_value(json).unwrap();
+        assert_eq!(old.channel, "");
+        assert!(CSV_HEADER.ends_with(",key,channel"));
+        assert_eq!(row("a", 1.0).csv_line().split(',').count(), CSV_HEADER.split(',').count());
     }
 
     #[test]
