@@ -116,8 +116,99 @@ fn main() {
           [[surface]]\npath = \"a.tiff\"\nsecond = \"b.tiff\"\nname = \"ab\"\npixel_size = \"0.39um\"\nsize = [\"1mm\", \"1mm\"]\n\
           height_unit = \"nm\"\npage = 0\nlevel = \"plane\"\nholes = \"low\"\n",
     );
+    put(&root.join("opdx"), "map-and-profile.OPDx", &opdx_seed());
+    put(&root.join("plux"), "layer.plux", &plux_seed());
     seed_from_samples(&root);
     println!("seeds written to {}", root.display());
+}
+
+/// A Dektak OPDx file with a 3 x 2 map and a 4-point profile (no sample of
+/// the format is shared): the item tree of names with 4-byte lengths, type
+/// bytes, variable lengths, containers ended by an empty name, 0x7f and two
+/// bytes.
+fn opdx_seed() -> Vec<u8> {
+    fn name(s: &str) -> Vec<u8> {
+        let mut b = (s.len() as u32).to_le_bytes().to_vec();
+        b.extend_from_slice(s.as_bytes());
+        b
+    }
+    fn varlen(n: usize) -> Vec<u8> {
+        let mut b = vec![4];
+        b.extend_from_slice(&(n as u32).to_le_bytes());
+        b
+    }
+    fn item(n: &str, kind: u8, value: &[u8]) -> Vec<u8> {
+        [name(n), vec![kind], value.to_vec()].concat()
+    }
+    fn end() -> Vec<u8> {
+        [name(""), vec![0x7f, 0xff, 0xff]].concat()
+    }
+    fn container(n: &str, items: &[Vec<u8>]) -> Vec<u8> {
+        let content = [items.concat(), end()].concat();
+        item(n, 0x7d, &[varlen(content.len()), content].concat())
+    }
+    fn quantity(n: &str, v: f64, unit: &str) -> Vec<u8> {
+        let content = [v.to_le_bytes().to_vec(), name("Unit"), name(unit)].concat();
+        item(n, 0x13, &[varlen(content.len()), content].concat())
+    }
+    let matrix_data: Vec<u8> = [
+        2u32.to_le_bytes().to_vec(),
+        3u32.to_le_bytes().to_vec(),
+        (0..6).flat_map(|k| (k as f32).to_le_bytes()).collect(),
+    ]
+    .concat();
+    let matrix = [
+        name("Matrix<float>"),
+        0u32.to_le_bytes().to_vec(),
+        name("WykoData.dll"),
+        varlen(matrix_data.len()),
+        matrix_data,
+    ]
+    .concat();
+    let array_data: Vec<u8> =
+        [vec![4u8], 32u32.to_le_bytes().to_vec(), (0..4).flat_map(|k| (k as f64).to_le_bytes()).collect()].concat();
+    let array = [name("DoubleArray"), varlen(array_data.len()), array_data].concat();
+    let map = container(
+        "Height",
+        &[
+            item("Dimension1Points", 0x07, &2u32.to_le_bytes()),
+            item("Dimension2Points", 0x07, &3u32.to_le_bytes()),
+            quantity("Dimension1Extent", 1.0, "um"),
+            quantity("Dimension2Extent", 2.0, "um"),
+            quantity("DataScale", 1.0, "nm"),
+            item("Matrix", 0x00, &matrix),
+        ],
+    );
+    let profile = container(
+        "Raw",
+        &[
+            item("NumPoints", 0x0b, &4u64.to_le_bytes()),
+            quantity("DataScale", 1.0, "um"),
+            quantity("Extent", 3.0, "um"),
+            item("Array", 0x40, &array),
+        ],
+    );
+    let mut file = b"VCA DATA\x01\x00\x00U".to_vec();
+    file.extend(container("2D_Data", &[map]));
+    file.extend(container("1D_Data", &[profile]));
+    file.extend(end());
+    file
+}
+
+/// A Sensofar PLUx archive: index.xml and one 3 x 2 float32 layer.
+fn plux_seed() -> Vec<u8> {
+    let index = "<xml><GENERAL><IMAGE_SIZE_X>3</IMAGE_SIZE_X><IMAGE_SIZE_Y>2</IMAGE_SIZE_Y>\
+                 <FOV_X>0.5</FOV_X><FOV_Y>0.5</FOV_Y></GENERAL><LAYER_0><FILENAME_Z>LAYER_0.raw</FILENAME_Z></LAYER_0></xml>";
+    let layer: Vec<u8> = (0..6).flat_map(|k| (k as f32).to_le_bytes()).collect();
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut zip = zip::ZipWriter::new(&mut buf);
+    let o = zip::write::SimpleFileOptions::default();
+    for (name, bytes) in [("index.xml", index.as_bytes()), ("LAYER_0.raw", &layer[..])] {
+        zip.start_file(name, o).unwrap();
+        zip.write_all(bytes).unwrap();
+    }
+    zip.finish().unwrap();
+    buf.into_inner()
 }
 
 /// The shared samples, each under the target of its format.
