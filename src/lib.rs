@@ -8,6 +8,7 @@
 pub mod batch;
 pub mod elastic;
 pub mod export;
+pub mod files;
 pub mod io;
 pub mod material;
 pub mod memory;

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::elastic::Boundary;
-use crate::export::{CaseLabel, load_folder, write_case_maps};
+use crate::export::{CaseLabel, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
 use crate::solver::{ContactSolution, InitialPressure, Solver};
@@ -208,6 +208,7 @@ fn run_task(
     force: bool,
 ) -> Result<(), TaskError> {
     let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
+    let load_names = load_folders(&plan.pressures);
     let todo: Vec<bool> = {
         let s = sink.lock().expect("sink lock");
         keys.iter().map(|k| !s.contains(k)).collect()
@@ -299,8 +300,11 @@ fn run_task(
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
-                let root = sink.lock().expect("sink lock").dir().join("maps");
-                let dir = root.join(super::sink::surface_folder(&surface.name)).join(load_folder(pressure));
+                let results = sink.lock().expect("sink lock").dir().to_path_buf();
+                let relative = std::path::Path::new("maps")
+                    .join(super::sink::surface_folder(&surface.name))
+                    .join(&load_names[k]);
+                let dir = results.join(&relative);
                 let label = CaseLabel {
                     surface: surface.name.clone(),
                     mean_pressure: pressure,

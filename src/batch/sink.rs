@@ -30,6 +30,20 @@ pub enum SinkError {
         /// Why.
         source: std::io::Error,
     },
+    /// Another run holds the folder.
+    #[error(
+        "{}: the results folder is in use by another asperity run{}; wait for it, or give this run a \
+         folder of its own (shards of one batch each write their own folder and `asperity merge` joins them, \
+         docs/cluster.md)",
+        path.display(),
+        pid.map(|p| format!(" (PID {p})")).unwrap_or_default()
+    )]
+    Busy {
+        /// The folder.
+        path: PathBuf,
+        /// The process holding it, where its lock file names it.
+        pid: Option<u32>,
+    },
     /// A line of results.jsonl other than the last does not parse.
     #[error("{}: line {line} is damaged ({message}); move the file away to start afresh", path.display())]
     Damaged {
@@ -185,6 +199,17 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SinkError> {
     crate::io::write_atomically(path, bytes).map_err(io_err(path))
 }
 
+/// Refuses a symbolic link at `path` in a results folder.
+fn refuse_link(path: &Path) -> Result<(), SinkError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => Err(SinkError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other("a symbolic link: asperity does not follow links in a results folder"),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Reads the rows of a `results.jsonl`; a torn last line is reported by its
 /// byte offset so that the caller can cut it off.
 fn read_rows(path: &Path) -> Result<(Vec<ResultRow>, Option<u64>), SinkError> {
@@ -223,9 +248,43 @@ fn read_rows(path: &Path) -> Result<(Vec<ResultRow>, Option<u64>), SinkError> {
     }
 }
 
+/// The name of the lock file in a results folder.
+const LOCK: &str = ".asperity-lock";
+
+/// Takes the advisory lock of the results folder `dir` for this process,
+/// writing its PID in the lock file; `Busy` when another process holds it.
+/// The lock is released when the file is closed (at the end of the run, or
+/// when the process dies).
+fn lock_folder(dir: &Path) -> Result<File, SinkError> {
+    let path = dir.join(LOCK);
+    let mut options = OpenOptions::new();
+    options.read(true).write(true).create(true).truncate(false);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW);
+    }
+    let mut file = options.open(&path).map_err(io_err(&path))?;
+    match file.try_lock() {
+        Ok(()) => {
+            file.set_len(0).map_err(io_err(&path))?;
+            write!(file, "{}", std::process::id()).and_then(|_| file.flush()).map_err(io_err(&path))?;
+            Ok(file)
+        }
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut file, &mut text);
+            Err(SinkError::Busy { path: dir.to_path_buf(), pid: text.trim().parse().ok() })
+        }
+        Err(std::fs::TryLockError::Error(e)) => Err(io_err(&path)(e)),
+    }
+}
+
 /// The results folder of a running batch.
 pub struct ResultsDir {
     dir: PathBuf,
+    /// Held while the folder is open: one writer per folder.
+    _lock: File,
     jsonl: File,
     csv: File,
     rows: Vec<ResultRow>,
@@ -241,21 +300,24 @@ impl ResultsDir {
     /// what an earlier run of the same command left there.
     pub fn open(dir: &Path) -> Result<ResultsDir, SinkError> {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let lock = lock_folder(dir)?;
         let jsonl_path = dir.join("results.jsonl");
+        refuse_link(&jsonl_path)?;
         let (mut rows, torn) = read_rows(&jsonl_path)?;
         let mut keys = HashSet::new();
         rows.retain(|r| keys.insert(r.key.clone()));
         if let Some(offset) = torn {
-            let f = OpenOptions::new().write(true).open(&jsonl_path).map_err(io_err(&jsonl_path))?;
+            let f = crate::files::open_writing(&jsonl_path).map_err(io_err(&jsonl_path))?;
             f.set_len(offset).map_err(io_err(&jsonl_path))?;
         }
-        let mut jsonl = OpenOptions::new().create(true).append(true).open(&jsonl_path).map_err(io_err(&jsonl_path))?;
+        let mut jsonl = crate::files::open_appending(&jsonl_path).map_err(io_err(&jsonl_path))?;
         jsonl.seek(SeekFrom::End(0)).map_err(io_err(&jsonl_path))?;
         let csv_path = dir.join("results.csv");
         write_atomically(&csv_path, csv_text(&rows).as_bytes())?;
-        let csv = OpenOptions::new().append(true).open(&csv_path).map_err(io_err(&csv_path))?;
+        let csv = crate::files::open_appending(&csv_path).map_err(io_err(&csv_path))?;
         Ok(ResultsDir {
             dir: dir.to_path_buf(),
+            _lock: lock,
             jsonl,
             csv,
             resumed: rows.len(),
@@ -275,11 +337,15 @@ impl ResultsDir {
         if !self.keys.insert(row.key.clone()) {
             return Ok(());
         }
-        let json = serde_json::to_string(&row).expect("rows serialise");
+        // One write of the whole line on a file opened to append: rows of
+        // concurrent writers (there should be none: the folder is locked)
+        // cannot interleave within a line.
+        let line = format!("{}\n", serde_json::to_string(&row).expect("rows serialise"));
         let jsonl_path = self.dir.join("results.jsonl");
-        writeln!(self.jsonl, "{json}").and_then(|_| self.jsonl.flush()).map_err(io_err(&jsonl_path))?;
+        self.jsonl.write_all(line.as_bytes()).and_then(|_| self.jsonl.flush()).map_err(io_err(&jsonl_path))?;
+        let line = format!("{}\n", row.csv_line());
         let csv_path = self.dir.join("results.csv");
-        writeln!(self.csv, "{}", row.csv_line()).and_then(|_| self.csv.flush()).map_err(io_err(&csv_path))?;
+        self.csv.write_all(line.as_bytes()).and_then(|_| self.csv.flush()).map_err(io_err(&csv_path))?;
         self.rows.push(row);
         Ok(())
     }
@@ -321,12 +387,10 @@ fn csv_text(rows: &[ResultRow]) -> String {
     s
 }
 
-/// A file name for a surface's curve: its name with every character other
-/// than letters, digits, `-`, `_` and `.` replaced by `_`.
+/// A file name for a surface's curve: its [`surface_folder`] name with
+/// `.csv`.
 pub fn curve_file_name(surface: &str) -> String {
-    let clean: String =
-        surface.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
-    format!("{clean}.csv")
+    format!("{}.csv", surface_folder(surface))
 }
 
 /// Writes `results.jsonl`, `results.csv` (sorted) and `curves/` into `dir`.
@@ -339,18 +403,11 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
     }
     write_atomically(&dir.join("results.jsonl"), jsonl.as_bytes())?;
     write_atomically(&dir.join("results.csv"), csv_text(&rows).as_bytes())?;
-    let curves = dir.join("curves");
-    std::fs::create_dir_all(&curves).map_err(io_err(&curves))?;
+    let curves = crate::files::create_folder_within(dir, Path::new("curves")).map_err(io_err(&dir.join("curves")))?;
     let mut start = 0;
-    let mut names = HashSet::new();
     while start < rows.len() {
         let end = start + rows[start..].iter().take_while(|r| r.surface == rows[start].surface).count();
-        let mut name = curve_file_name(&rows[start].surface);
-        let mut k = 2;
-        while !names.insert(name.clone()) {
-            name = format!("{}-{k}.csv", curve_file_name(&rows[start].surface).trim_end_matches(".csv"));
-            k += 1;
-        }
+        let name = curve_file_name(&rows[start].surface);
         let mut text = format!("# load-area curve of {}\n{CURVE_HEADER}\n", rows[start].surface);
         for r in &rows[start..end] {
             text.push_str(&r.curve_line());
@@ -370,16 +427,29 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
         })
         .collect();
     if !points.is_empty() {
-        crate::export::write_load_area_plots(&dir.join("plots"), &points, surface_folder)
+        let plots = crate::files::create_folder_within(dir, Path::new("plots")).map_err(io_err(&dir.join("plots")))?;
+        crate::export::write_load_area_plots(&plots, &points, surface_folder)
             .map_err(|e| SinkError::Io { path: e.path, source: e.source })?;
     }
     Ok(rows)
 }
 
-/// A folder or file stem for a surface: its name with every character other
-/// than letters, digits, `-`, `_` and `.` replaced by `_`.
+/// A folder or file stem for a surface, distinct for distinct names: the
+/// name itself when it holds only letters, digits, `-`, `_` and `.`; else the
+/// name with the other characters replaced by `_`, then `~` and eight hex
+/// digits of the MD5 of the whole name (`scans/a b.tiff` is
+/// `scans_a_b.tiff~1f0b35c4`), so that `a b` and `a_b` never share a file and
+/// the same name always gets the same folder.
 pub fn surface_folder(surface: &str) -> String {
-    surface.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect()
+    let safe = |c: char| c.is_ascii_alphanumeric() || "-_.".contains(c);
+    let clean: String = surface.chars().map(|c| if safe(c) { c } else { '_' }).collect();
+    // `.` and `..` name folders of their own.
+    if clean == surface && !surface.is_empty() && surface.chars().any(|c| c != '.') {
+        return clean;
+    }
+    use md5::{Digest, Md5};
+    let digest = Md5::digest(surface.as_bytes());
+    format!("{clean}~{:02x}{:02x}{:02x}{:02x}", digest[0], digest[1], digest[2], digest[3])
 }
 
 /// Merges the results folders `dirs` (shards of one batch) into `out`: the
@@ -399,6 +469,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> 
         rows.extend(found.into_iter().filter(|r| keys.insert(r.key.clone())));
     }
     std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let _lock = lock_folder(out)?;
     write_all(out, rows)
 }
 
@@ -556,6 +627,17 @@ mod tests {
         r.second = Some("b.tiff".into());
         let line = r.csv_line();
         assert!(line.starts_with("\"scans/a,b \"\"x\"\".tiff\",b.tiff,"), "{line}");
-        assert_eq!(curve_file_name("scans/a b.tiff"), "scans_a_b.tiff.csv");
+        assert!(curve_file_name("scans/a b.tiff").starts_with("scans_a_b.tiff~"));
+        assert_eq!(curve_file_name("rough-256.tiff"), "rough-256.tiff.csv");
+    }
+
+    #[test]
+    fn names_that_sanitise_alike_get_distinct_folders() {
+        let names = ["a b", "a_b", "a/b", "a\\b", "..", ".", "x~y"];
+        let folders: HashSet<String> = names.iter().map(|n| surface_folder(n)).collect();
+        assert_eq!(folders.len(), names.len(), "{folders:?}");
+        assert_eq!(surface_folder("a_b"), "a_b");
+        assert_eq!(surface_folder("a b"), surface_folder("a b"), "stable");
+        assert!(folders.iter().all(|f| f != "." && f != ".." && !f.contains('/')));
     }
 }

@@ -13,7 +13,7 @@ use asperity::solver::{ContactSolution, InitialPressure, Restart, Solver, Solver
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
-use asperity::export::{CaseLabel, load_folder, write_case_maps};
+use asperity::export::{CaseLabel, load_folders, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
@@ -317,14 +317,15 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .surface
             .file_name()
             .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
-        for (s, _) in &results {
+        let folders = load_folders(&args.pressures);
+        for ((s, _), folder) in results.iter().zip(&folders) {
             let label = CaseLabel {
                 surface: name.clone(),
                 mean_pressure: s.mean_pressure,
                 load: s.mean_pressure * lx * ly,
                 pmax,
             };
-            write_case_maps(&dir.join(load_folder(s.mean_pressure)), s, grid, &label)?;
+            write_case_maps(&dir.join(folder), s, grid, &label)?;
         }
     }
     let all_converged = cases.iter().all(|c| c.converged);

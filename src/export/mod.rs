@@ -82,6 +82,24 @@ pub fn load_folder(mean_pressure: f64) -> String {
     si(mean_pressure, "Pa", "").replace('µ', "u")
 }
 
+/// The folders of the loads `pressures`, one per distinct load: their
+/// [`load_folder`] names, with as many more digits as it takes for distinct
+/// loads to get distinct names (`10MPa` and `10.0001MPa`).
+pub fn load_folders(pressures: &[f64]) -> Vec<String> {
+    for significant in 4..=17 {
+        let names: Vec<String> =
+            pressures.iter().map(|&p| scale::si_digits(p, "Pa", "", significant).replace('µ', "u")).collect();
+        let distinct = pressures.iter().enumerate().all(|(i, &p)| {
+            pressures[..i].iter().zip(&names[..i]).all(|(&q, n)| q == p || *n != names[i])
+        });
+        if distinct {
+            return names;
+        }
+    }
+    // Seventeen digits tell every two doubles apart.
+    pressures.iter().map(|p| format!("{p:e}Pa")).collect()
+}
+
 /// Writes the maps of one case into `dir` (created if needed):
 /// `pressure.png`, `contact.png`, `gap.png` and the data `pressure.tiff`
 /// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
@@ -222,6 +240,15 @@ pub fn write_load_area_plots(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn load_folders_of_loads_that_round_alike_are_distinct() {
+        assert_eq!(load_folders(&[1e7, 1e8]), ["10MPa", "100MPa"]);
+        assert_eq!(load_folders(&[1e7, 10.0001e6, 1e7]), ["10MPa", "10.0001MPa", "10MPa"]);
+        let close = [31622776.601683792, 31622776.601683794];
+        let names = load_folders(&close);
+        assert_ne!(names[0], names[1], "{names:?}");
+    }
 
     #[test]
     fn load_folders_are_short_and_safe() {

@@ -138,6 +138,12 @@ impl Range {
 /// trailing zeros: `3 GPa`, `2.5 um`, `100 MPa`; `sep` goes between number
 /// and unit.
 pub fn si(value: f64, unit: &str, sep: &str) -> String {
+    si_digits(value, unit, sep, 4)
+}
+
+/// [`si`] with `significant` digits (at least 4) before trailing zeros are
+/// cut: `si_digits(10.0001e6, "Pa", "", 6)` is `10.0001MPa`.
+pub fn si_digits(value: f64, unit: &str, sep: &str, significant: usize) -> String {
     if value == 0.0 {
         return format!("0{sep}{unit}");
     }
@@ -158,7 +164,8 @@ pub fn si(value: f64, unit: &str, sep: &str) -> String {
     let a = value.abs() * (1.0 + 1e-12);
     let (f, p) = PREFIXES.iter().find(|(f, _)| a >= *f).copied().unwrap_or((1e-15, "f"));
     let x = value / f;
-    let digits = 3 - (x.abs().log10().floor() as i32).clamp(0, 3);
+    let extra = significant.max(4) as i32 - 4;
+    let digits = 3 - (x.abs().log10().floor() as i32).clamp(0, 3) + extra;
     let s = format!("{x:.*}", digits as usize);
     let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
     format!("{s}{sep}{p}{unit}")

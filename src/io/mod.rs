@@ -47,6 +47,7 @@ use ndarray::Array2;
 
 pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
+pub use crate::files::write_atomically;
 pub use self::netcdf::write_netcdf;
 pub use self::scale::{Overrides, ScaleError, Scaled, ScaledProfile, Source, to_profile, to_surface};
 pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
@@ -367,25 +368,6 @@ fn known_unsupported(bytes: &[u8]) -> Option<String> {
         return None;
     };
     Some(format!("{what}: not supported; {EXPORT}"))
-}
-
-/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames
-/// it into place: a reader sees the old file or the new one, never half of
-/// one, and a failed write leaves no temporary file behind.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 /// Reads every channel of the file in `path`, detecting its format from the

@@ -1,0 +1,178 @@
+//! Writing files so that nothing a user has is lost or half-written.
+//!
+//! * [`write_atomically`] writes a whole file through a temporary created
+//!   exclusively, under an unpredictable name, in the same folder, then
+//!   renames it into place: a reader sees the old file or the new one, a
+//!   failed write leaves the old file and no temporary, and a symbolic link
+//!   at the destination is replaced, never followed.
+//! * [`open_appending`] opens a file to append records to, refusing a
+//!   symbolic link.
+//! * [`remove_temporaries`] deletes the temporaries still being written, for
+//!   a signal handler to call before the process exits.
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Temporaries being written now, removed by [`remove_temporaries`].
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while the list was held leaves it usable: it is only paths.
+    TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Writes `bytes` to `path` atomically (see the module's documentation).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut temp = tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(folder)?;
+    let temp_path = temp.path().to_path_buf();
+    temporaries().push(temp_path.clone());
+    let result = (|| {
+        temp.write_all(bytes)?;
+        temp.as_file().sync_all()?;
+        temp.persist(path).map(|_| ()).map_err(|e| e.error)
+    })();
+    temporaries().retain(|p| p != &temp_path);
+    result
+}
+
+/// Opens `path` to append to, creating it; a symbolic link is refused
+/// (the error names it), so appending never writes through a link.
+pub fn open_appending(path: &Path) -> std::io::Result<File> {
+    let mut options = OpenOptions::new();
+    options.create(true).append(true);
+    no_follow(&mut options);
+    options.open(path).map_err(|e| link_error(path, e))
+}
+
+/// Opens an existing `path` to write in place (to cut a torn line), refusing
+/// a symbolic link.
+pub fn open_writing(path: &Path) -> std::io::Result<File> {
+    let mut options = OpenOptions::new();
+    options.write(true);
+    no_follow(&mut options);
+    options.open(path).map_err(|e| link_error(path, e))
+}
+
+#[cfg(unix)]
+fn no_follow(options: &mut OpenOptions) {
+    use std::os::unix::fs::OpenOptionsExt;
+    options.custom_flags(libc::O_NOFOLLOW);
+}
+
+#[cfg(not(unix))]
+fn no_follow(_: &mut OpenOptions) {}
+
+/// The error of opening a symbolic link with `O_NOFOLLOW`, said plainly.
+fn link_error(path: &Path, e: std::io::Error) -> std::io::Error {
+    let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    if is_link {
+        std::io::Error::other(format!(
+            "{} is a symbolic link: asperity does not write through links in a results folder",
+            path.display()
+        ))
+    } else {
+        e
+    }
+}
+
+/// Creates the folder `root/relative` and every folder between, refusing a
+/// symbolic link at any of them (so nothing is written through a link
+/// planted inside `root`); `root` itself may be a link the user chose.
+pub fn create_folder_within(root: &Path, relative: &Path) -> std::io::Result<PathBuf> {
+    let mut at = root.to_path_buf();
+    for part in relative.components() {
+        at.push(part);
+        match std::fs::symlink_metadata(&at) {
+            Ok(m) if m.file_type().is_symlink() => {
+                return Err(std::io::Error::other(format!(
+                    "{} is a symbolic link: asperity does not write through links in a results folder",
+                    at.display()
+                )));
+            }
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => return Err(std::io::Error::other(format!("{} is a file, where a folder is needed", at.display()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => match std::fs::create_dir(&at) {
+                Ok(()) => {}
+                // Another thread made it meanwhile.
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && at.is_dir() => {}
+                Err(e) => return Err(e),
+            },
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(at)
+}
+
+/// Deletes every temporary being written; for a signal handler, before the
+/// process exits.
+pub fn remove_temporaries() {
+    for path in temporaries().drain(..) {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_atomic_write_replaces_a_link_and_leaves_its_target_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("precious.txt");
+        std::fs::write(&target, "keep me").unwrap();
+        let link = dir.path().join("results.csv");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_atomically(&link, b"rows").unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+        assert!(!std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&link).unwrap(), "rows");
+        // No temporary is left, and none has a predictable name.
+        let names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+    }
+
+    #[test]
+    fn appending_refuses_a_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("precious.txt");
+        std::fs::write(&target, "keep me").unwrap();
+        let link = dir.path().join("results.jsonl");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let e = open_appending(&link).unwrap_err().to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        assert!(open_writing(&link).is_err());
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep me");
+    }
+
+    #[test]
+    fn folders_are_made_without_following_a_planted_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = tempfile::tempdir().unwrap();
+        std::os::unix::fs::symlink(elsewhere.path(), dir.path().join("maps")).unwrap();
+        let e = create_folder_within(dir.path(), Path::new("maps/a/10MPa")).unwrap_err().to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        assert_eq!(std::fs::read_dir(elsewhere.path()).unwrap().count(), 0);
+        let made = create_folder_within(dir.path(), Path::new("curves/x")).unwrap();
+        assert!(made.is_dir());
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        // The destination is a folder: the rename fails.
+        let blocked = dir.path().join("blocked");
+        std::fs::create_dir(blocked.join("x").parent().unwrap()).unwrap();
+        std::fs::write(blocked.join("x"), "in the way").unwrap();
+        assert!(write_atomically(&blocked, b"data").is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(temporaries().is_empty());
+    }
+}
