@@ -97,7 +97,9 @@ pub fn create_folder_within(root: &Path, relative: &Path) -> std::io::Result<Pat
                 )));
             }
             Ok(m) if m.is_dir() => {}
-            Ok(_) => return Err(std::io::Error::other(format!("{} is a file, where a folder is needed", at.display()))),
+            Ok(_) => {
+                return Err(std::io::Error::other(format!("{} is a file, where a folder is needed", at.display())));
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => match std::fs::create_dir(&at) {
                 Ok(()) => {}
                 // Another thread made it meanwhile.
@@ -134,8 +136,10 @@ mod tests {
         assert!(!std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read_to_string(&link).unwrap(), "rows");
         // No temporary is left, and none has a predictable name.
-        let names: Vec<String> =
-            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
         assert_eq!(names.len(), 2, "{names:?}");
     }
 

@@ -454,13 +454,21 @@ impl Plan {
         })
     }
 
-    /// The key of the case (surface `s`, pressure `p`): MD5 of the surface
-    /// files' content and of every parameter that changes the answer.
+    /// The keys of every case of the plan.
+    pub fn case_keys(&self) -> std::collections::HashSet<String> {
+        self.surfaces.iter().flat_map(|s| self.pressures.iter().map(|&p| self.case_key(s, p))).collect()
+    }
+
+    /// The key of the case (surface `s`, pressure `p`): MD5 of the surface's
+    /// name, of its files' content and of every parameter that changes the
+    /// answer, so that two names for the same bytes are two cases, and a
+    /// renamed surface is a new one.
     pub fn case_key(&self, s: &PlannedSurface, pressure: f64) -> String {
         let o = &s.spec.overrides;
         let bits = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:016x}", x.to_bits()));
         let text = format!(
-            "asperity-case-1\n{}\n{} {} {} {} {}\n{} {} {}\n{} {} {} {} {}\n{}",
+            "asperity-case-2\n{}\n{}\n{} {} {} {} {}\n{} {} {}\n{} {} {} {} {}\n{}",
+            s.name,
             s.content,
             bits(o.pixel_size),
             bits(o.size.map(|v| v.0)),

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::elastic::Boundary;
-use crate::export::{CaseLabel, load_folders, write_case_maps};
+use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
 use crate::solver::{ContactSolution, InitialPressure, Solver};
@@ -114,6 +114,9 @@ pub struct RunSummary {
     pub failed: usize,
     /// Surfaces that failed.
     pub failed_surfaces: usize,
+    /// Cases whose maps could not be written (their rows are kept; the maps
+    /// are drawn on the next run).
+    pub maps_failed: usize,
 }
 
 /// Errors that stop a run.
@@ -209,9 +212,17 @@ fn run_task(
 ) -> Result<(), TaskError> {
     let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
     let load_names = load_folders(&plan.pressures);
+    let results = sink.lock().expect("sink lock").dir().to_path_buf();
+    let maps_of =
+        |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
+    // A case is done when its row is in the folder and, with maps asked
+    // for, its maps are too (else it is solved again to draw them).
     let todo: Vec<bool> = {
         let s = sink.lock().expect("sink lock");
-        keys.iter().map(|k| !s.contains(k)).collect()
+        keys.iter()
+            .enumerate()
+            .map(|(k, key)| !s.contains(key) || (plan.maps && !case_maps_exist(&results.join(maps_of(k)))))
+            .collect()
     };
     let skipped = todo.iter().filter(|t| !**t).count();
     if skipped > 0 {
@@ -300,19 +311,21 @@ fn run_task(
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
-                let results = sink.lock().expect("sink lock").dir().to_path_buf();
-                let relative = std::path::Path::new("maps")
-                    .join(super::sink::surface_folder(&surface.name))
-                    .join(&load_names[k]);
-                let dir = results.join(&relative);
                 let label = CaseLabel {
                     surface: surface.name.clone(),
                     mean_pressure: pressure,
                     load: row.load_n,
                     pmax: plan.material.pmax,
                 };
-                if let Err(e) = write_case_maps(&dir, &solution, grid, &label) {
-                    observer.warning(&format!("maps of {} at {pressure} Pa not written: {e}", surface.name));
+                let written = crate::files::create_folder_within(&results, &maps_of(k))
+                    .map_err(|e| e.to_string())
+                    .and_then(|dir| write_case_maps(&dir, &solution, grid, &label).map_err(|e| e.to_string()));
+                if let Err(e) = written {
+                    observer.warning(&format!(
+                        "maps of {} at {pressure} Pa not written: {e}; they are drawn on the next run",
+                        surface.name
+                    ));
+                    summary.lock().expect("lock").maps_failed += 1;
                 }
             }
             sink.lock().expect("sink lock").append(row.clone()).map_err(TaskError::Sink)?;

@@ -124,7 +124,7 @@ mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nod
 iterations,converged,seconds,max_pressure_pa,error,residual,edge_contact_nodes,levelling,holes,undefined_points,key,channel";
 
 const CURVE_HEADER: &str = "mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,\
-approach_m,mean_gap_m,iterations,converged";
+approach_m,mean_gap_m,iterations,converged,modulus_pa,pmax_pa,periodic,levelling,holes,channel";
 
 /// A float as JSON writes it: shortest round-trip digits; empty when not finite.
 fn num(v: f64) -> String {
@@ -185,8 +185,42 @@ impl ResultRow {
             num(self.mean_gap_m),
             self.iterations.to_string(),
             self.converged.to_string(),
+            num(self.modulus_pa),
+            self.pmax_pa.map(num).unwrap_or_default(),
+            self.periodic.to_string(),
+            text(&self.levelling),
+            text(&self.holes),
+            text(&self.channel),
         ]
         .join(",")
+    }
+
+    /// What makes the rows of one surface one curve: the material, the
+    /// half-space and how the surface was prepared.
+    fn curve_signature(&self) -> String {
+        let bits = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:016x}", x.to_bits()));
+        format!(
+            "{} {} {} {} {} {}",
+            bits(Some(self.modulus_pa)),
+            bits(self.pmax_pa),
+            self.periodic,
+            self.levelling,
+            self.holes,
+            self.channel
+        )
+    }
+
+    /// The curve's parameters for people.
+    fn curve_parameters(&self) -> String {
+        format!(
+            "E* = {}, p_max = {}, {}, levelling {}, holes {}{}",
+            crate::units::format_pressure(self.modulus_pa),
+            self.pmax_pa.map_or("none (elastic)".to_string(), crate::units::format_pressure),
+            if self.periodic { "periodic" } else { "non-periodic" },
+            self.levelling,
+            self.holes,
+            if self.channel.is_empty() { String::new() } else { format!(", channel '{}'", self.channel) }
+        )
     }
 }
 
@@ -360,9 +394,11 @@ impl ResultsDir {
         &self.rows
     }
 
-    /// Rewrites the results sorted, and the curves; returns the rows.
-    pub fn finish(self) -> Result<Vec<ResultRow>, SinkError> {
-        write_all(&self.dir, self.rows)
+    /// Rewrites the results sorted (every row the folder holds), and the
+    /// curves and plots of the cases in `current` (the keys of the manifest
+    /// run: rows of earlier manifests never join a curve); returns the rows.
+    pub fn finish(self, current: &HashSet<String>) -> Result<Vec<ResultRow>, SinkError> {
+        write_all(&self.dir, self.rows, Some(current))
     }
 }
 
@@ -393,8 +429,18 @@ pub fn curve_file_name(surface: &str) -> String {
     format!("{}.csv", surface_folder(surface))
 }
 
-/// Writes `results.jsonl`, `results.csv` (sorted) and `curves/` into `dir`.
-fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, SinkError> {
+/// Writes `results.jsonl`, `results.csv` (sorted, every row) into `dir`,
+/// and `curves/` and `plots/` from the rows whose key is in `current` (all
+/// rows when `None`). The rows of a surface make one curve per set of
+/// parameters (material, half-space, preparation): where a surface has
+/// several, each is its own curve, file and plot, named with its parameters.
+/// Curve files and plots asperity wrote before and did not write now are
+/// removed, so that the folder shows only the current curves.
+fn write_all(
+    dir: &Path,
+    mut rows: Vec<ResultRow>,
+    current: Option<&HashSet<String>>,
+) -> Result<Vec<ResultRow>, SinkError> {
     sort(&mut rows);
     let mut jsonl = String::new();
     for r in &rows {
@@ -404,34 +450,65 @@ fn write_all(dir: &Path, mut rows: Vec<ResultRow>) -> Result<Vec<ResultRow>, Sin
     write_atomically(&dir.join("results.jsonl"), jsonl.as_bytes())?;
     write_atomically(&dir.join("results.csv"), csv_text(&rows).as_bytes())?;
     let curves = crate::files::create_folder_within(dir, Path::new("curves")).map_err(io_err(&dir.join("curves")))?;
-    let mut start = 0;
-    while start < rows.len() {
-        let end = start + rows[start..].iter().take_while(|r| r.surface == rows[start].surface).count();
-        let name = curve_file_name(&rows[start].surface);
-        let mut text = format!("# load-area curve of {}\n{CURVE_HEADER}\n", rows[start].surface);
-        for r in &rows[start..end] {
+    // (surface, signature) -> rows, in the sorted order.
+    let mut groups: std::collections::BTreeMap<(&str, String), Vec<&ResultRow>> = std::collections::BTreeMap::new();
+    for r in rows.iter().filter(|r| current.is_none_or(|keys| keys.contains(&r.key))) {
+        groups.entry((r.surface.as_str(), r.curve_signature())).or_default().push(r);
+    }
+    let several = |surface: &str| groups.keys().filter(|(s, _)| *s == surface).count() > 1;
+    let mut written = HashSet::new();
+    let mut points = Vec::new();
+    for ((surface, signature), members) in &groups {
+        let (label, file) = if several(surface) {
+            use md5::{Digest, Md5};
+            let d = Md5::digest(signature.as_bytes());
+            let tag = format!("{:02x}{:02x}{:02x}{:02x}", d[0], d[1], d[2], d[3]);
+            (format!("{surface} ({})", members[0].curve_parameters()), format!("{}~{tag}.csv", surface_folder(surface)))
+        } else {
+            (surface.to_string(), curve_file_name(surface))
+        };
+        let mut text = format!("# load-area curve of {surface}: {}\n{CURVE_HEADER}\n", members[0].curve_parameters());
+        for r in members {
             text.push_str(&r.curve_line());
             text.push('\n');
         }
-        write_atomically(&curves.join(name), text.as_bytes())?;
-        start = end;
-    }
-    let points: Vec<crate::export::CurvePoint> = rows
-        .iter()
-        .map(|r| crate::export::CurvePoint {
-            surface: r.surface.clone(),
+        write_atomically(&curves.join(&file), text.as_bytes())?;
+        written.insert(file);
+        points.extend(members.iter().map(|r| crate::export::CurvePoint {
+            surface: label.clone(),
             mean_pressure: r.mean_pressure_pa,
             area_fraction: r.area_fraction,
             plastic_fraction: r.plastic_fraction,
             converged: r.converged,
-        })
-        .collect();
+        }));
+    }
+    remove_stale(&curves, &written, |path| {
+        std::fs::read_to_string(path).is_ok_and(|t| t.starts_with("# load-area curve of "))
+    })?;
+    let plots = crate::files::create_folder_within(dir, Path::new("plots")).map_err(io_err(&dir.join("plots")))?;
+    let mut drawn: HashSet<String> = ["area.svg".to_string(), "area.png".to_string()].into();
     if !points.is_empty() {
-        let plots = crate::files::create_folder_within(dir, Path::new("plots")).map_err(io_err(&dir.join("plots")))?;
         crate::export::write_load_area_plots(&plots, &points, surface_folder)
             .map_err(|e| SinkError::Io { path: e.path, source: e.source })?;
+        drawn.extend(points.iter().map(|p| format!("{}.png", surface_folder(&p.surface))));
     }
+    remove_stale(&plots, &drawn, |path| path.extension().is_some_and(|e| e == "png"))?;
     Ok(rows)
+}
+
+/// Removes the files of `folder` not in `keep` that `is_ours` says asperity
+/// wrote (the curves and plots of cases no longer run).
+fn remove_stale(folder: &Path, keep: &HashSet<String>, is_ours: impl Fn(&Path) -> bool) -> Result<(), SinkError> {
+    let entries = std::fs::read_dir(folder).map_err(io_err(folder))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let path = entry.path();
+        let file = entry.file_type().is_ok_and(|t| t.is_file());
+        if file && !keep.contains(&name) && !name.starts_with('.') && is_ours(&path) {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
 }
 
 /// A folder or file stem for a surface, distinct for distinct names: the
@@ -470,7 +547,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> 
     }
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let _lock = lock_folder(out)?;
-    write_all(out, rows)
+    write_all(out, rows, None)
 }
 
 #[cfg(test)]
@@ -520,6 +597,73 @@ mod tests {
         assert_eq!(row("a", 1.0).csv_line().split(',').count(), CSV_HEADER.split(',').count());
     }
 
+    /// The keys of the test rows of these cases.
+    fn keys(cases: &[(&str, f64)]) -> HashSet<String> {
+        cases.iter().map(|&(s, p)| row(s, p).key).collect()
+    }
+
+    #[test]
+    fn curves_hold_only_the_current_cases_and_keep_other_parameters_apart() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = ResultsDir::open(dir.path()).unwrap();
+        sink.append(row("a", 1.0)).unwrap();
+        sink.append(row("a", 2.0)).unwrap();
+        // An earlier manifest's case of "a" with another modulus and key.
+        let mut other = row("a", 1.0);
+        other.modulus_pa = 2e11;
+        other.key = "old".into();
+        sink.append(other.clone()).unwrap();
+        let rows = sink.finish(&keys(&[("a", 1.0), ("a", 2.0)])).unwrap();
+        assert_eq!(rows.len(), 3, "every row stays in the results");
+        let curve = std::fs::read_to_string(dir.path().join("curves/a.csv")).unwrap();
+        assert_eq!(curve.lines().count(), 4, "{curve}");
+        assert!(
+            curve.starts_with("# load-area curve of a: E* = 100.000 GPa") && curve.contains(",modulus_pa,"),
+            "{curve}"
+        );
+        // Merged without a manifest, the two moduli make two curves.
+        let out = tempfile::tempdir().unwrap();
+        merge(&[dir.path().to_path_buf()], out.path()).unwrap();
+        let mut files: Vec<String> = std::fs::read_dir(out.path().join("curves"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        files.sort();
+        assert_eq!(files.len(), 2, "{files:?}");
+        assert!(files.iter().all(|f| f.starts_with("a~")), "{files:?}");
+        // Curves of cases no longer run are removed from the folder.
+        let sink = ResultsDir::open(dir.path()).unwrap();
+        sink.finish(&HashSet::new()).unwrap();
+        assert!(!dir.path().join("curves/a.csv").exists());
+        assert!(!dir.path().join("plots/a.png").exists());
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_naming_the_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = ResultsDir::open(dir.path()).unwrap();
+        let e = ResultsDir::open(dir.path()).err().unwrap().to_string();
+        assert!(
+            e.contains("in use by another asperity run") && e.contains(&format!("PID {}", std::process::id())),
+            "{e}"
+        );
+        assert!(e.contains("docs/cluster.md"), "{e}");
+        drop(first);
+        assert!(ResultsDir::open(dir.path()).is_ok(), "the lock goes with the run");
+    }
+
+    #[test]
+    fn a_results_file_that_is_a_link_is_refused_and_its_target_left_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = tempfile::tempdir().unwrap();
+        let precious = elsewhere.path().join("precious.txt");
+        std::fs::write(&precious, "keep me").unwrap();
+        std::os::unix::fs::symlink(&precious, dir.path().join("results.jsonl")).unwrap();
+        let e = ResultsDir::open(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        assert_eq!(std::fs::read_to_string(&precious).unwrap(), "keep me");
+    }
+
     #[test]
     fn rows_are_appended_then_rewritten_sorted_with_curves() {
         let dir = tempfile::tempdir().unwrap();
@@ -529,7 +673,7 @@ mod tests {
         }
         let before = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
         assert_eq!(before.lines().count(), 4);
-        let rows = sink.finish().unwrap();
+        let rows = sink.finish(&keys(&[("b", 2.0), ("a", 3.0), ("a", 1.0)])).unwrap();
         let order: Vec<(String, f64)> = rows.iter().map(|r| (r.surface.clone(), r.mean_pressure_pa)).collect();
         assert_eq!(order, vec![("a".into(), 1.0), ("a".into(), 3.0), ("b".into(), 2.0)]);
         let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
@@ -589,16 +733,16 @@ mod tests {
         let mut sa = ResultsDir::open(a.path()).unwrap();
         sa.append(rows[0].clone()).unwrap();
         sa.append(rows[1].clone()).unwrap();
-        sa.finish().unwrap();
+        sa.finish(&keys(&[("x", 1.0), ("y", 2.0)])).unwrap();
         let mut sb = ResultsDir::open(b.path()).unwrap();
         sb.append(rows[2].clone()).unwrap();
         sb.append(rows[0].clone()).unwrap();
-        sb.finish().unwrap();
+        sb.finish(&keys(&[("x", 3.0), ("x", 1.0)])).unwrap();
         let mut s = ResultsDir::open(all.path()).unwrap();
         for r in rows {
             s.append(r).unwrap();
         }
-        s.finish().unwrap();
+        s.finish(&keys(&[("x", 1.0), ("y", 2.0), ("x", 3.0)])).unwrap();
         merge(&[a.path().to_path_buf(), b.path().to_path_buf()], out.path()).unwrap();
         for f in ["results.csv", "results.jsonl", "curves/x.csv", "curves/y.csv"] {
             assert_eq!(std::fs::read(all.path().join(f)).unwrap(), std::fs::read(out.path().join(f)).unwrap(), "{f}");

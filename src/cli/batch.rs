@@ -120,9 +120,17 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     let summary =
         run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget, force: args.force }, &progress)?;
     progress.bar.finish_and_clear();
-    let rows = sink.into_inner().expect("sink lock").finish().context("writing the results")?;
+    let current = plan.case_keys();
+    let rows = sink.into_inner().expect("sink lock").finish(&current).context("writing the results")?;
+    let earlier = rows.iter().filter(|r| !current.contains(&r.key)).count();
+    let rows: Vec<ResultRow> = rows.into_iter().filter(|r| current.contains(&r.key)).collect();
 
     print_rows(&rows);
+    if earlier > 0 {
+        println!(
+            "({earlier} rows of earlier runs with other surfaces or parameters are kept in results.csv, not in the curves)"
+        );
+    }
     println!(
         "\n{} cases in this run{}: {} solved, {} already done, {} not converged, {} lost with {} failed surfaces",
         summary.cases,
@@ -133,8 +141,11 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         summary.failed,
         summary.failed_surfaces
     );
+    if summary.maps_failed > 0 {
+        println!("{} cases solved without their maps (drawn on the next run)", summary.maps_failed);
+    }
     println!("results: {} (results.csv, results.jsonl, curves/)", out.display());
-    Ok(if summary.failed_surfaces > 0 {
+    Ok(if summary.failed_surfaces > 0 || summary.maps_failed > 0 {
         Outcome::Failed
     } else if summary.not_converged > 0 {
         Outcome::NotConverged

@@ -19,7 +19,8 @@ pub const EXIT_NOT_CONVERGED: u8 = 3;
 
 /// The exit codes, shown by `--help`.
 const EXIT_CODES: &str = "Exit codes: 0 success; 1 error (bad input, unreadable file); 2 wrong usage; \
-                          3 a case did not converge within --max-iter (its results are still reported).";
+                          3 a case did not converge within --max-iter (its results are still reported); \
+                          130, 143 stopped by SIGINT, SIGTERM (finished results kept).";
 
 #[derive(Parser, Debug)]
 #[command(
@@ -61,8 +62,25 @@ pub enum Outcome {
     Failed,
 }
 
+/// On SIGINT or SIGTERM: remove the temporary files being written and exit
+/// with 128 + the signal (130, 143). Rows and files already written stay
+/// (every file asperity writes is replaced whole or appended a whole line at
+/// a time, so none is left half-written).
+fn exit_cleanly_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else { return };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            asperity::files::remove_temporaries();
+            eprintln!("asperity: stopped by signal {signal}; what was finished is kept");
+            std::process::exit(128 + signal);
+        }
+    });
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    exit_cleanly_on_signals();
     let result = match cli.command {
         Command::Solve(args) => solve::run(args),
         Command::Stats(args) => stats::run(args),

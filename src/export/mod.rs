@@ -89,15 +89,24 @@ pub fn load_folders(pressures: &[f64]) -> Vec<String> {
     for significant in 4..=17 {
         let names: Vec<String> =
             pressures.iter().map(|&p| scale::si_digits(p, "Pa", "", significant).replace('µ', "u")).collect();
-        let distinct = pressures.iter().enumerate().all(|(i, &p)| {
-            pressures[..i].iter().zip(&names[..i]).all(|(&q, n)| q == p || *n != names[i])
-        });
+        let distinct = pressures
+            .iter()
+            .enumerate()
+            .all(|(i, &p)| pressures[..i].iter().zip(&names[..i]).all(|(&q, n)| q == p || *n != names[i]));
         if distinct {
             return names;
         }
     }
     // Seventeen digits tell every two doubles apart.
     pressures.iter().map(|p| format!("{p:e}Pa")).collect()
+}
+
+/// The files [`write_case_maps`] writes for one case.
+pub const CASE_MAP_FILES: [&str; 5] = ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff"];
+
+/// True when every map of a case is in `dir`.
+pub fn case_maps_exist(dir: &Path) -> bool {
+    CASE_MAP_FILES.iter().all(|f| dir.join(f).is_file())
 }
 
 /// Writes the maps of one case into `dir` (created if needed):
