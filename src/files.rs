@@ -112,6 +112,39 @@ pub fn create_folder_within(root: &Path, relative: &Path) -> std::io::Result<Pat
     Ok(at)
 }
 
+/// The length of `path` if it is a regular file (following a link the user
+/// gave); a FIFO, a device, a socket or a folder is refused before anything
+/// is read from it (a FIFO would block, `/dev/zero` never ends).
+pub fn regular_file(path: &Path) -> std::io::Result<u64> {
+    let meta = std::fs::metadata(path)?;
+    if meta.is_file() {
+        return Ok(meta.len());
+    }
+    let what = if meta.is_dir() {
+        "a folder"
+    } else {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            let t = meta.file_type();
+            if t.is_fifo() {
+                "a FIFO"
+            } else if t.is_char_device() || t.is_block_device() {
+                "a device"
+            } else if t.is_socket() {
+                "a socket"
+            } else {
+                "not a regular file"
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            "not a regular file"
+        }
+    };
+    Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{what}, not a file asperity can read")))
+}
+
 /// Deletes every temporary being written; for a signal handler, before the
 /// process exits.
 pub fn remove_temporaries() {
@@ -166,6 +199,19 @@ mod tests {
         assert_eq!(std::fs::read_dir(elsewhere.path()).unwrap().count(), 0);
         let made = create_folder_within(dir.path(), Path::new("curves/x")).unwrap();
         assert!(made.is_dir());
+    }
+
+    #[test]
+    fn only_regular_files_are_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.txt");
+        std::fs::write(&file, "1 2").unwrap();
+        assert_eq!(regular_file(&file).unwrap(), 3);
+        assert!(regular_file(dir.path()).unwrap_err().to_string().contains("a folder"));
+        assert!(regular_file(Path::new("/dev/zero")).unwrap_err().to_string().contains("a device"));
+        let fifo = dir.path().join("fifo");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        assert!(regular_file(&fifo).unwrap_err().to_string().contains("a FIFO"));
     }
 
     #[test]

@@ -204,6 +204,9 @@ pub struct PlannedSurface {
     pub spec: SurfaceSpec,
     /// MD5 of the first map's bytes (and of the second's), hex.
     pub content: String,
+    /// Why the surface cannot be solved (a missing file, a pattern that
+    /// matches nothing): it fails alone, the others are solved.
+    pub problem: Option<String>,
     /// Line of its `[[surface]]` entry in the manifest.
     pub line: usize,
 }
@@ -247,10 +250,26 @@ fn is_glob(s: &str) -> bool {
     s.contains(['*', '?', '['])
 }
 
+/// MD5 of a regular file's bytes, read in pieces (a FIFO or a device is
+/// refused before reading).
 fn md5_file(path: &Path) -> std::io::Result<String> {
-    let bytes = std::fs::read(path)?;
-    Ok(Md5::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    use std::io::Read;
+    crate::files::regular_file(path)?;
+    let mut file = std::fs::File::open(path)?;
+    let mut hasher = Md5::new();
+    let mut buffer = vec![0u8; 1 << 20];
+    loop {
+        let n = file.read(&mut buffer)?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buffer[..n]);
+    }
+    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
+
+/// The most loads a manifest may list or generate.
+const MAX_LOADS: usize = 100_000;
 
 /// A TOML error on one line: `line 7, column 1: unknown field ...`.
 fn toml_message(text: &str, e: &toml::de::Error) -> String {
@@ -269,14 +288,27 @@ fn toml_message(text: &str, e: &toml::de::Error) -> String {
 impl Plan {
     /// Reads and expands the manifest at `path`.
     pub fn from_file(path: &Path) -> Result<Plan, ManifestError> {
+        Plan::from_file_skipping(path, None)
+    }
+
+    /// Reads and expands the manifest at `path`; patterns skip the files
+    /// under `results` (the batch's own output folder, whose maps a pattern
+    /// such as `**/*.tiff` would otherwise pick up).
+    pub fn from_file_skipping(path: &Path, results: Option<&Path>) -> Result<Plan, ManifestError> {
+        crate::files::regular_file(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
         let text =
             std::fs::read_to_string(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
-        Plan::from_str(&text, path)
+        Plan::from_str_skipping(&text, path, results)
     }
 
     /// Expands manifest `text`; `path` names it in errors and gives the
     /// folder of relative paths.
     pub fn from_str(text: &str, path: &Path) -> Result<Plan, ManifestError> {
+        Plan::from_str_skipping(text, path, None)
+    }
+
+    /// [`Plan::from_str`], patterns skipping the files under `results`.
+    pub fn from_str_skipping(text: &str, path: &Path, results: Option<&Path>) -> Result<Plan, ManifestError> {
         let invalid = |message: String| ManifestError::Invalid { path: path.to_path_buf(), message };
         let raw: RawManifest = toml::from_str(text).map_err(|e| invalid(toml_message(text, &e)))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -327,6 +359,9 @@ impl Plan {
         }
 
         let range = |from: f64, to: f64, count: usize| -> Result<Vec<f64>, ManifestError> {
+            if count > MAX_LOADS {
+                return Err(invalid(format!("[loads] count = {count}: at most {MAX_LOADS} loads")));
+            }
             if count == 0 || !(from > 0.0 && to >= from && to.is_finite()) {
                 return Err(invalid(format!(
                     "[loads] needs 0 < from <= to and count >= 1, got from {from} Pa, to {to} Pa, count {count}"
@@ -346,6 +381,9 @@ impl Plan {
         if pressures.is_empty() {
             return Err(invalid("[loads] lists no pressure".into()));
         }
+        if pressures.len() > MAX_LOADS {
+            return Err(invalid(format!("[loads] lists {} pressures: at most {MAX_LOADS}", pressures.len())));
+        }
         if let Some(&p) = pressures.iter().find(|p| !(p.is_finite() && **p > 0.0)) {
             return Err(invalid(format!("[loads] pressure must be positive, got {p} Pa")));
         }
@@ -363,6 +401,11 @@ impl Plan {
         }
         let mut surfaces = Vec::new();
         let mut seen: HashMap<String, usize> = HashMap::new();
+        let skipped = results.and_then(|r| r.canonicalize().ok());
+        let outside_results = |p: &Path| match (&skipped, p.canonicalize()) {
+            (Some(r), Ok(p)) => !p.starts_with(r),
+            _ => true,
+        };
         for entry in &raw.surface {
             let line = line_of(text, entry.span().start);
             let s = entry.get_ref();
@@ -393,12 +436,9 @@ impl Plan {
                 let mut found: Vec<PathBuf> = glob::glob(&pattern.to_string_lossy())
                     .map_err(|e| at(format!("bad pattern '{}': {e}", s.path)))?
                     .filter_map(Result::ok)
-                    .filter(|p| p.is_file())
+                    .filter(|p| p.is_file() && outside_results(p))
                     .collect();
                 found.sort();
-                if found.is_empty() {
-                    return Err(at(format!("pattern '{}' matches no file", s.path)));
-                }
                 found
                     .into_iter()
                     .map(|p| (p.strip_prefix(&base).unwrap_or(&p).to_string_lossy().to_string(), p))
@@ -406,16 +446,24 @@ impl Plan {
             } else {
                 vec![(s.path.clone(), base.join(&s.path))]
             };
+            // A pattern that matches nothing fails alone, as a surface of its own.
+            let nothing = paths.is_empty();
+            let paths = if nothing { vec![(s.path.clone(), base.join(&s.path))] } else { paths };
             if s.name.is_some() && paths.len() > 1 {
                 return Err(at(format!("name is given but pattern '{}' matches {} files", s.path, paths.len())));
             }
             let second = s.second.as_ref().map(|p| base.join(p));
             for (shown, file) in paths {
-                let content_a = md5_file(&file).map_err(|e| at(format!("{}: {e}", file.display())))?;
-                let content_b = match &second {
-                    Some(b) => Some(md5_file(b).map_err(|e| at(format!("{}: {e}", b.display())))?),
-                    None => None,
+                let mut problem = nothing.then(|| format!("pattern '{}' (line {line}) matches no file", s.path));
+                let mut content = |f: &Path| match md5_file(f) {
+                    Ok(sum) => sum,
+                    Err(e) => {
+                        problem.get_or_insert_with(|| format!("{}: {e}", f.display()));
+                        String::new()
+                    }
                 };
+                let content_a = if nothing { String::new() } else { content(&file) };
+                let content_b = second.as_ref().map(|b| content(b));
                 let name = s.name.clone().unwrap_or(shown);
                 if let Some(first) = seen.insert(name.clone(), line) {
                     return Err(at(format!(
@@ -438,6 +486,7 @@ impl Plan {
                         Some(b) => format!("{content_a}+{b}"),
                         None => content_a,
                     },
+                    problem,
                     line,
                 });
             }

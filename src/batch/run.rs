@@ -236,6 +236,9 @@ fn run_task(
         return Ok(());
     }
     let lost = |done_before: usize| keys.len() - skipped - done_before;
+    if let Some(problem) = &surface.problem {
+        return Err(TaskError::Case(problem.clone(), lost(0)));
+    }
     let prepared = prepare(&surface.spec).map_err(|e| TaskError::Case(e.to_string(), lost(0)))?;
     for w in &prepared.warnings {
         observer.warning(w);
