@@ -344,6 +344,7 @@ fn utc(t: i64) -> String {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn block(wide: bool, tag: u16, contents: &[u8]) -> Vec<u8> {
         let mut b = tag.to_le_bytes().to_vec();
@@ -533,24 +534,6 @@ mod tests {
     #[test]
     fn damaged_bytes_never_panic() {
         let bytes = single(true, 32);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

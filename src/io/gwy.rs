@@ -464,6 +464,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// A component of a test object.
     enum W<'a> {
@@ -733,35 +734,8 @@ mod tests {
         assert_eq!(unit_quantity(""), (Quantity::Length, None));
     }
 
-    /// Calls `check` on `count` copies of `bytes`, each with a few bytes
-    /// replaced at random (a fixed sequence, so failures repeat).
-    fn damaged_copies(bytes: &[u8], count: usize, check: impl Fn(&[u8])) {
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut next = || {
-            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (x >> 33) as usize
-        };
-        for _ in 0..count {
-            let mut b = bytes.to_vec();
-            for _ in 0..1 + next() % 4 {
-                let i = next() % b.len();
-                b[i] = next() as u8;
-            }
-            check(&b);
-        }
-    }
-
-    /// Reads `bytes` and decodes every channel: errors are fine, panics are not.
-    fn read_all(bytes: &[u8]) {
-        if let Ok(scan) = read(bytes) {
-            for i in 0..scan.channels.len() {
-                let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(bytes));
-            }
-        }
-    }
-
     #[test]
     fn randomly_damaged_files_never_panic() {
-        damaged_copies(&two_fields(), 3000, read_all);
+        damaged_copies(&two_fields(), 3000, |b| read_every_channel(b, read));
     }
 }

@@ -34,6 +34,8 @@ pub mod scale;
 mod scan;
 mod sdf;
 mod sur;
+#[cfg(test)]
+mod testing;
 mod tiff;
 mod tmd;
 mod wsxm;

@@ -760,6 +760,7 @@ fn text_channel(l: &Layout, numbers: &mut TextNumbers<'_>) -> Result<Channel, Re
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// One image section of a test file.
     struct Image<'a> {
@@ -1091,33 +1092,6 @@ mod tests {
         assert_eq!(scan_size("500 nm"), Some((500.0, None, "nm".into())));
     }
 
-    /// Calls `check` on `count` copies of `bytes`, each with a few bytes
-    /// replaced at random (a fixed sequence, so failures repeat).
-    fn damaged_copies(bytes: &[u8], count: usize, check: impl Fn(&[u8])) {
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut next = || {
-            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (x >> 33) as usize
-        };
-        for _ in 0..count {
-            let mut b = bytes.to_vec();
-            for _ in 0..1 + next() % 4 {
-                let i = next() % b.len();
-                b[i] = next() as u8;
-            }
-            check(&b);
-        }
-    }
-
-    /// Reads `bytes` and decodes every channel: errors are fine, panics are not.
-    fn read_all(bytes: &[u8]) {
-        if let Ok(scan) = read(bytes) {
-            for i in 0..scan.channels.len() {
-                let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(bytes));
-            }
-        }
-    }
-
     #[test]
     fn randomly_damaged_files_never_panic() {
         let bytes = nanoscope(
@@ -1133,7 +1107,7 @@ mod tests {
         damaged_copies(&bytes[..header], 3000, |b| {
             let mut file = b.to_vec();
             file.extend_from_slice(&bytes[header..]);
-            read_all(&file);
+            read_every_channel(&file, read);
         });
     }
 }

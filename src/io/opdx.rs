@@ -463,6 +463,7 @@ fn profile_channel(bytes: &[u8], tree: &Tree, name: &str, scan: &mut Scan) -> Re
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn name(s: &str) -> Vec<u8> {
         let mut b = (s.len() as u32).to_le_bytes().to_vec();
@@ -763,24 +764,6 @@ mod tests {
     #[test]
     fn damaged_bytes_never_panic() {
         let bytes = maps_file(true);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

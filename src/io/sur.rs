@@ -559,6 +559,7 @@ fn pixel_size(o: &Object, index: usize, scan: &mut Scan) -> Option<(f64, f64)> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
     use std::io::Write;
 
     /// One SUR object for tests.
@@ -906,24 +907,6 @@ mod tests {
         let b = Obj { compressed: true, inversion: 2, ..obj(3, 2, 32, vec![1, 2, 3, 4, 5, 6]) };
         let mut bytes = write(&a);
         bytes.extend(write(&b));
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

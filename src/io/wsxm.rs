@@ -292,6 +292,7 @@ fn pixel_size(
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
 
     /// The header of a WSxM image after its three first lines, with `extra`
     /// lines in [General Info] and `misc` in [Miscellaneous].
@@ -469,31 +470,8 @@ mod tests {
     fn damaged_bytes_never_panic() {
         let good =
             wsxm(Some("short"), 3, 2, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], ZNM, "    Maximum: 6\r\n    Minimum: 1\r\n");
-        // xorshift64: the same damage on every run.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for round in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..next() % 4 + 1 {
-                let at = (next() % bytes.len() as u64) as usize;
-                let r = next();
-                const PALETTE: &[u8] = b"0123456789-.e =:\n";
-                bytes[at] = if r % 2 == 0 { PALETTE[(r / 2 % PALETTE.len() as u64) as usize] } else { (r >> 8) as u8 };
-            }
-            if round % 7 == 0 {
-                bytes.truncate((next() % bytes.len() as u64) as usize);
-            }
-            if let Ok(scan) = read(&bytes) {
-                for i in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(&bytes));
-                }
-            }
-        }
+        // Damage where the text header is read: its numbers and separators.
+        Damage::TEXT_HEADER.copies(&good, 3000, |b| read_every_channel(b, read));
     }
 
     #[test]
