@@ -16,6 +16,7 @@
 //! stored.
 
 use super::binary::{Cursor, Endian, Invalid, MAX_POINTS, Sample, grid_size};
+use super::dates;
 use super::{Channel, Format, Quantity, ReadProblem, Scan};
 
 const MAGIC: &[u8] = b"FRTM_GLIDERV";
@@ -316,28 +317,12 @@ fn metadata(bytes: &[u8], find: &dyn Fn(u16) -> Option<Block>, out: &mut Vec<(St
         && let (Ok(start), Ok(_end), Ok(seconds)) = (c.u32(e), c.u32(e), c.u32(e))
     {
         if start != 0 && start != u32::MAX {
-            out.push(("date".into(), utc(i64::from(start))));
+            out.push(("date".into(), format!("{} UTC", dates::civil(i64::from(start)))));
         }
         if seconds != 0 && seconds != u32::MAX {
             out.push(("measurement duration".into(), format!("{seconds} s")));
         }
     }
-}
-
-/// `YYYY-MM-DD HH:MM:SS UTC` for seconds since 1970.
-fn utc(t: i64) -> String {
-    let (days, secs) = (t.div_euclid(86_400), t.rem_euclid(86_400));
-    // Days to a civil date (proleptic Gregorian calendar).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC", secs / 3600, secs / 60 % 60, secs % 60)
 }
 
 #[cfg(test)]

@@ -28,6 +28,7 @@
 //! stored (dependent waves).
 
 use super::binary::{Cursor, Endian, Sample, latin1_or_utf8};
+use super::dates;
 use super::gwy::unit_quantity;
 use super::{Channel, ChannelData, Format, Quantity, ReadProblem, Scan};
 
@@ -387,23 +388,6 @@ fn asylum_unit(channel: &str, fields: &[(String, String)]) -> (Option<String>, b
     (unit.map(str::to_string), false)
 }
 
-/// The date of Igor's seconds since 1904-01-01.
-fn igor_date(seconds: u32) -> String {
-    let days = i64::from(seconds / 86_400) - 24_107; // days from 1970-01-01
-    let rest = seconds % 86_400;
-    // Civil date from days since 1970-01-01 (proleptic Gregorian).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02}", rest / 3600, rest / 60 % 60, rest % 60)
-}
-
 /// Note keys reported as metadata.
 const METADATA: &[&str] = &[
     "MicroscopeModel",
@@ -452,7 +436,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let mut warnings = Vec::new();
     let mut metadata = vec![("wave".to_string(), w.name.clone())];
     if w.created != 0 {
-        metadata.push(("created".into(), igor_date(w.created)));
+        metadata.push(("created".into(), dates::civil(i64::from(w.created) - dates::MAC_TO_UNIX)));
     }
     let note = w.note.trim();
     if fields.is_empty() && !note.is_empty() {
@@ -857,12 +841,6 @@ mod tests {
         for other in [&b"GWYP"[..], b"\\*File list\r\n", b"II*\0", b"\x01\x00Directory", b"\x05\x00"] {
             assert!(!sniff(other), "{other:?}");
         }
-    }
-
-    #[test]
-    fn igor_dates_count_from_1904() {
-        assert_eq!(igor_date(0), "1904-01-01 00:00:00");
-        assert_eq!(igor_date(3_786_912_000), "2024-01-01 00:00:00");
     }
 
     #[test]

@@ -15,6 +15,7 @@
 //! set. `lateral_res` (metres per pixel) gives the pixel size.
 
 use super::binary::{Cursor, Endian, Invalid, MAX_POINTS, Sample};
+use super::dates;
 use super::{Channel, Format, Quantity, ReadProblem, Scan};
 
 const MAGICS: [([u8; 4], u16, usize); 3] =
@@ -231,7 +232,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         }
     };
     put("software date", software_date);
-    put("date", unix_time(i64::from(time_stamp)));
+    put("date", format!("{} UTC", dates::civil(i64::from(time_stamp))));
     put("comment", comment);
     put("objective", objective);
     put("part", part_name);
@@ -248,22 +249,6 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     }
     put("intensity range", ac_range.to_string());
     Ok(scan)
-}
-
-/// `2011-07-23 16:49:36 UTC` for seconds since 1970.
-fn unix_time(seconds: i64) -> String {
-    let (days, rest) = (seconds.div_euclid(86_400), seconds.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (proleptic Gregorian).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC", rest / 3600, rest / 60 % 60, rest % 60)
 }
 
 #[cfg(test)]
@@ -446,12 +431,5 @@ mod tests {
         for other in [&[0x88u8, 0x1b, 0x03, 0x72][..], b"II*\0\x08\0\0\0", b"CDF\x01", b"aISO-1.0", b"\x88\x1b"] {
             assert!(!sniff(other));
         }
-    }
-
-    #[test]
-    fn unix_times_are_dates() {
-        assert_eq!(unix_time(0), "1970-01-01 00:00:00 UTC");
-        assert_eq!(unix_time(951_782_400), "2000-02-29 00:00:00 UTC");
-        assert_eq!(unix_time(-1), "1969-12-31 23:59:59 UTC");
     }
 }

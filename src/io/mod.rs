@@ -17,6 +17,7 @@ mod archive;
 mod ascii;
 mod bcr;
 mod binary;
+mod dates;
 mod frt;
 mod gsf;
 mod gwy;
