@@ -200,13 +200,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         }
         Cursor::new(bytes, Format::Frt).at(b.offset)
     };
-    let mut scan = Scan {
-        format: Format::Frt,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Frt);
     scan.metadata.push(("format version".into(), version.into()));
     let e = Endian::Little;
     // Scan size and z scale.

@@ -51,13 +51,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     }
     let header_format = c.u16(BE)?;
     let header_size = c.u32(BE)? as usize;
-    let mut scan = Scan {
-        format: Format::MetroPro,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::MetroPro);
     if header_size < MIN_HEADER {
         return Err(c.problem(format!(
             "header_size (byte 6) is {header_size}, fewer than the {MIN_HEADER} bytes of the fields read"

@@ -383,13 +383,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         let raw = Cursor::new(&gathered, Format::NetCdf).raw_samples(nx, ny, sample, BE, &what)?;
         Ok((order(raw), Some(gathered)))
     };
-    let mut scan = Scan {
-        format: Format::NetCdf,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::NetCdf);
     let (mut raw, gathered) = raw_at(heights, sample)?;
     let scale = heights.number("scale_factor");
     let offset = heights.number("add_offset");

@@ -135,13 +135,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let blocks = directory(bytes)?;
     let find = |name: &str| blocks.iter().find(|b| b.name == name);
     let value = |name: &str| find(name).and_then(|b| number(bytes, b));
-    let mut scan = Scan {
-        format: Format::Opd,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Opd);
     let wavelength = value("Wavelength").filter(|w| *w > 0.0);
     let mult = match value("Mult") {
         Some(m) if m > 0.0 => m,

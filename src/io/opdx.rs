@@ -295,13 +295,7 @@ fn spacing(extent: Option<(f64, &str)>, n: usize) -> Option<f64> {
 /// Reads an OPDx file: every profile and map a channel.
 pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let tree = tree(bytes)?;
-    let mut scan = Scan {
-        format: Format::Opdx,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Opdx);
     for (path, value) in &tree.items {
         let Some(key) = path.strip_prefix("/MetaData/") else { continue };
         let v = match value {

@@ -114,13 +114,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
             )));
         }
     };
-    let mut scan = Scan {
-        format: Format::Plu,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Plu);
     let pixel_size = lateral_step(mppx, mppy, profile, &mut scan);
     let layers = usize::from(declared_layers.max(1));
     if declared_layers == 0 {

@@ -73,13 +73,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         MAX_POINTS,
         "index.xml GENERAL/IMAGE_SIZE_X, IMAGE_SIZE_Y",
     )?;
-    let mut scan = Scan {
-        format: Format::Plux,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Plux);
     let pixel_size = step(general, ny == 1, &mut scan)?;
 
     let layers: Vec<roxmltree::Node> = root

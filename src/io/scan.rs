@@ -112,9 +112,14 @@ pub struct Scan {
 }
 
 impl Scan {
+    /// A file of `format` with no channel, metadata, note or warning yet.
+    pub fn new(format: Format) -> Self {
+        Scan { format, channels: Vec::new(), metadata: Vec::new(), notes: Vec::new(), warnings: Vec::new() }
+    }
+
     /// A file of one channel.
     pub fn single(format: Format, channel: Channel) -> Self {
-        Scan { format, channels: vec![channel], metadata: Vec::new(), notes: Vec::new(), warnings: Vec::new() }
+        Scan { channels: vec![channel], ..Scan::new(format) }
     }
 
     /// The index of the channel a command uses when none is asked for: the

@@ -116,13 +116,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     } else {
         return Err(bad("the file starts neither with aISO-1.0 nor with bISO-1.0"));
     };
-    let mut scan = Scan {
-        format: Format::Sdf,
-        channels: Vec::new(),
-        metadata: head.metadata,
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan { metadata: head.metadata, ..Scan::new(Format::Sdf) };
     let profile = head.ny == 1;
     let usable = |v: f64| v.is_finite() && v > 0.0;
     let pixel_size = if usable(head.xscale) && (profile || usable(head.yscale)) {

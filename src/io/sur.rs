@@ -340,13 +340,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     // object per channel.
     let most = announced.saturating_mul(usize::from(first.channels_per_object.max(1)));
     let single = most == 1;
-    let mut scan = Scan {
-        format: Format::Sur,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Sur);
     metadata(&first, &mut scan.metadata);
     let mut pos = 0;
     let mut index = 0;

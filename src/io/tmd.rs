@@ -86,13 +86,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let Some((l, comment)) = chosen else {
         return Err(last_problem.expect("at least one header start"));
     };
-    let mut scan = Scan {
-        format: Format::Tmd,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Tmd);
     let (nx, ny) = (l.raw.nx, l.raw.ny);
     let pixel_size = if l.lengths.0 > 0.0 && l.lengths.1 > 0.0 {
         Some((l.lengths.0 * 1e-3 / nx as f64, l.lengths.1 * 1e-3 / ny as f64))
