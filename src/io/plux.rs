@@ -10,11 +10,11 @@
 //! nothing was measured. Other entries (`recipe.txt`, RGB stacks) are not
 //! read.
 
-use std::io::{Cursor, Read};
+use std::io::Read;
 
 use ndarray::Array2;
 
-use super::archive::{entry_names, find_entry, read_entry};
+use super::archive::{find_entry, open, read_entry};
 use super::binary::{Endian, MAX_POINTS, Sample, decode_samples, grid_size};
 use super::{Channel, Format, ReadProblem, Scan};
 
@@ -28,9 +28,11 @@ fn bad(message: impl Into<String>) -> ReadProblem {
 /// True for a zip archive whose `index.xml` gives an image size (a cheap
 /// look at the first 64 KiB of that entry).
 pub(super) fn sniff(bytes: &[u8]) -> bool {
-    let Some(names) = entry_names(bytes) else { return false };
+    if !bytes.starts_with(b"PK\x03\x04") {
+        return false;
+    }
+    let Ok((mut archive, names)) = open(bytes) else { return false };
     let Some(index) = find_entry(&names, "index.xml") else { return false };
-    let Ok(mut archive) = zip::ZipArchive::new(Cursor::new(bytes)) else { return false };
     let Ok(entry) = archive.by_name(&index) else { return false };
     let mut head = Vec::new();
     if entry.take(64 << 10).read_to_end(&mut head).is_err() {
@@ -51,9 +53,7 @@ fn child_text<'a>(node: roxmltree::Node<'a, '_>, name: &str) -> Option<&'a str> 
 
 /// Reads every layer of a PLUx archive.
 pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
-    let mut archive =
-        zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad(format!("not a readable zip archive: {e}")))?;
-    let names: Vec<String> = archive.file_names().filter_map(|n| n.ok().map(|n| n.to_string())).collect();
+    let (mut archive, names) = open(bytes).map_err(bad)?;
     let index = find_entry(&names, "index.xml")
         .ok_or_else(|| ReadProblem::Unsupported("zip archive without index.xml (not a Sensofar PLUx file)".into()))?;
     let xml = read_entry(&mut archive, &index, INDEX_LIMIT).map_err(bad)?;
@@ -171,7 +171,7 @@ fn step(general: roxmltree::Node, profile: bool, scan: &mut Scan) -> Result<Opti
 mod tests {
     use super::*;
     use crate::io::SampleSource;
-    use std::io::Write;
+    use std::io::{Cursor, Write};
     use zip::write::SimpleFileOptions;
 
     fn index_xml(nx: &str, ny: &str, layers: &[&str]) -> String {

@@ -9,8 +9,6 @@
 //! optional valid-points file (`ValidPointsLink`, one bit per point, least
 //! significant bit first) and NaN values mark undefined points.
 
-use std::io::Cursor;
-
 use md5::{Digest, Md5};
 use ndarray::Array2;
 
@@ -31,7 +29,7 @@ fn child_text<'a>(node: roxmltree::Node<'a, 'a>, path: &[&str]) -> Option<&'a st
 }
 
 /// Reads at most `limit` bytes of the entry `name`.
-fn read_entry(archive: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, limit: u64) -> Result<Vec<u8>, ReadProblem> {
+fn read_entry(archive: &mut super::archive::Archive<'_>, name: &str, limit: u64) -> Result<Vec<u8>, ReadProblem> {
     super::archive::read_entry(archive, name, limit).map_err(bad)
 }
 
@@ -48,9 +46,7 @@ fn md5_hex(data: &[u8]) -> String {
 }
 
 pub(super) fn read_x3p(bytes: &[u8]) -> Result<Scan, ReadProblem> {
-    let mut archive =
-        zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad(format!("not a readable zip archive: {e}")))?;
-    let names: Vec<String> = archive.file_names().filter_map(|n| n.ok().map(|n| n.to_string())).collect();
+    let (mut archive, names) = super::archive::open(bytes).map_err(bad)?;
     let main = find_entry(&names, "main.xml")
         .ok_or_else(|| ReadProblem::Unsupported("zip archive without main.xml (not an X3P file)".into()))?;
     let folder = main.rsplit_once('/').map_or(String::new(), |(d, _)| format!("{d}/"));
@@ -188,7 +184,7 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<Scan, ReadProblem> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::io::Write;
+    use std::io::{Cursor, Write};
     use zip::write::SimpleFileOptions;
 
     /// An X3P archive for tests.
