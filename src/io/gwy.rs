@@ -312,17 +312,7 @@ fn field_channel(bytes: &[u8], f: &Object, name: String, notes: &mut Vec<String>
             None
         }
     };
-    let z = f.unit("si_unit_z");
-    let (quantity, value_scale) = unit_quantity(&z);
-    Ok(Channel {
-        name,
-        data: ChannelData::Raw(raw),
-        value_scale,
-        pixel_size,
-        integer: false,
-        quantity,
-        unit: (!z.is_empty()).then_some(z),
-    })
+    Ok(channel(name, raw, pixel_size, f.unit("si_unit_z")))
 }
 
 /// The profile of a `GwyDataLine`.
@@ -341,17 +331,21 @@ fn line_channel(bytes: &[u8], l: &Object, name: String, notes: &mut Vec<String>)
             None
         }
     };
-    let y = l.unit("si_unit_y");
-    let (quantity, value_scale) = unit_quantity(&y);
-    Ok(Channel {
+    Ok(channel(name, raw, pixel_size, l.unit("si_unit_y")))
+}
+
+/// A channel of doubles whose values are in `unit` (none stated where empty).
+fn channel(name: String, raw: super::RawSamples, pixel_size: Option<(f64, f64)>, unit: String) -> Channel {
+    let (quantity, value_scale) = unit_quantity(&unit);
+    Channel {
         name,
         data: ChannelData::Raw(raw),
         value_scale,
         pixel_size,
         integer: false,
         quantity,
-        unit: (!y.is_empty()).then_some(y),
-    })
+        unit: (!unit.is_empty()).then_some(unit),
+    }
 }
 
 /// `/12/data` into `(12, "data")`.

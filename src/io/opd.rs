@@ -137,22 +137,17 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let value = |name: &str| find(name).and_then(|b| number(bytes, b));
     let mut scan = Scan::new(Format::Opd);
     let wavelength = value("Wavelength").filter(|w| *w > 0.0);
-    let mult = match value("Mult") {
-        Some(m) if m > 0.0 => m,
-        Some(m) => {
-            scan.warnings.push(format!("Mult is {m}; taken as 1"));
+    // A factor the file may give, 1 where it does not or gives no positive one.
+    let mut factor = |name: &str| match value(name) {
+        Some(v) if v > 0.0 => v,
+        Some(v) => {
+            scan.warnings.push(format!("{name} is {v}; taken as 1"));
             1.0
         }
         None => 1.0,
     };
-    let aspect = match value("Aspect") {
-        Some(a) if a > 0.0 => a,
-        Some(a) => {
-            scan.warnings.push(format!("Aspect is {a}; taken as 1"));
-            1.0
-        }
-        None => 1.0,
-    };
+    let mult = factor("Mult");
+    let aspect = factor("Aspect");
     let pixel = value("Pixel_size").filter(|p| *p > 0.0).map(|p| (p * 1e-3, p * 1e-3 * aspect));
     for b in &blocks {
         if b.kind == TYPE_ARRAY {
