@@ -249,6 +249,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// A MetroPro file for tests.
     struct Spec {
@@ -340,6 +341,7 @@ mod tests {
     #[test]
     fn intensity_buckets_are_integer_channels_of_another_quantity() {
         let bytes = dat_bytes(&Spec { buckets: 2, ..spec() }, &PHASE);
+        assert_eq!(read(&bytes).unwrap().channels.len(), 3);
         let scan = read(&bytes).unwrap();
         let names: Vec<&str> = scan.channels.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["Intensity 0", "Intensity 1", "Phase"]);
@@ -425,5 +427,18 @@ mod tests {
         for other in [&[0x88u8, 0x1b, 0x03, 0x72][..], b"II*\0\x08\0\0\0", b"CDF\x01", b"aISO-1.0", b"\x88\x1b"] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        // The header is where the damage matters; its fields lie in the first 420 bytes.
+        let bytes = dat_bytes(&Spec { buckets: 2, ..spec() }, &PHASE);
+        assert_eq!(read(&bytes).unwrap().channels.len(), 3);
+        damaged_copies(&bytes[..420], 3000, |head| {
+            let mut file = head.to_vec();
+            file.extend_from_slice(&bytes[420..]);
+            read_every_channel(&file, read);
+        });
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

@@ -668,6 +668,7 @@ pub fn write_netcdf<W: Write>(mut out: W, heights: &Array2<f64>, dx: f64, dy: f6
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn doubles(v: &[f64]) -> Vec<u8> {
         v.iter().flat_map(|x| x.to_be_bytes()).collect()
@@ -913,5 +914,36 @@ mod tests {
         for other in [&b"CDF\x03"[..], b"\x89HDF\r\n\x1a\n", b"II*\0", b"aISO-1.0", b"CDF"] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        let heights = Array2::from_shape_fn((2, 3), |(i, j)| (i + j) as f64);
+        let mut written = Vec::new();
+        write_netcdf(&mut written, &heights, 1.0, 1.0).unwrap();
+        damaged_copies(&written, 3000, |b| read_every_channel(b, read));
+        let attrs = vec![("scale_factor", Attr::Doubles(vec![2.0])), ("_FillValue", Attr::Ints(vec![7]))];
+        let file = st_like(2, NcType::Int, (0..6i32).flat_map(|v| v.to_be_bytes()).collect(), attrs);
+        damaged_copies(&file, 3000, |b| read_every_channel(b, read));
+        // Heights and a mask along the record dimension: their records
+        // interleave (24 bytes of heights, 3 of mask and 1 of padding).
+        let var = |name, kind, data| VarOut { name, dims: vec![0, 1], attrs: Vec::new(), kind, data };
+        let mut records = encode(
+            1,
+            2,
+            &[("x", 0), ("y", 3)],
+            &[],
+            &[var("heights", NcType::Double, vec![0; 24]), var("mask", NcType::Byte, vec![0; 4])],
+        );
+        records.truncate(records.len() - 28);
+        for x in 0..2 {
+            records.extend_from_slice(&doubles(&[1.0, 2.0, 3.0]));
+            records.extend_from_slice(&[0, x, 0, 0]);
+        }
+        for bytes in [&written, &file, &records] {
+            let scan = read(bytes).unwrap();
+            assert!(scan.into_map(None, SampleSource::Bytes(bytes)).is_ok());
+        }
+        damaged_copies(&records, 3000, |b| read_every_channel(b, read));
     }
 }

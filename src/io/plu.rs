@@ -390,6 +390,7 @@ const OBJECTIVES_72: [&str; 21] = [
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// A PLU file for tests.
     struct Spec {
@@ -588,5 +589,13 @@ mod tests {
         assert!(!looks_like_a_date(b"Fri Mar 10 16:35:59 2023"));
         assert!(!looks_like_a_date(b"version 12345 12:3\0"));
         assert!(!looks_like_a_date(b"\x01\x02\x03\x04 12:30 2020\0"));
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        let s = Spec { images: 1, ..spec(vec![grid(3, 4, |i, j| (i + j) as f32), grid(3, 4, |i, j| (i * j) as f32)]) };
+        let bytes = plu_bytes(&s);
+        assert_eq!(read(&bytes).unwrap().channels.len(), 2);
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

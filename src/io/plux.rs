@@ -171,6 +171,7 @@ fn step(general: roxmltree::Node, profile: bool, scan: &mut Scan) -> Result<Opti
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
     use std::io::{Cursor, Write};
     use zip::write::SimpleFileOptions;
 
@@ -327,5 +328,16 @@ mod tests {
         for other in [&b"PK\x03\x04garbage"[..], b"II*\0\x08\0\0\0", b"CDF\x01\0\0\0\0", b""] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        // Stored, not deflated: the damage reaches index.xml and the heights.
+        let bytes = archive(
+            &[("index.xml", index_xml("4", "3", &["LAYER_0.raw"]).as_bytes()), ("LAYER_0.raw", &floats(&heights()))],
+            false,
+        );
+        assert!(read(&bytes).is_ok());
+        Damage::TEXT_HEADER.copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

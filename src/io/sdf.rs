@@ -375,6 +375,7 @@ fn trailer_items(text: &str) -> Vec<(String, String)> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, damaged_copies, read_every_channel};
 
     const ASCII: &str = "aISO-1.0\nManufacID = ISOTC213\nCreateDate = 040120100853\nModDate = 050320101353\n\
         NumPoints = 3\nNumProfiles = 2\nXscale = 1.0E-6\nYscale = 2.0E-6\nZscale = 1.0E-6\nZresolution = 1.0E-9\n\
@@ -516,5 +517,13 @@ mod tests {
             items,
             [("A".to_string(), "1".to_string()), ("B".into(), "two words".into()), ("E".into(), "y".into())]
         );
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        let bytes = binary(5, 3, 2, &[1.0; 6]);
+        assert!(read(&bytes).is_ok() && read(ASCII.as_bytes()).is_ok());
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
+        Damage::TEXT_HEADER.copies(ASCII.as_bytes(), 3000, |b| read_every_channel(b, read));
     }
 }

@@ -150,6 +150,7 @@ fn layout(c: &Cursor, start: usize) -> Result<Layout, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn tmd_bytes(comment: &[u8], nx: u32, ny: u32, lengths: (f32, f32), heights: &[f32]) -> Vec<u8> {
         let mut b = b"Binary TrueMap Data File v2.0\r\n\0".to_vec();
@@ -177,6 +178,7 @@ mod tests {
             b"short\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0",
         ] {
             let bytes = tmd_bytes(comment, 3, 2, (1.5, 1.0), &HEIGHTS);
+            assert!(read(&bytes).is_ok());
             assert!(sniff(&bytes));
             let scan = read(&bytes).unwrap();
             let c = &scan.channels[0];
@@ -227,6 +229,15 @@ mod tests {
         assert!(sniff(b"Binary TrueMap Data File v2.0\r\n\0"));
         for other in [&b"Binary TrueMap Data File \\ Ambios File Format\r\n"[..], b"II*\0", b"aISO-1.0", b"Binary"] {
             assert!(!sniff(other));
+        }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        for comment in [&b"Created by TrueMap v6\r\n\0"[..], b"x\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0"] {
+            let bytes = tmd_bytes(comment, 3, 2, (1.5, 1.0), &HEIGHTS);
+            assert!(read(&bytes).is_ok());
+            damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
         }
     }
 }
