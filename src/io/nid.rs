@@ -294,7 +294,8 @@ fn data_set(
         quantity = Quantity::Other;
         notes.push(format!("'{name}' is not an image (Frame={frame}): read as other values, without a pixel size"));
     }
-    let stopped = section.get("CurLine").and_then(|l| l.parse::<usize>().ok()).filter(|&l| image && l + 1 < ny);
+    // `CurLine` is the last line scanned, from 0 (any number: `ny` is at least 1).
+    let stopped = section.get("CurLine").and_then(|l| l.parse::<usize>().ok()).filter(|&l| image && l < ny - 1);
     if let Some(line) = stopped {
         warnings.push(format!(
             "'{name}': the scan stopped after line {} of {ny}; the lines after it hold no measured heights",
@@ -516,6 +517,12 @@ mod tests {
         let s = Set { extra: "CurLine=0\r\n", ..set("Scan forward", "Z-Axis", "m", vec![0; 6]) };
         let scan = read(&nid(&[vec![s]], "\r\n")).unwrap();
         assert!(scan.warnings.iter().any(|w| w.contains("stopped after line 1 of 2")), "{:?}", scan.warnings);
+        // A line past the last (the largest count there is, too) stopped nothing.
+        for past in ["CurLine=1\r\n", "CurLine=18446744073709551615\r\n"] {
+            let s = Set { extra: past, ..set("Scan forward", "Z-Axis", "m", vec![0; 6]) };
+            let scan = read(&nid(&[vec![s]], "\r\n")).unwrap();
+            assert!(!scan.warnings.iter().any(|w| w.contains("stopped")), "{past}: {:?}", scan.warnings);
+        }
     }
 
     #[test]
