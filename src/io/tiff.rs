@@ -99,8 +99,9 @@ fn uncompressed_run(decoder: &mut Decoder<Cursor<&[u8]>>, bytes: &[u8], nx: usiz
     let first = *offsets.first()?;
     let back_to_back = offsets.len() == counts.len()
         && offsets.windows(2).zip(&counts).all(|(w, &c)| w[0].checked_add(c) == Some(w[1]));
-    let total: u64 = counts.iter().sum();
-    if !back_to_back || total != (nx * ny * sample.size()) as u64 {
+    // Counts from the file: their sum may not fit (a damaged file).
+    let total = counts.iter().try_fold(0u64, |t, &c| t.checked_add(c));
+    if !back_to_back || total != Some((nx * ny * sample.size()) as u64) {
         return None;
     }
     let endian = if bytes.starts_with(b"II") { Endian::Little } else { Endian::Big };
@@ -744,6 +745,21 @@ mod tests {
         for cut in 0..bytes.len() {
             assert!(read_map(&bytes[..cut], 0).is_err(), "cut at {cut}");
         }
+    }
+
+    #[test]
+    fn strip_byte_counts_that_add_up_past_u64_are_no_panic() {
+        // Two strips of 8 bytes; the StripByteCounts entry (the 8th) made
+        // two LONG8 values, 8 and the largest u64, at the end of the file.
+        let mut bytes = big_endian_i16(4, 2, 2, &[1, 2, 3, 4, 5, 6, 7, 8]);
+        let entry = 8 + 2 + 7 * 12;
+        assert_eq!(&bytes[entry..entry + 2], &279u16.to_be_bytes());
+        let at = bytes.len() as u32;
+        bytes[entry + 2..entry + 4].copy_from_slice(&16u16.to_be_bytes());
+        bytes[entry + 8..entry + 12].copy_from_slice(&at.to_be_bytes());
+        bytes.extend_from_slice(&8u64.to_be_bytes());
+        bytes.extend_from_slice(&u64::MAX.to_be_bytes());
+        assert!(read_map(&bytes, 0).is_err());
     }
 
     #[test]
