@@ -387,6 +387,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let (mut raw, gathered) = raw_at(heights, sample)?;
     let scale = heights.number("scale_factor");
     let offset = heights.number("add_offset");
+    // A scale of 0 would make every height the offset, one not finite none.
+    if let Some(s) = scale.filter(|s| !(s.is_finite() && *s != 0.0)) {
+        return Err(bad(format!("the scale_factor of heights is {s}: it gives no heights")));
+    }
+    if let Some(o) = offset.filter(|o| !o.is_finite()) {
+        return Err(bad(format!("the add_offset of heights is {o}: it gives no heights")));
+    }
     if scale.is_some() || offset.is_some() {
         raw = raw.scaled(scale.unwrap_or(1.0), offset.unwrap_or(0.0));
     }
@@ -796,6 +803,24 @@ mod tests {
         assert!(!scan.warnings.is_empty());
         let map = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
         assert_eq!((map.values[[0, 1]], map.values[[2, 0]]), (2.0, 5.0));
+    }
+
+    #[test]
+    fn a_scale_factor_of_zero_or_not_finite_and_an_offset_not_finite_are_refused() {
+        let data: Vec<u8> = [1i16, 2, 3, 4, 5, 6].iter().flat_map(|v| v.to_be_bytes()).collect();
+        for (name, attr) in [
+            ("scale_factor", Attr::Doubles(vec![0.0])),
+            ("scale_factor", Attr::Doubles(vec![f64::NAN])),
+            ("scale_factor", Attr::Text("inf".into())),
+            ("add_offset", Attr::Doubles(vec![f64::INFINITY])),
+        ] {
+            let e = read(&st_like(2, NcType::Short, data.clone(), vec![(name, attr)])).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains("NetCDF"), "{e}");
+        }
+        // A negative scale factor is a scale.
+        let bytes = st_like(2, NcType::Short, data, vec![("scale_factor", Attr::Doubles(vec![-2.0]))]);
+        let map = read(&bytes).unwrap().into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!(map.values[[0, 0]], -2.0);
     }
 
     #[test]
