@@ -270,9 +270,13 @@ fn data_set(
     };
     let unit = section.get("Dim2Unit").unwrap_or("");
     let (mut quantity, mut value_scale) = value_unit(unit);
-    let (raw, integer) = match section.get("Dim2Range") {
-        Some(_) => {
-            let range = section.number("Dim2Range")?;
+    // A range of 0 would make every value Dim2Min: it states no scale.
+    let range = match section.get("Dim2Range") {
+        Some(_) => Some(section.number("Dim2Range")?),
+        None => None,
+    };
+    let (raw, integer) = match range {
+        Some(range) if range != 0.0 => {
             let min = match section.get("Dim2Min") {
                 Some(_) => section.number("Dim2Min")?,
                 None => 0.0,
@@ -281,8 +285,11 @@ fn data_set(
             let shift = if signed { min + range / 2.0 } else { min };
             (raw.scaled(range / full, shift), false)
         }
-        None => {
-            warnings.push(format!("[{id}] has no Dim2Range: channel '{name}' holds the stored counts"));
+        _ => {
+            warnings.push(match range {
+                Some(_) => format!("[{id}] Dim2Range=0: channel '{name}' holds the stored counts"),
+                None => format!("[{id}] has no Dim2Range: channel '{name}' holds the stored counts"),
+            });
             value_scale = None;
             (raw, true)
         }
@@ -510,6 +517,26 @@ mod tests {
         assert_eq!((scan.channels[1].quantity, scan.channels[1].value_scale), (Quantity::Other, None));
         assert_eq!(scan.channels.len(), 3);
         assert_eq!(scan.default_channel(), 2);
+    }
+
+    #[test]
+    fn a_range_that_is_missing_or_zero_leaves_the_stored_counts() {
+        let text =
+            String::from_utf8(nid(&[vec![set("Scan forward", "Z-Axis", "m", vec![1, 2, 3, 4, 5, 6])]], "\n")).unwrap();
+        for (to, says) in [("", "has no Dim2Range"), ("Dim2Range=0\n", "Dim2Range=0")] {
+            let bytes = text.replace("Dim2Range=4\n", to).into_bytes();
+            let scan = read(&bytes).unwrap();
+            assert!(
+                scan.warnings.iter().any(|w| w.contains(says) && w.contains("stored counts")),
+                "{:?}",
+                scan.warnings
+            );
+            let c = &scan.channels[0];
+            assert!(c.integer && c.value_scale.is_none(), "{c:?}");
+            let map = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+            // The first stored line is the bottom one.
+            assert_eq!(map.values.row(0).to_vec(), [4.0, 5.0, 6.0]);
+        }
     }
 
     #[test]
