@@ -178,16 +178,24 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 .ok_or_else(|| bad(format!("buffer {i} '{label}': bufferRange '{r}' is not a number")))?,
             (_, None) => return Err(bad(format!("buffer {i} '{label}' has no bufferRange"))),
         };
+        // A range of 0 would make every value 0: it states no scale.
+        let counts = range == 0.0;
+        if counts {
+            warnings.push(format!("buffer {i} '{label}': bufferRange 0 states no scale: it holds the stored counts"));
+        }
         let data = match (encoding, text_values.as_mut()) {
             (Encoding::Binary(sample), _) => {
                 let full = if sample == Sample::I16 { 32768.0 } else { 2147483648.0 };
                 let what = format!("buffer {i} '{label}'");
                 ChannelData::Raw(
-                    cursor.raw_samples(nx, ny, sample, Endian::Little, &what)?.scaled(range / full, 0.0).bottom_up(),
+                    cursor
+                        .raw_samples(nx, ny, sample, Endian::Little, &what)?
+                        .scaled(if counts { 1.0 } else { range / full }, 0.0)
+                        .bottom_up(),
                 )
             }
             (_, Some(values)) => {
-                let gain = if encoding == Encoding::Text { range / 32768.0 } else { 1.0 };
+                let gain = if encoding == Encoding::Text && !counts { range / 32768.0 } else { 1.0 };
                 let stored: Vec<f64> = values.by_ref().take(nx * ny).map(|v| v * gain).collect();
                 let mut map = Array2::from_shape_vec((ny, nx), stored).expect("counted samples");
                 map.invert_axis(ndarray::Axis(0));
@@ -199,9 +207,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         channels.push(Channel {
             name: label,
             data,
-            value_scale,
+            value_scale: value_scale.filter(|_| !counts),
             pixel_size,
-            integer: false,
+            integer: counts,
             quantity,
             unit: (!unit.is_empty()).then(|| unit.to_string()),
         });
@@ -324,6 +332,24 @@ mod tests {
             assert_eq!(m.pixel_size, Some((1.5e-6, 0.5e-6)));
             let m = map(&bytes, Some("Deflection"));
             assert!((m.values[[0, 0]] - 3.0 * 10.0 / full).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_buffer_range_of_zero_leaves_the_stored_counts() {
+        let buffers = [("Topography", "um", "0"), ("Deflection", "V", "10")];
+        for (bytes, sample) in [
+            (binary(&header(2, 1, &buffers, "BINARY"), &[3, -4, 5, 6], Sample::I16), "BINARY"),
+            (format!("{}3 -4\n5 6\n", header(2, 1, &buffers, "ASCII")).into_bytes(), "ASCII"),
+        ] {
+            let scan = read(&bytes).unwrap();
+            assert!(scan.warnings.iter().any(|w| w.contains("bufferRange 0")), "{sample}: {:?}", scan.warnings);
+            let c = &scan.channels[0];
+            assert!(c.integer && c.value_scale.is_none(), "{sample}: {c:?}");
+            assert_eq!(map(&bytes, None).values.row(0).to_vec(), [3.0, -4.0], "{sample}");
+            // The other buffer keeps its scale.
+            assert!(!scan.channels[1].integer);
+            assert_eq!(map(&bytes, Some("Deflection")).values[[0, 0]], 5.0 * 10.0 / 32768.0, "{sample}");
         }
     }
 
