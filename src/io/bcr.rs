@@ -153,8 +153,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     cursor.seek(header_bytes)?;
     let raw = cursor.raw_samples(nx, ny, sample, endian, "the image")?;
     let raw = if sample == Sample::I16 {
+        // A bit2nm of 0 would make every height 0: it states no scale.
         let bit2nm = match header.number("bit2nm")? {
-            Some(q) => q,
+            Some(q) if q != 0.0 => q,
+            Some(_) => {
+                warnings.push("the header gives bit2nm = 0: one count is taken as one z unit".into());
+                1.0
+            }
             None => {
                 warnings.push("the header has no bit2nm: one count is taken as one z unit".into());
                 1.0
@@ -260,6 +265,17 @@ mod tests {
     }
 
     const SIZES: &str = "xpixels = 3\nypixels = 2\nxlength = 300\nylength = 1.0\nyunit = um\n";
+
+    #[test]
+    fn a_bit2nm_that_is_missing_or_zero_takes_a_count_as_one_z_unit() {
+        for (line, says) in [("", "has no bit2nm"), ("bit2nm = 0\n", "bit2nm = 0")] {
+            let lines = format!("fileformat = bcrstm\n{SIZES}{line}zunit = nm\n");
+            let bytes = bcr(&lines, 2048, Text::Latin1, &int16(&[1, 2, 3, 4, 5, -6], Endian::Little));
+            let m = map(&bytes);
+            assert!(m.warnings.iter().any(|w| w.contains(says) && w.contains("one z unit")), "{:?}", m.warnings);
+            assert_eq!(m.values.row(0).to_vec(), [1.0, 2.0, 3.0]);
+        }
+    }
 
     #[test]
     fn int16_counts_times_bit2nm_in_zunit_with_void_pixels() {
