@@ -178,7 +178,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let mut integer = false;
     let gain = if sample.is_integer() {
         match &z {
-            Some((amplitude, _)) => {
+            // A Z Amplitude of 0 would make every height 0: it states no scale.
+            Some((amplitude, _)) if *amplitude != 0.0 => {
                 let (lo, hi) =
                     stored.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
                 let samples_range = (hi > lo).then_some(hi - lo);
@@ -216,8 +217,11 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                     }
                 }
             }
-            None => {
-                warnings.push("the header has no Z Amplitude: heights are the stored counts".into());
+            _ => {
+                warnings.push(match &z {
+                    Some(_) => "the header's Z Amplitude is 0: heights are the stored counts".into(),
+                    None => "the header has no Z Amplitude: heights are the stored counts".into(),
+                });
                 (quantity, value_scale, unit, integer) = (Quantity::Length, None, None, true);
                 1.0
             }
@@ -365,6 +369,18 @@ mod tests {
         assert_eq!(m.values.row(0).to_vec(), [-1.25, 0.5]);
         assert_eq!(m.height_scale, Some(1e-10));
         assert!(m.is_profile());
+    }
+
+    #[test]
+    fn integer_counts_without_a_z_amplitude_or_of_a_zero_one_are_the_stored_counts() {
+        let misc = "    Maximum: 300\r\n    Minimum: -100\r\n";
+        for (extra, says) in [("", "no Z Amplitude"), ("    Z Amplitude: 0 nm\r\n", "Z Amplitude is 0")] {
+            let bytes = wsxm(Some("short"), 2, 2, &[-100.0, 0.0, 100.0, 300.0], extra, misc);
+            let m = map(&bytes);
+            assert!(m.warnings.iter().any(|w| w.contains(says) && w.contains("stored counts")), "{:?}", m.warnings);
+            assert_eq!((m.height_scale, m.integer, m.unit.as_deref()), (None, true, None));
+            assert_eq!(m.values.row(0).to_vec(), [300.0, 100.0]);
+        }
     }
 
     #[test]
