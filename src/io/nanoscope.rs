@@ -247,6 +247,13 @@ fn z_scale(header: &Header, image: &Section, name: &str, bytes_per_pixel: u32) -
                 image.place()
             ));
         };
+        // A scale of 0 would make every value 0: it states no scale.
+        if hard == 0.0 {
+            return raw_counts(format!(
+                "channel '{name}': its Z scale '\\{key}: {line}' ({}) is 0: its values are raw counts",
+                image.place()
+            ));
+        }
         let per_count = hard / span;
         let Some(soft) = soft else {
             return ZScale {
@@ -282,6 +289,11 @@ fn z_scale(header: &Header, image: &Section, name: &str, bytes_per_pixel: u32) -
                  counts"
             ));
         };
+        if factor == 0.0 {
+            return raw_counts(format!(
+                "channel '{name}': its soft scale '\\{sens_key}: {sens}' is 0: its values are raw counts"
+            ));
+        }
         let sens_unit = clean_unit(sens_unit);
         let how = |unit: &str| {
             let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
@@ -330,9 +342,10 @@ fn z_scale(header: &Header, image: &Section, name: &str, bytes_per_pixel: u32) -
     // Older headers: `\Z scale: 2.74 V (0.0067 V/LSB)`, no soft scale.
     if let Some(line) = image.get("Z scale") {
         let head = line.split('(').next().unwrap_or("");
-        let Some((hard, unit)) = number_unit(head) else {
+        let Some((hard, unit)) = number_unit(head).filter(|&(hard, _)| hard != 0.0) else {
             return raw_counts(format!(
-                "channel '{name}': its Z scale '\\Z scale: {line}' ({}) is not 'value unit': its values are raw counts",
+                "channel '{name}': its Z scale '\\Z scale: {line}' ({}) is not 'value unit' or is 0: its values are \
+                 raw counts",
                 image.place()
             ));
         };
@@ -928,6 +941,31 @@ mod tests {
         assert!(scan.warnings.iter().any(|w| w.contains("Sens. Nowhere")), "{:?}", scan.warnings);
         assert_eq!(scan.channels[0].unit.as_deref(), Some("V"));
         assert_eq!(scan.channels[0].quantity, Quantity::Other);
+    }
+
+    #[test]
+    fn a_z_scale_or_soft_scale_of_zero_keeps_the_raw_counts() {
+        let scanner = "\\@Sens. Zsens: V 20 nm/V\r\n\\@Sens. Zero: V 0 nm/V\r\n";
+        let bytes = nanoscope(
+            "\\*File list",
+            scanner,
+            &[
+                image("Hard", 2, "\\@2:Z scale: V [Sens. Zsens] (0 V/LSB) 0 V\r\n", vec![3; 6]),
+                image("Soft", 2, "\\@2:Z scale: V [Sens. Zero] (0.0067 V/LSB) 655.36 V\r\n", vec![4; 6]),
+                image("Old", 2, "\\Z scale: 0 nm (0 nm/LSB)\r\n", vec![5; 6]),
+            ],
+        );
+        let scan = read(&bytes).unwrap();
+        for (k, (name, stored)) in [("Hard", 3.0), ("Soft", 4.0), ("Old", 5.0)].into_iter().enumerate() {
+            let c = &scan.channels[k];
+            assert_eq!((c.unit.as_deref(), c.value_scale, c.integer), (None, None, true), "{name}");
+            assert!(
+                scan.warnings.iter().any(|w| w.contains(&format!("'{name}'")) && w.contains("raw counts")),
+                "{name}: {:?}",
+                scan.warnings
+            );
+            assert_eq!(map(&bytes, Some(name)).values[[0, 0]], stored, "{name}");
+        }
     }
 
     #[test]
