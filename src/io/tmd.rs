@@ -88,11 +88,12 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     };
     let mut scan = Scan::new(Format::Tmd);
     let (nx, ny) = (l.raw.nx, l.raw.ny);
-    let pixel_size = if l.lengths.0 > 0.0 && l.lengths.1 > 0.0 {
+    let usable = |v: f64| v.is_finite() && v > 0.0;
+    let pixel_size = if usable(l.lengths.0) && usable(l.lengths.1) {
         Some((l.lengths.0 * 1e-3 / nx as f64, l.lengths.1 * 1e-3 / ny as f64))
     } else {
         scan.warnings.push(format!(
-            "the lengths (x {}, y {} mm) are not positive: no pixel size taken from the file",
+            "the lengths (x {}, y {} mm) are not positive lengths: no pixel size taken from the file",
             l.lengths.0, l.lengths.1
         ));
         None
@@ -194,10 +195,12 @@ mod tests {
     }
 
     #[test]
-    fn zero_lengths_state_no_pixel_size() {
-        let scan = read(&tmd_bytes(b"\0", 3, 2, (0.0, 1.0), &HEIGHTS)).unwrap();
-        assert_eq!(scan.channels[0].pixel_size, None);
-        assert!(!scan.warnings.is_empty());
+    fn zero_infinite_or_undefined_lengths_state_no_pixel_size() {
+        for lengths in [(0.0, 1.0), (f32::INFINITY, 1.0), (1.0, f32::NAN), (-1.5, 1.0)] {
+            let scan = read(&tmd_bytes(b"\0", 3, 2, lengths, &HEIGHTS)).unwrap();
+            assert_eq!(scan.channels[0].pixel_size, None, "{lengths:?}");
+            assert!(scan.warnings.iter().any(|w| w.contains("no pixel size")), "{lengths:?}: {:?}", scan.warnings);
+        }
     }
 
     #[test]
