@@ -31,6 +31,9 @@ const MAGIC: &[u8] = b"VCA DATA\x01\x00\x00\x55";
 const ARRAY_PREFIX: usize = 5;
 /// Containers nested deeper than this are taken as damage.
 const MAX_DEPTH: usize = 32;
+/// Item paths longer than this (real ones are below 100 bytes) are not
+/// kept: their items are read past, and their paths never made.
+const MAX_PATH: usize = 1024;
 
 /// True for a Dektak OPDx file.
 pub(super) fn sniff(bytes: &[u8]) -> bool {
@@ -162,10 +165,13 @@ impl Tree {
     }
 }
 
-/// Reads the items of `span` (a container at `path`, or the file).
-fn items(span: &mut Span, path: &str, depth: usize, out: &mut Vec<(String, Value)>) -> Result<(), ReadProblem> {
+/// Reads the items of `span` (a container at `path`, or the file); `path`
+/// is `None` for a container whose path is longer than [`MAX_PATH`], whose
+/// items are read but not kept.
+fn items(span: &mut Span, path: Option<&str>, depth: usize, out: &mut Vec<(String, Value)>) -> Result<(), ReadProblem> {
+    let shown = path.map_or_else(|| format!("(a path of more than {MAX_PATH} bytes)"), str::to_string);
     if depth > MAX_DEPTH {
-        return Err(bad(format!("containers nested more than {MAX_DEPTH} deep at '{path}' (a damaged file?)")));
+        return Err(bad(format!("containers nested more than {MAX_DEPTH} deep at '{shown}' (a damaged file?)")));
     }
     let top = depth == 0;
     loop {
@@ -176,9 +182,12 @@ fn items(span: &mut Span, path: &str, depth: usize, out: &mut Vec<(String, Value
             return Ok(());
         }
         let at = span.pos;
-        let name = span.name(&format!("the name of an item in '{path}/'"))?;
-        let item = format!("{path}/{name}");
-        let what = format!("item '{item}' (from byte {at})");
+        let name = span.name(&format!("the name of an item in '{shown}/'"))?;
+        let item = path.filter(|p| p.len() + 1 + name.len() <= MAX_PATH).map(|p| format!("{p}/{name}"));
+        let what = match &item {
+            Some(item) => format!("item '{item}' (from byte {at})"),
+            None => format!("an item in '{shown}/' (from byte {at})"),
+        };
         let kind = span.u8(&what)?;
         let value = match kind {
             0x01 => Value::Bool(span.u8(&what)? != 0),
@@ -219,7 +228,7 @@ fn items(span: &mut Span, path: &str, depth: usize, out: &mut Vec<(String, Value
             }
             0x7D | 0x46 | 0x47 => {
                 let mut s = span.structured(&what)?;
-                items(&mut s, &item, depth + 1, out)?;
+                items(&mut s, item.as_deref(), depth + 1, out)?;
                 continue;
             }
             0x40 => {
@@ -255,7 +264,9 @@ fn items(span: &mut Span, path: &str, depth: usize, out: &mut Vec<(String, Value
             }
             k => return Err(bad(format!("{what}: unknown item type 0x{k:02X} at byte {}", span.pos - 1))),
         };
-        out.push((item, value));
+        if let Some(item) = item {
+            out.push((item, value));
+        }
     }
 }
 
@@ -265,7 +276,7 @@ fn tree(bytes: &[u8]) -> Result<Tree, ReadProblem> {
     }
     let mut span = Span { bytes, pos: MAGIC.len(), end: bytes.len() };
     let mut items_ = Vec::new();
-    items(&mut span, "", 0, &mut items_)?;
+    items(&mut span, Some(""), 0, &mut items_)?;
     let mut index = HashMap::new();
     for (i, (path, _)) in items_.iter().enumerate() {
         index.entry(path.clone()).or_insert(i);
@@ -753,6 +764,23 @@ mod tests {
         for other in [&b"DIGITAL SURF"[..], b"\x01\x00Directory", b"VCA DATA\x01\x00\x00", b"FRTM_GLIDERV1.00"] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn items_under_an_overlong_path_are_read_past_and_not_kept() {
+        // Every item would carry the 5000-byte name of its container: a
+        // file of n such items would hold n times that in paths.
+        let long = "x".repeat(5000);
+        let bytes = file(&[
+            container(&long, &[item("a", 0x01, &[1]), container("b", &[item("c", 0x01, &[0])])]),
+            string("after", "kept"),
+        ]);
+        let tree = tree(&bytes).unwrap();
+        assert!(tree.items.iter().all(|(path, _)| path.len() <= MAX_PATH), "{:?}", tree.items.len());
+        assert_eq!(tree.text("/after"), Some("kept"));
+        // A map under such a path is not found, and says so.
+        let bytes = file(&[container("2D_Data", &[map_2d(&long, false, &[1.0; 6], 1.0)])]);
+        assert!(matches!(read(&bytes), Err(ReadProblem::NoData(_))));
     }
 
     #[test]
