@@ -83,6 +83,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         })
         .collect();
     let need = nx * ny * Sample::F32.size();
+    // The entry each layer read: one named again is not decoded again.
+    let mut read_for: std::collections::HashMap<String, &str> = std::collections::HashMap::new();
     for layer in &layers {
         let layer_name = layer.tag_name().name();
         let Some(file) = child_text(*layer, "FILENAME_Z") else {
@@ -97,6 +99,10 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 bad(format!("{layer_name}/FILENAME_Z names '{file}', which the archive does not hold"))
             })?
         };
+        if let Some(first) = read_for.get(&entry) {
+            scan.warnings.push(format!("{layer_name}/FILENAME_Z names '{entry}', already read for {first}: skipped"));
+            continue;
+        }
         let data = read_entry(&mut archive, &entry, need as u64).map_err(|e| bad(format!("{layer_name}: {e}")))?;
         if data.len() != need {
             return Err(bad(format!(
@@ -112,6 +118,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
             unit: Some("µm".into()),
             ..Channel::heights(layer_name, values)
         });
+        read_for.insert(entry, layer_name);
     }
     if scan.channels.is_empty() {
         return Err(bad(format!(
@@ -303,6 +310,21 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("index.xml:"), "{e}");
+    }
+
+    #[test]
+    fn an_entry_named_by_two_layers_is_read_once() {
+        // Each layer naming one deflated entry would decode it again: a
+        // small archive, and a map of up to 2^28 points per layer.
+        let layers = ["LAYER_0.raw", "LAYER_0.raw", "scan/LAYER_0.raw"];
+        let bytes = archive(
+            &[("index.xml", index_xml("4", "3", &layers).as_bytes()), ("LAYER_0.raw", &floats(&heights()))],
+            true,
+        );
+        let scan = read(&bytes).unwrap();
+        assert_eq!(scan.channels.len(), 1);
+        let skipped = scan.warnings.iter().filter(|w| w.contains("already read for LAYER_0")).count();
+        assert_eq!(skipped, 2, "{:?}", scan.warnings);
     }
 
     #[test]
