@@ -84,6 +84,10 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     }
     let z_type = axis("CZ", "DataType").ok_or_else(|| bad("main.xml has no CZ/DataType"))?.to_string();
     let z_increment = number("CZ", "Increment", Some(1.0))?;
+    // Integers are heights through the increment: 0 would make them all the offset.
+    if z_increment == 0.0 && matches!(z_type.as_str(), "I" | "L") {
+        return Err(bad(format!("CZ/Increment is 0 for integer heights of type {z_type}: it gives no heights")));
+    }
     let z_offset = number("CZ", "Offset", Some(0.0))?;
     let record3 = root
         .descendants()
@@ -197,14 +201,15 @@ mod tests {
         folder: &'a str,
         checksum: Option<&'a str>,
         valid: Option<&'a [u8]>,
+        z_increment: &'a str,
     }
 
     fn spec<'a>(nx: usize, ny: usize, z_type: &'a str, data: &'a [u8]) -> Spec<'a> {
-        Spec { nx, ny, z_type, data, offset: "", folder: "", checksum: None, valid: None }
+        Spec { nx, ny, z_type, data, offset: "", folder: "", checksum: None, valid: None, z_increment: "1e-9" }
     }
 
     fn x3p_bytes(s: &Spec) -> Vec<u8> {
-        let Spec { nx, ny, z_type, data, offset, folder, checksum, valid } = *s;
+        let Spec { nx, ny, z_type, data, offset, folder, checksum, valid, z_increment } = *s;
         let digest: String = checksum
             .map(str::to_string)
             .unwrap_or_else(|| Md5::digest(data).iter().map(|b| format!("{b:02x}")).collect());
@@ -221,7 +226,7 @@ mod tests {
 <Record1><Revision>ISO5436 - 2000</Revision><FeatureType>SUR</FeatureType><Axes>
 <CX><AxisType>I</AxisType><DataType>D</DataType><Increment>1.5e-06</Increment><Offset>0</Offset></CX>
 <CY><AxisType>I</AxisType><DataType>D</DataType><Increment>2.5e-06</Increment><Offset>0</Offset></CY>
-<CZ><AxisType>A</AxisType><DataType>{z_type}</DataType><Increment>1e-9</Increment>{offset}</CZ>
+<CZ><AxisType>A</AxisType><DataType>{z_type}</DataType><Increment>{z_increment}</Increment>{offset}</CZ>
 </Axes></Record1>
 <Record3><MatrixDimension><SizeX>{nx}</SizeX><SizeY>{ny}</SizeY><SizeZ>1</SizeZ></MatrixDimension>
 <DataLink><PointDataLink>bindata/data.bin</PointDataLink><MD5ChecksumPointData>{digest}</MD5ChecksumPointData>{valid_link}</DataLink></Record3>
@@ -277,6 +282,22 @@ mod tests {
             read_x3p(&x3p_bytes(&Spec { offset: "<Offset/>", folder: "scan/", ..spec(2, 2, "I", &data) })).unwrap();
         let map = map.into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
         assert!((map.values[[1, 1]] / 3e-9 - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_integer_z_increment_of_zero_is_refused() {
+        let data: Vec<u8> = (0..4).flat_map(|k: i16| k.to_le_bytes()).collect();
+        for z_type in ["I", "L"] {
+            let data: Vec<u8> =
+                if z_type == "I" { data.clone() } else { (0..4).flat_map(|k: i32| k.to_le_bytes()).collect() };
+            let e = read_x3p(&x3p_bytes(&Spec { z_increment: "0", ..spec(2, 2, z_type, &data) })).unwrap_err();
+            assert!(e.to_string().contains("CZ/Increment"), "{z_type}: {e}");
+        }
+        // Floats are heights as they are: their increment is not used.
+        let floats: Vec<u8> = (0..4).flat_map(|k| (k as f32).to_le_bytes()).collect();
+        let scan = read_x3p(&x3p_bytes(&Spec { z_increment: "0", ..spec(2, 2, "F", &floats) })).unwrap();
+        let map = scan.into_map(None, crate::io::SampleSource::Bytes(&[])).unwrap();
+        assert_eq!(map.values[[1, 1]], 3.0);
     }
 
     #[test]
