@@ -283,7 +283,7 @@ fn pixel_size(
             if lx.is_some() {
                 warnings.push("the header has no Y Amplitude: the scan is taken as square".into());
             }
-            lx.map(|l| l * ny as f64 / nx as f64)
+            lx
         }
     };
     Ok(match (lx, ly) {
@@ -438,11 +438,12 @@ mod tests {
 
     #[test]
     fn a_missing_y_amplitude_means_a_square_scan() {
-        let text = header(Some("double"), 2, 2, ZNM, "").replace("    Y Amplitude: 0.2 \u{b5}m\r\n", "");
-        let scan = read(&assemble(&text, &samples(Some("double"), &[0.0; 4]))).unwrap();
+        // 300 nm over 3 columns and, as Gwyddion takes it, over 2 rows.
+        let text = header(Some("double"), 3, 2, ZNM, "").replace("    Y Amplitude: 0.2 \u{b5}m\r\n", "");
+        let scan = read(&assemble(&text, &samples(Some("double"), &[0.0; 6]))).unwrap();
         assert!(scan.warnings.iter().any(|w| w.contains("square")), "{:?}", scan.warnings);
         let (dx, dy) = scan.channels[0].pixel_size.unwrap();
-        assert!((dx - 1.5e-7).abs() < 1e-20 && (dy - 1.5e-7).abs() < 1e-20, "{dx} {dy}");
+        assert!((dx - 1e-7).abs() < 1e-20 && (dy - 1.5e-7).abs() < 1e-20, "{dx} {dy}");
     }
 
     #[test]
