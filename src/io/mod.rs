@@ -480,6 +480,101 @@ mod tests {
         assert_eq!(detect_format(b"1 2 3\n4 5 6\n"), None);
     }
 
+    /// A zip archive of the named entries (stored).
+    fn zip_of(entries: &[(&str, &[u8])]) -> Vec<u8> {
+        use std::io::Write;
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut zip = zip::ZipWriter::new(&mut buf);
+        let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        for (name, data) in entries {
+            zip.start_file(*name, options).unwrap();
+            zip.write_all(data).unwrap();
+        }
+        zip.finish().unwrap();
+        buf.into_inner()
+    }
+
+    /// The first bytes of a file of every format a reader claims (padded with
+    /// zeros to 4 KiB, as a file would go on), with its format.
+    fn heads() -> Vec<(Vec<u8>, Format)> {
+        // An Igor binary wave, version 5: the headers' 16-bit sum is 0.
+        let mut ibw = vec![0u8; 384];
+        ibw[0] = 5;
+        ibw[2..4].copy_from_slice(&(-5i16).to_le_bytes());
+        // A PLU header: a date, a topography, format 2000, a 1 x 1 layer.
+        let mut plu = vec![0u8; 512];
+        plu[..24].copy_from_slice(b"Fri Mar 10 16:35:59 2023");
+        plu[428] = 3;
+        plu[500] = 1;
+        plu[504] = 1;
+        let mut out: Vec<(Vec<u8>, Format)> = vec![
+            (b"II*\0\x08\0\0\0".to_vec(), Format::Tiff),
+            (b"MM\0+\0\x08\0\0".to_vec(), Format::Tiff),
+            (b"Gwyddion Simple Field 1.0\nXRes = 2\n".to_vec(), Format::Gsf),
+            (zip_of(&[("main.xml", b"<x/>")]), Format::X3p),
+            (b"DIGITAL SURF".to_vec(), Format::Sur),
+            (b"DSCOMPRESSED".to_vec(), Format::Sur),
+            (b"\x01\x00Directory".to_vec(), Format::Opd),
+            (b"VCA DATA\x01\x00\x00\x55".to_vec(), Format::Opdx),
+            (b"FRTM_GLIDERV1.00".to_vec(), Format::Frt),
+            (b"[DataSet]\r\nVersion=2\r\n".to_vec(), Format::Nid),
+            (b"WSxM file copyright UAM\r\nSxM Image file\r\n".to_vec(), Format::Wsxm),
+            (b"fileType      Image\n".to_vec(), Format::Mi),
+            (b"fileformat = bcrstm\n".to_vec(), Format::Bcr),
+            (b"AliconaImaging\0\r\nVersion".to_vec(), Format::Al3d),
+            (b"\\*File list\r\n\\Version: 0x09300201\r\n".to_vec(), Format::Nanoscope),
+            (b"GWYPGwyContainer\0".to_vec(), Format::Gwy),
+            (ibw, Format::Ibw),
+            (zip_of(&[("index.xml", b"<xml><GENERAL><IMAGE_SIZE_X>2</IMAGE_SIZE_X></GENERAL></xml>")]), Format::Plux),
+            (vec![0x88, 0x1b, 0x03, 0x70], Format::MetroPro),
+            (b"aISO-1.0\n".to_vec(), Format::Sdf),
+            (b"bISO-1.0".to_vec(), Format::Sdf),
+            (b"Binary TrueMap Data File v2.0\r\n\0".to_vec(), Format::Tmd),
+            (b"CDF\x01\0\0\0\0".to_vec(), Format::NetCdf),
+            (b"CDF\x02\0\0\0\0".to_vec(), Format::NetCdf),
+            (plu, Format::Plu),
+        ];
+        for (head, format) in &mut out {
+            if !matches!(format, Format::X3p | Format::Plux) {
+                head.resize(head.len().max(4096), 0);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn no_reader_claims_the_first_bytes_of_another_format() {
+        let heads = heads();
+        // Every reader is covered, and every head is claimed by its own reader alone.
+        for r in READERS {
+            assert!(heads.iter().any(|(_, f)| *f == r.format), "no head of {}", r.format);
+        }
+        for (head, format) in &heads {
+            assert_eq!(detect_format(head), Some(*format), "{format}");
+            for r in READERS.iter().filter(|r| r.format != *format) {
+                assert!(!(r.sniff)(head), "the {} reader claims a {format} file", r.format);
+            }
+        }
+        // Text, pictures and formats that are not read are claimed by none.
+        for other in [
+            &b"1 2 3\n4 5 6\n"[..],
+            b"WSxM file copyright UAM\r\nWSxM ASCII Matrix file\r\n1 2\r\n",
+            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR",
+            b"\x89HDF\r\n\x1a\n\0\0\0\0",
+            b"\x01\xb0\x93\xff\0\0\0\0",
+            b"\x00\x05\0\0\0\0\0\0",
+            b"\x05\x00\0\0\0\0\0\0",
+            b"VK4_\0\0\0\0",
+        ] {
+            let mut head = other.to_vec();
+            head.resize(4096, 0);
+            for bytes in [other, &head[..]] {
+                assert_eq!(detect_format(bytes), None, "{:?}", String::from_utf8_lossy(&bytes[..8]));
+            }
+        }
+        assert_eq!(detect_format(&zip_of(&[("other.xml", b"<x/>")])), None);
+    }
+
     #[test]
     fn known_formats_that_are_not_read_say_what_they_are_and_what_to_do() {
         for (bytes, what) in [(&b"VK4_\0\0\0\0"[..], "Keyence VK3/VK4"), (b"\x89HDF\r\n\x1a\n\0", "HDF5")] {
