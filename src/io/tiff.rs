@@ -210,10 +210,11 @@ fn read_page(bytes: &[u8], page: usize) -> Result<(HeightMap, Option<RawSamples>
             Ok(Some(v)) => v.into_f64_vec().ok(),
             _ => None,
         };
-        if let Some(s) = scale.filter(|s| s.len() >= 2 && s[0] > 0.0 && s[1] > 0.0) {
+        let usable = |v: f64| v.is_finite() && v > 0.0;
+        if let Some(s) = scale.filter(|s| s.len() >= 2 && usable(s[0]) && usable(s[1])) {
             map.pixel_size = Some((s[0], s[1]));
             map.notes.push("pixel size from GeoTIFF ModelPixelScaleTag (metres)".into());
-            if s.len() >= 3 && s[2] > 0.0 {
+            if s.len() >= 3 && usable(s[2]) {
                 map.height_scale = Some(s[2]);
             }
         }
@@ -840,6 +841,19 @@ mod tests {
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));
         assert_eq!(map.height_scale, Some(1e-9));
         assert!(map.integer);
+
+        // Scales that are not finite are none.
+        for (scale, expect) in
+            [([f64::INFINITY, 3e-6, 1e-9], (None, None)), ([2e-6, 3e-6, f64::INFINITY], (Some((2e-6, 3e-6)), None))]
+        {
+            let mut buf = Cursor::new(Vec::new());
+            let mut enc = TiffEncoder::new(&mut buf).unwrap();
+            let mut image = enc.new_image::<colortype::Gray16>(3, 2).unwrap();
+            image.encoder().write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &scale[..]).unwrap();
+            image.write_data(&[1u16; 6]).unwrap();
+            let map = read_map(buf.get_ref(), 0).unwrap();
+            assert_eq!((map.pixel_size, map.height_scale), expect, "{scale:?}");
+        }
     }
 
     /// A classic TIFF header whose only IFD claims `width x height` 32-bit
