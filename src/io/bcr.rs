@@ -153,8 +153,13 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     cursor.seek(header_bytes)?;
     let raw = cursor.raw_samples(nx, ny, sample, endian, "the image")?;
     let raw = if sample == Sample::I16 {
+        // A bit2nm of 0 would make every height 0: it states no scale.
         let bit2nm = match header.number("bit2nm")? {
-            Some(q) => q,
+            Some(q) if q != 0.0 => q,
+            Some(_) => {
+                warnings.push("the header gives bit2nm = 0: one count is taken as one z unit".into());
+                1.0
+            }
             None => {
                 warnings.push("the header has no bit2nm: one count is taken as one z unit".into());
                 1.0
@@ -227,6 +232,7 @@ fn pixel_size(
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
 
     /// A BCR file: `lines` padded to `chars` characters in `text`, then the
     /// samples.
@@ -259,6 +265,17 @@ mod tests {
     }
 
     const SIZES: &str = "xpixels = 3\nypixels = 2\nxlength = 300\nylength = 1.0\nyunit = um\n";
+
+    #[test]
+    fn a_bit2nm_that_is_missing_or_zero_takes_a_count_as_one_z_unit() {
+        for (line, says) in [("", "has no bit2nm"), ("bit2nm = 0\n", "bit2nm = 0")] {
+            let lines = format!("fileformat = bcrstm\n{SIZES}{line}zunit = nm\n");
+            let bytes = bcr(&lines, 2048, Text::Latin1, &int16(&[1, 2, 3, 4, 5, -6], Endian::Little));
+            let m = map(&bytes);
+            assert!(m.warnings.iter().any(|w| w.contains(says) && w.contains("one z unit")), "{:?}", m.warnings);
+            assert_eq!(m.values.row(0).to_vec(), [1.0, 2.0, 3.0]);
+        }
+    }
 
     #[test]
     fn int16_counts_times_bit2nm_in_zunit_with_void_pixels() {
@@ -355,31 +372,8 @@ mod tests {
             Text::Latin1,
             &int16(&[1, 2, 3, 4, 5, 6], Endian::Little),
         );
-        // xorshift64: the same damage on every run.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for round in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..next() % 4 + 1 {
-                let at = (next() % bytes.len() as u64) as usize;
-                let r = next();
-                const PALETTE: &[u8] = b"0123456789-.e =:\n";
-                bytes[at] = if r % 2 == 0 { PALETTE[(r / 2 % PALETTE.len() as u64) as usize] } else { (r >> 8) as u8 };
-            }
-            if round % 7 == 0 {
-                bytes.truncate((next() % bytes.len() as u64) as usize);
-            }
-            if let Ok(scan) = read(&bytes) {
-                for i in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(&bytes));
-                }
-            }
-        }
+        // Damage where the text header is read: its numbers and separators.
+        Damage::TEXT_HEADER.copies(&good, 3000, |b| read_every_channel(b, read));
     }
 
     #[test]

@@ -16,6 +16,7 @@
 //! stored.
 
 use super::binary::{Cursor, Endian, Invalid, MAX_POINTS, Sample, grid_size};
+use super::dates;
 use super::{Channel, Format, Quantity, ReadProblem, Scan};
 
 const MAGIC: &[u8] = b"FRTM_GLIDERV";
@@ -199,13 +200,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         }
         Cursor::new(bytes, Format::Frt).at(b.offset)
     };
-    let mut scan = Scan {
-        format: Format::Frt,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Frt);
     scan.metadata.push(("format version".into(), version.into()));
     let e = Endian::Little;
     // Scan size and z scale.
@@ -316,7 +311,7 @@ fn metadata(bytes: &[u8], find: &dyn Fn(u16) -> Option<Block>, out: &mut Vec<(St
         && let (Ok(start), Ok(_end), Ok(seconds)) = (c.u32(e), c.u32(e), c.u32(e))
     {
         if start != 0 && start != u32::MAX {
-            out.push(("date".into(), utc(i64::from(start))));
+            out.push(("date".into(), format!("{} UTC", dates::civil(i64::from(start)))));
         }
         if seconds != 0 && seconds != u32::MAX {
             out.push(("measurement duration".into(), format!("{seconds} s")));
@@ -324,26 +319,11 @@ fn metadata(bytes: &[u8], find: &dyn Fn(u16) -> Option<Block>, out: &mut Vec<(St
     }
 }
 
-/// `YYYY-MM-DD HH:MM:SS UTC` for seconds since 1970.
-fn utc(t: i64) -> String {
-    let (days, secs) = (t.div_euclid(86_400), t.rem_euclid(86_400));
-    // Days to a civil date (proleptic Gregorian calendar).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC", secs / 3600, secs / 60 % 60, secs % 60)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn block(wide: bool, tag: u16, contents: &[u8]) -> Vec<u8> {
         let mut b = tag.to_le_bytes().to_vec();
@@ -533,24 +513,6 @@ mod tests {
     #[test]
     fn damaged_bytes_never_panic() {
         let bytes = single(true, 32);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

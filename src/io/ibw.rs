@@ -28,6 +28,7 @@
 //! stored (dependent waves).
 
 use super::binary::{Cursor, Endian, Sample, latin1_or_utf8};
+use super::dates;
 use super::gwy::unit_quantity;
 use super::{Channel, ChannelData, Format, Quantity, ReadProblem, Scan};
 
@@ -387,23 +388,6 @@ fn asylum_unit(channel: &str, fields: &[(String, String)]) -> (Option<String>, b
     (unit.map(str::to_string), false)
 }
 
-/// The date of Igor's seconds since 1904-01-01.
-fn igor_date(seconds: u32) -> String {
-    let days = i64::from(seconds / 86_400) - 24_107; // days from 1970-01-01
-    let rest = seconds % 86_400;
-    // Civil date from days since 1970-01-01 (proleptic Gregorian).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02}", rest / 3600, rest / 60 % 60, rest % 60)
-}
-
 /// Note keys reported as metadata.
 const METADATA: &[&str] = &[
     "MicroscopeModel",
@@ -452,7 +436,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let mut warnings = Vec::new();
     let mut metadata = vec![("wave".to_string(), w.name.clone())];
     if w.created != 0 {
-        metadata.push(("created".into(), igor_date(w.created)));
+        metadata.push(("created".into(), dates::civil(i64::from(w.created) - dates::MAC_TO_UNIX)));
     }
     let note = w.note.trim();
     if fields.is_empty() && !note.is_empty() {
@@ -575,6 +559,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// A test wave.
     struct Spec<'a> {
@@ -859,12 +844,6 @@ mod tests {
     }
 
     #[test]
-    fn igor_dates_count_from_1904() {
-        assert_eq!(igor_date(0), "1904-01-01 00:00:00");
-        assert_eq!(igor_date(3_786_912_000), "2024-01-01 00:00:00");
-    }
-
-    #[test]
     fn asylum_channel_units_follow_the_note_then_the_name() {
         let fields = note_fields("UserCalcUnit: °\rHeightUnit: nm\r");
         assert_eq!(asylum_unit("HeightTrace", &fields), (Some("nm".into()), true));
@@ -876,33 +855,6 @@ mod tests {
         assert_eq!(asylum_unit("CountTrace", &[]), (None, false));
     }
 
-    /// Calls `check` on `count` copies of `bytes`, each with a few bytes
-    /// replaced at random (a fixed sequence, so failures repeat).
-    fn damaged_copies(bytes: &[u8], count: usize, check: impl Fn(&[u8])) {
-        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut next = || {
-            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (x >> 33) as usize
-        };
-        for _ in 0..count {
-            let mut b = bytes.to_vec();
-            for _ in 0..1 + next() % 4 {
-                let i = next() % b.len();
-                b[i] = next() as u8;
-            }
-            check(&b);
-        }
-    }
-
-    /// Reads `bytes` and decodes every channel: errors are fine, panics are not.
-    fn read_all(bytes: &[u8]) {
-        if let Ok(scan) = read(bytes) {
-            for i in 0..scan.channels.len() {
-                let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(bytes));
-            }
-        }
-    }
-
     #[test]
     fn randomly_damaged_files_never_panic() {
         let s = Spec {
@@ -910,7 +862,9 @@ mod tests {
             note: "ScanSize: 1e-6\rMicroscopeModel: MFP3D\r",
             ..spec(5, Endian::Little, 2, [2, 2, 2, 0], floats(&[1.0; 8], Endian::Little))
         };
-        damaged_copies(&ibw(&s), 3000, read_all);
-        damaged_copies(&ibw(&spec(2, Endian::Big, 0x10, [3, 0, 0, 0], vec![0; 6])), 3000, read_all);
+        let big_endian = ibw(&spec(2, Endian::Big, 0x10, [3, 0, 0, 0], vec![0; 6]));
+        for file in [ibw(&s), big_endian] {
+            damaged_copies(&file, 3000, |b| read_every_channel(b, read));
+        }
     }
 }

@@ -15,6 +15,7 @@
 //! set. `lateral_res` (metres per pixel) gives the pixel size.
 
 use super::binary::{Cursor, Endian, Invalid, MAX_POINTS, Sample};
+use super::dates;
 use super::{Channel, Format, Quantity, ReadProblem, Scan};
 
 const MAGICS: [([u8; 4], u16, usize); 3] =
@@ -50,13 +51,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     }
     let header_format = c.u16(BE)?;
     let header_size = c.u32(BE)? as usize;
-    let mut scan = Scan {
-        format: Format::MetroPro,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::MetroPro);
     if header_size < MIN_HEADER {
         return Err(c.problem(format!(
             "header_size (byte 6) is {header_size}, fewer than the {MIN_HEADER} bytes of the fields read"
@@ -231,7 +226,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         }
     };
     put("software date", software_date);
-    put("date", unix_time(i64::from(time_stamp)));
+    put("date", format!("{} UTC", dates::civil(i64::from(time_stamp))));
     put("comment", comment);
     put("objective", objective);
     put("part", part_name);
@@ -250,26 +245,11 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     Ok(scan)
 }
 
-/// `2011-07-23 16:49:36 UTC` for seconds since 1970.
-fn unix_time(seconds: i64) -> String {
-    let (days, rest) = (seconds.div_euclid(86_400), seconds.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (proleptic Gregorian).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC", rest / 3600, rest / 60 % 60, rest % 60)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     /// A MetroPro file for tests.
     struct Spec {
@@ -361,6 +341,7 @@ mod tests {
     #[test]
     fn intensity_buckets_are_integer_channels_of_another_quantity() {
         let bytes = dat_bytes(&Spec { buckets: 2, ..spec() }, &PHASE);
+        assert_eq!(read(&bytes).unwrap().channels.len(), 3);
         let scan = read(&bytes).unwrap();
         let names: Vec<&str> = scan.channels.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["Intensity 0", "Intensity 1", "Phase"]);
@@ -449,9 +430,15 @@ mod tests {
     }
 
     #[test]
-    fn unix_times_are_dates() {
-        assert_eq!(unix_time(0), "1970-01-01 00:00:00 UTC");
-        assert_eq!(unix_time(951_782_400), "2000-02-29 00:00:00 UTC");
-        assert_eq!(unix_time(-1), "1969-12-31 23:59:59 UTC");
+    fn damaged_bytes_never_panic() {
+        // The header is where the damage matters; its fields lie in the first 420 bytes.
+        let bytes = dat_bytes(&Spec { buckets: 2, ..spec() }, &PHASE);
+        assert_eq!(read(&bytes).unwrap().channels.len(), 3);
+        damaged_copies(&bytes[..420], 3000, |head| {
+            let mut file = head.to_vec();
+            file.extend_from_slice(&bytes[420..]);
+            read_every_channel(&file, read);
+        });
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

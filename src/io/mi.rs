@@ -178,16 +178,24 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 .ok_or_else(|| bad(format!("buffer {i} '{label}': bufferRange '{r}' is not a number")))?,
             (_, None) => return Err(bad(format!("buffer {i} '{label}' has no bufferRange"))),
         };
+        // A range of 0 would make every value 0: it states no scale.
+        let counts = range == 0.0;
+        if counts {
+            warnings.push(format!("buffer {i} '{label}': bufferRange 0 states no scale: it holds the stored counts"));
+        }
         let data = match (encoding, text_values.as_mut()) {
             (Encoding::Binary(sample), _) => {
                 let full = if sample == Sample::I16 { 32768.0 } else { 2147483648.0 };
                 let what = format!("buffer {i} '{label}'");
                 ChannelData::Raw(
-                    cursor.raw_samples(nx, ny, sample, Endian::Little, &what)?.scaled(range / full, 0.0).bottom_up(),
+                    cursor
+                        .raw_samples(nx, ny, sample, Endian::Little, &what)?
+                        .scaled(if counts { 1.0 } else { range / full }, 0.0)
+                        .bottom_up(),
                 )
             }
             (_, Some(values)) => {
-                let gain = if encoding == Encoding::Text { range / 32768.0 } else { 1.0 };
+                let gain = if encoding == Encoding::Text && !counts { range / 32768.0 } else { 1.0 };
                 let stored: Vec<f64> = values.by_ref().take(nx * ny).map(|v| v * gain).collect();
                 let mut map = Array2::from_shape_vec((ny, nx), stored).expect("counted samples");
                 map.invert_axis(ndarray::Axis(0));
@@ -199,9 +207,9 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         channels.push(Channel {
             name: label,
             data,
-            value_scale,
+            value_scale: value_scale.filter(|_| !counts),
             pixel_size,
-            integer: false,
+            integer: counts,
             quantity,
             unit: (!unit.is_empty()).then(|| unit.to_string()),
         });
@@ -267,6 +275,7 @@ fn pixel_size(file: &Fields, nx: usize, ny: usize, warnings: &mut Vec<String>) -
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
 
     /// An MI image header of `buffers` (label, unit, range) and `data`.
     fn header(nx: usize, ny: usize, buffers: &[(&str, &str, &str)], data: &str) -> String {
@@ -323,6 +332,24 @@ mod tests {
             assert_eq!(m.pixel_size, Some((1.5e-6, 0.5e-6)));
             let m = map(&bytes, Some("Deflection"));
             assert!((m.values[[0, 0]] - 3.0 * 10.0 / full).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_buffer_range_of_zero_leaves_the_stored_counts() {
+        let buffers = [("Topography", "um", "0"), ("Deflection", "V", "10")];
+        for (bytes, sample) in [
+            (binary(&header(2, 1, &buffers, "BINARY"), &[3, -4, 5, 6], Sample::I16), "BINARY"),
+            (format!("{}3 -4\n5 6\n", header(2, 1, &buffers, "ASCII")).into_bytes(), "ASCII"),
+        ] {
+            let scan = read(&bytes).unwrap();
+            assert!(scan.warnings.iter().any(|w| w.contains("bufferRange 0")), "{sample}: {:?}", scan.warnings);
+            let c = &scan.channels[0];
+            assert!(c.integer && c.value_scale.is_none(), "{sample}: {c:?}");
+            assert_eq!(map(&bytes, None).values.row(0).to_vec(), [3.0, -4.0], "{sample}");
+            // The other buffer keeps its scale.
+            assert!(!scan.channels[1].integer);
+            assert_eq!(map(&bytes, Some("Deflection")).values[[0, 0]], 5.0 * 10.0 / 32768.0, "{sample}");
         }
     }
 
@@ -386,31 +413,8 @@ mod tests {
     #[test]
     fn damaged_bytes_never_panic() {
         let good = binary(&header(2, 2, TWO, "BINARY"), &[1, 2, 3, 4, 5, 6, 7, 8], Sample::I16);
-        // xorshift64: the same damage on every run.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for round in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..next() % 4 + 1 {
-                let at = (next() % bytes.len() as u64) as usize;
-                let r = next();
-                const PALETTE: &[u8] = b"0123456789-.e =:\n";
-                bytes[at] = if r % 2 == 0 { PALETTE[(r / 2 % PALETTE.len() as u64) as usize] } else { (r >> 8) as u8 };
-            }
-            if round % 7 == 0 {
-                bytes.truncate((next() % bytes.len() as u64) as usize);
-            }
-            if let Ok(scan) = read(&bytes) {
-                for i in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(&bytes));
-                }
-            }
-        }
+        // Damage where the text header is read: its numbers and separators.
+        Damage::TEXT_HEADER.copies(&good, 3000, |b| read_every_channel(b, read));
     }
 
     #[test]

@@ -383,16 +383,17 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         let raw = Cursor::new(&gathered, Format::NetCdf).raw_samples(nx, ny, sample, BE, &what)?;
         Ok((order(raw), Some(gathered)))
     };
-    let mut scan = Scan {
-        format: Format::NetCdf,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::NetCdf);
     let (mut raw, gathered) = raw_at(heights, sample)?;
     let scale = heights.number("scale_factor");
     let offset = heights.number("add_offset");
+    // A scale of 0 would make every height the offset, one not finite none.
+    if let Some(s) = scale.filter(|s| !(s.is_finite() && *s != 0.0)) {
+        return Err(bad(format!("the scale_factor of heights is {s}: it gives no heights")));
+    }
+    if let Some(o) = offset.filter(|o| !o.is_finite()) {
+        return Err(bad(format!("the add_offset of heights is {o}: it gives no heights")));
+    }
     if scale.is_some() || offset.is_some() {
         raw = raw.scaled(scale.unwrap_or(1.0), offset.unwrap_or(0.0));
     }
@@ -674,6 +675,7 @@ pub fn write_netcdf<W: Write>(mut out: W, heights: &Array2<f64>, dx: f64, dy: f6
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn doubles(v: &[f64]) -> Vec<u8> {
         v.iter().flat_map(|x| x.to_be_bytes()).collect()
@@ -804,6 +806,24 @@ mod tests {
     }
 
     #[test]
+    fn a_scale_factor_of_zero_or_not_finite_and_an_offset_not_finite_are_refused() {
+        let data: Vec<u8> = [1i16, 2, 3, 4, 5, 6].iter().flat_map(|v| v.to_be_bytes()).collect();
+        for (name, attr) in [
+            ("scale_factor", Attr::Doubles(vec![0.0])),
+            ("scale_factor", Attr::Doubles(vec![f64::NAN])),
+            ("scale_factor", Attr::Text("inf".into())),
+            ("add_offset", Attr::Doubles(vec![f64::INFINITY])),
+        ] {
+            let e = read(&st_like(2, NcType::Short, data.clone(), vec![(name, attr)])).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains("NetCDF"), "{e}");
+        }
+        // A negative scale factor is a scale.
+        let bytes = st_like(2, NcType::Short, data, vec![("scale_factor", Attr::Doubles(vec![-2.0]))]);
+        let map = read(&bytes).unwrap().into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+        assert_eq!(map.values[[0, 0]], -2.0);
+    }
+
+    #[test]
     fn the_mask_variable_marks_holes() {
         let mask = VarOut {
             name: "mask",
@@ -919,5 +939,36 @@ mod tests {
         for other in [&b"CDF\x03"[..], b"\x89HDF\r\n\x1a\n", b"II*\0", b"aISO-1.0", b"CDF"] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        let heights = Array2::from_shape_fn((2, 3), |(i, j)| (i + j) as f64);
+        let mut written = Vec::new();
+        write_netcdf(&mut written, &heights, 1.0, 1.0).unwrap();
+        damaged_copies(&written, 3000, |b| read_every_channel(b, read));
+        let attrs = vec![("scale_factor", Attr::Doubles(vec![2.0])), ("_FillValue", Attr::Ints(vec![7]))];
+        let file = st_like(2, NcType::Int, (0..6i32).flat_map(|v| v.to_be_bytes()).collect(), attrs);
+        damaged_copies(&file, 3000, |b| read_every_channel(b, read));
+        // Heights and a mask along the record dimension: their records
+        // interleave (24 bytes of heights, 3 of mask and 1 of padding).
+        let var = |name, kind, data| VarOut { name, dims: vec![0, 1], attrs: Vec::new(), kind, data };
+        let mut records = encode(
+            1,
+            2,
+            &[("x", 0), ("y", 3)],
+            &[],
+            &[var("heights", NcType::Double, vec![0; 24]), var("mask", NcType::Byte, vec![0; 4])],
+        );
+        records.truncate(records.len() - 28);
+        for x in 0..2 {
+            records.extend_from_slice(&doubles(&[1.0, 2.0, 3.0]));
+            records.extend_from_slice(&[0, x, 0, 0]);
+        }
+        for bytes in [&written, &file, &records] {
+            let scan = read(bytes).unwrap();
+            assert!(scan.into_map(None, SampleSource::Bytes(bytes)).is_ok());
+        }
+        damaged_copies(&records, 3000, |b| read_every_channel(b, read));
     }
 }

@@ -270,9 +270,13 @@ fn data_set(
     };
     let unit = section.get("Dim2Unit").unwrap_or("");
     let (mut quantity, mut value_scale) = value_unit(unit);
-    let (raw, integer) = match section.get("Dim2Range") {
-        Some(_) => {
-            let range = section.number("Dim2Range")?;
+    // A range of 0 would make every value Dim2Min: it states no scale.
+    let range = match section.get("Dim2Range") {
+        Some(_) => Some(section.number("Dim2Range")?),
+        None => None,
+    };
+    let (raw, integer) = match range {
+        Some(range) if range != 0.0 => {
             let min = match section.get("Dim2Min") {
                 Some(_) => section.number("Dim2Min")?,
                 None => 0.0,
@@ -281,8 +285,11 @@ fn data_set(
             let shift = if signed { min + range / 2.0 } else { min };
             (raw.scaled(range / full, shift), false)
         }
-        None => {
-            warnings.push(format!("[{id}] has no Dim2Range: channel '{name}' holds the stored counts"));
+        _ => {
+            warnings.push(match range {
+                Some(_) => format!("[{id}] Dim2Range=0: channel '{name}' holds the stored counts"),
+                None => format!("[{id}] has no Dim2Range: channel '{name}' holds the stored counts"),
+            });
             value_scale = None;
             (raw, true)
         }
@@ -294,7 +301,8 @@ fn data_set(
         quantity = Quantity::Other;
         notes.push(format!("'{name}' is not an image (Frame={frame}): read as other values, without a pixel size"));
     }
-    let stopped = section.get("CurLine").and_then(|l| l.parse::<usize>().ok()).filter(|&l| image && l + 1 < ny);
+    // `CurLine` is the last line scanned, from 0 (any number: `ny` is at least 1).
+    let stopped = section.get("CurLine").and_then(|l| l.parse::<usize>().ok()).filter(|&l| image && l < ny - 1);
     if let Some(line) = stopped {
         warnings.push(format!(
             "'{name}': the scan stopped after line {} of {ny}; the lines after it hold no measured heights",
@@ -337,6 +345,7 @@ fn pixel_size(section: &Section, nx: usize, ny: usize, warnings: &mut Vec<String
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
 
     /// One data set of a synthetic file: its header lines and samples.
     struct Set {
@@ -511,10 +520,36 @@ mod tests {
     }
 
     #[test]
+    fn a_range_that_is_missing_or_zero_leaves_the_stored_counts() {
+        let text =
+            String::from_utf8(nid(&[vec![set("Scan forward", "Z-Axis", "m", vec![1, 2, 3, 4, 5, 6])]], "\n")).unwrap();
+        for (to, says) in [("", "has no Dim2Range"), ("Dim2Range=0\n", "Dim2Range=0")] {
+            let bytes = text.replace("Dim2Range=4\n", to).into_bytes();
+            let scan = read(&bytes).unwrap();
+            assert!(
+                scan.warnings.iter().any(|w| w.contains(says) && w.contains("stored counts")),
+                "{:?}",
+                scan.warnings
+            );
+            let c = &scan.channels[0];
+            assert!(c.integer && c.value_scale.is_none(), "{c:?}");
+            let map = scan.into_map(None, SampleSource::Bytes(&bytes)).unwrap();
+            // The first stored line is the bottom one.
+            assert_eq!(map.values.row(0).to_vec(), [4.0, 5.0, 6.0]);
+        }
+    }
+
+    #[test]
     fn an_unfinished_scan_is_reported() {
         let s = Set { extra: "CurLine=0\r\n", ..set("Scan forward", "Z-Axis", "m", vec![0; 6]) };
         let scan = read(&nid(&[vec![s]], "\r\n")).unwrap();
         assert!(scan.warnings.iter().any(|w| w.contains("stopped after line 1 of 2")), "{:?}", scan.warnings);
+        // A line past the last (the largest count there is, too) stopped nothing.
+        for past in ["CurLine=1\r\n", "CurLine=18446744073709551615\r\n"] {
+            let s = Set { extra: past, ..set("Scan forward", "Z-Axis", "m", vec![0; 6]) };
+            let scan = read(&nid(&[vec![s]], "\r\n")).unwrap();
+            assert!(!scan.warnings.iter().any(|w| w.contains("stopped")), "{past}: {:?}", scan.warnings);
+        }
     }
 
     #[test]
@@ -573,31 +608,8 @@ mod tests {
             &[vec![set("Scan forward", "Z-Axis", "m", vec![7; 6]), set("Scan backward", "Phase", "deg", vec![1; 6])]],
             "\r\n",
         );
-        // xorshift64: the same damage on every run.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for round in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..next() % 4 + 1 {
-                let at = (next() % bytes.len() as u64) as usize;
-                let r = next();
-                const PALETTE: &[u8] = b"0123456789-.e =:\n";
-                bytes[at] = if r % 2 == 0 { PALETTE[(r / 2 % PALETTE.len() as u64) as usize] } else { (r >> 8) as u8 };
-            }
-            if round % 7 == 0 {
-                bytes.truncate((next() % bytes.len() as u64) as usize);
-            }
-            if let Ok(scan) = read(&bytes) {
-                for i in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(&bytes));
-                }
-            }
-        }
+        // Damage where the text header is read: its numbers and separators.
+        Damage::TEXT_HEADER.copies(&good, 3000, |b| read_every_channel(b, read));
     }
 
     #[test]

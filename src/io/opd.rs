@@ -135,30 +135,19 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let blocks = directory(bytes)?;
     let find = |name: &str| blocks.iter().find(|b| b.name == name);
     let value = |name: &str| find(name).and_then(|b| number(bytes, b));
-    let mut scan = Scan {
-        format: Format::Opd,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Opd);
     let wavelength = value("Wavelength").filter(|w| *w > 0.0);
-    let mult = match value("Mult") {
-        Some(m) if m > 0.0 => m,
-        Some(m) => {
-            scan.warnings.push(format!("Mult is {m}; taken as 1"));
+    // A factor the file may give, 1 where it does not or gives no positive one.
+    let mut factor = |name: &str| match value(name) {
+        Some(v) if v > 0.0 => v,
+        Some(v) => {
+            scan.warnings.push(format!("{name} is {v}; taken as 1"));
             1.0
         }
         None => 1.0,
     };
-    let aspect = match value("Aspect") {
-        Some(a) if a > 0.0 => a,
-        Some(a) => {
-            scan.warnings.push(format!("Aspect is {a}; taken as 1"));
-            1.0
-        }
-        None => 1.0,
-    };
+    let mult = factor("Mult");
+    let aspect = factor("Aspect");
     let pixel = value("Pixel_size").filter(|p| *p > 0.0).map(|p| (p * 1e-3, p * 1e-3 * aspect));
     for b in &blocks {
         if b.kind == TYPE_ARRAY {
@@ -245,6 +234,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     enum Content {
         Array(u16, u16, u16, Vec<u8>),
@@ -427,24 +417,6 @@ mod tests {
     #[test]
     fn damaged_bytes_never_panic() {
         let bytes = sample_file(4);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

@@ -10,11 +10,11 @@
 //! nothing was measured. Other entries (`recipe.txt`, RGB stacks) are not
 //! read.
 
-use std::io::{Cursor, Read};
+use std::io::Read;
 
 use ndarray::Array2;
 
-use super::archive::{entry_names, find_entry, read_entry};
+use super::archive::{find_entry, open, read_entry};
 use super::binary::{Endian, MAX_POINTS, Sample, decode_samples, grid_size};
 use super::{Channel, Format, ReadProblem, Scan};
 
@@ -28,9 +28,11 @@ fn bad(message: impl Into<String>) -> ReadProblem {
 /// True for a zip archive whose `index.xml` gives an image size (a cheap
 /// look at the first 64 KiB of that entry).
 pub(super) fn sniff(bytes: &[u8]) -> bool {
-    let Some(names) = entry_names(bytes) else { return false };
+    if !bytes.starts_with(b"PK\x03\x04") {
+        return false;
+    }
+    let Ok((mut archive, names)) = open(bytes) else { return false };
     let Some(index) = find_entry(&names, "index.xml") else { return false };
-    let Ok(mut archive) = zip::ZipArchive::new(Cursor::new(bytes)) else { return false };
     let Ok(entry) = archive.by_name(&index) else { return false };
     let mut head = Vec::new();
     if entry.take(64 << 10).read_to_end(&mut head).is_err() {
@@ -51,9 +53,7 @@ fn child_text<'a>(node: roxmltree::Node<'a, '_>, name: &str) -> Option<&'a str> 
 
 /// Reads every layer of a PLUx archive.
 pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
-    let mut archive =
-        zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| bad(format!("not a readable zip archive: {e}")))?;
-    let names: Vec<String> = archive.file_names().filter_map(|n| n.ok().map(|n| n.to_string())).collect();
+    let (mut archive, names) = open(bytes).map_err(bad)?;
     let index = find_entry(&names, "index.xml")
         .ok_or_else(|| ReadProblem::Unsupported("zip archive without index.xml (not a Sensofar PLUx file)".into()))?;
     let xml = read_entry(&mut archive, &index, INDEX_LIMIT).map_err(bad)?;
@@ -73,13 +73,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         MAX_POINTS,
         "index.xml GENERAL/IMAGE_SIZE_X, IMAGE_SIZE_Y",
     )?;
-    let mut scan = Scan {
-        format: Format::Plux,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Plux);
     let pixel_size = step(general, ny == 1, &mut scan)?;
 
     let layers: Vec<roxmltree::Node> = root
@@ -89,6 +83,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         })
         .collect();
     let need = nx * ny * Sample::F32.size();
+    // The entry each layer read: one named again is not decoded again.
+    let mut read_for: std::collections::HashMap<String, &str> = std::collections::HashMap::new();
     for layer in &layers {
         let layer_name = layer.tag_name().name();
         let Some(file) = child_text(*layer, "FILENAME_Z") else {
@@ -103,6 +99,10 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                 bad(format!("{layer_name}/FILENAME_Z names '{file}', which the archive does not hold"))
             })?
         };
+        if let Some(first) = read_for.get(&entry) {
+            scan.warnings.push(format!("{layer_name}/FILENAME_Z names '{entry}', already read for {first}: skipped"));
+            continue;
+        }
         let data = read_entry(&mut archive, &entry, need as u64).map_err(|e| bad(format!("{layer_name}: {e}")))?;
         if data.len() != need {
             return Err(bad(format!(
@@ -118,6 +118,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
             unit: Some("µm".into()),
             ..Channel::heights(layer_name, values)
         });
+        read_for.insert(entry, layer_name);
     }
     if scan.channels.is_empty() {
         return Err(bad(format!(
@@ -177,7 +178,8 @@ fn step(general: roxmltree::Node, profile: bool, scan: &mut Scan) -> Result<Opti
 mod tests {
     use super::*;
     use crate::io::SampleSource;
-    use std::io::Write;
+    use crate::io::testing::{Damage, read_every_channel};
+    use std::io::{Cursor, Write};
     use zip::write::SimpleFileOptions;
 
     fn index_xml(nx: &str, ny: &str, layers: &[&str]) -> String {
@@ -311,6 +313,21 @@ mod tests {
     }
 
     #[test]
+    fn an_entry_named_by_two_layers_is_read_once() {
+        // Each layer naming one deflated entry would decode it again: a
+        // small archive, and a map of up to 2^28 points per layer.
+        let layers = ["LAYER_0.raw", "LAYER_0.raw", "scan/LAYER_0.raw"];
+        let bytes = archive(
+            &[("index.xml", index_xml("4", "3", &layers).as_bytes()), ("LAYER_0.raw", &floats(&heights()))],
+            true,
+        );
+        let scan = read(&bytes).unwrap();
+        assert_eq!(scan.channels.len(), 1);
+        let skipped = scan.warnings.iter().filter(|w| w.contains("already read for LAYER_0")).count();
+        assert_eq!(skipped, 2, "{:?}", scan.warnings);
+    }
+
+    #[test]
     fn every_truncation_is_an_error() {
         let bytes = archive(
             &[("index.xml", index_xml("4", "3", &["LAYER_0.raw"]).as_bytes()), ("LAYER_0.raw", &floats(&heights()))],
@@ -333,5 +350,16 @@ mod tests {
         for other in [&b"PK\x03\x04garbage"[..], b"II*\0\x08\0\0\0", b"CDF\x01\0\0\0\0", b""] {
             assert!(!sniff(other));
         }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        // Stored, not deflated: the damage reaches index.xml and the heights.
+        let bytes = archive(
+            &[("index.xml", index_xml("4", "3", &["LAYER_0.raw"]).as_bytes()), ("LAYER_0.raw", &floats(&heights()))],
+            false,
+        );
+        assert!(read(&bytes).is_ok());
+        Damage::TEXT_HEADER.copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

@@ -340,13 +340,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     // object per channel.
     let most = announced.saturating_mul(usize::from(first.channels_per_object.max(1)));
     let single = most == 1;
-    let mut scan = Scan {
-        format: Format::Sur,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Sur);
     metadata(&first, &mut scan.metadata);
     let mut pos = 0;
     let mut index = 0;
@@ -559,6 +553,7 @@ fn pixel_size(o: &Object, index: usize, scan: &mut Scan) -> Option<(f64, f64)> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
     use std::io::Write;
 
     /// One SUR object for tests.
@@ -906,24 +901,6 @@ mod tests {
         let b = Obj { compressed: true, inversion: 2, ..obj(3, 2, 32, vec![1, 2, 3, 4, 5, 6]) };
         let mut bytes = write(&a);
         bytes.extend(write(&b));
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..3000 {
-            let mut damaged = bytes.clone();
-            for _ in 0..1 + next() % 4 {
-                let at = (next() % damaged.len() as u64) as usize;
-                damaged[at] = next() as u8;
-            }
-            if let Ok(scan) = read(&damaged) {
-                for k in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&k.to_string()), SampleSource::Bytes(&damaged));
-                }
-            }
-        }
+        damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
     }
 }

@@ -99,8 +99,9 @@ fn uncompressed_run(decoder: &mut Decoder<Cursor<&[u8]>>, bytes: &[u8], nx: usiz
     let first = *offsets.first()?;
     let back_to_back = offsets.len() == counts.len()
         && offsets.windows(2).zip(&counts).all(|(w, &c)| w[0].checked_add(c) == Some(w[1]));
-    let total: u64 = counts.iter().sum();
-    if !back_to_back || total != (nx * ny * sample.size()) as u64 {
+    // Counts from the file: their sum may not fit (a damaged file).
+    let total = counts.iter().try_fold(0u64, |t, &c| t.checked_add(c));
+    if !back_to_back || total != Some((nx * ny * sample.size()) as u64) {
         return None;
     }
     let endian = if bytes.starts_with(b"II") { Endian::Little } else { Endian::Big };
@@ -209,10 +210,11 @@ fn read_page(bytes: &[u8], page: usize) -> Result<(HeightMap, Option<RawSamples>
             Ok(Some(v)) => v.into_f64_vec().ok(),
             _ => None,
         };
-        if let Some(s) = scale.filter(|s| s.len() >= 2 && s[0] > 0.0 && s[1] > 0.0) {
+        let usable = |v: f64| v.is_finite() && v > 0.0;
+        if let Some(s) = scale.filter(|s| s.len() >= 2 && usable(s[0]) && usable(s[1])) {
             map.pixel_size = Some((s[0], s[1]));
             map.notes.push("pixel size from GeoTIFF ModelPixelScaleTag (metres)".into());
-            if s.len() >= 3 && s[2] > 0.0 {
+            if s.len() >= 3 && usable(s[2]) {
                 map.height_scale = Some(s[2]);
             }
         }
@@ -747,6 +749,21 @@ mod tests {
     }
 
     #[test]
+    fn strip_byte_counts_that_add_up_past_u64_are_no_panic() {
+        // Two strips of 8 bytes; the StripByteCounts entry (the 8th) made
+        // two LONG8 values, 8 and the largest u64, at the end of the file.
+        let mut bytes = big_endian_i16(4, 2, 2, &[1, 2, 3, 4, 5, 6, 7, 8]);
+        let entry = 8 + 2 + 7 * 12;
+        assert_eq!(&bytes[entry..entry + 2], &279u16.to_be_bytes());
+        let at = bytes.len() as u32;
+        bytes[entry + 2..entry + 4].copy_from_slice(&16u16.to_be_bytes());
+        bytes[entry + 8..entry + 12].copy_from_slice(&at.to_be_bytes());
+        bytes.extend_from_slice(&8u64.to_be_bytes());
+        bytes.extend_from_slice(&u64::MAX.to_be_bytes());
+        assert!(read_map(&bytes, 0).is_err());
+    }
+
+    #[test]
     fn truncated_tiff_is_an_error_not_a_panic() {
         let bytes = float_tiff(&Array2::zeros((8, 8)), Some((1e-6, 1e-6)));
         for cut in [4, 8, 20, bytes.len() / 2, bytes.len() - 3] {
@@ -824,6 +841,19 @@ mod tests {
         assert_eq!(map.pixel_size, Some((2e-6, 3e-6)));
         assert_eq!(map.height_scale, Some(1e-9));
         assert!(map.integer);
+
+        // Scales that are not finite are none.
+        for (scale, expect) in
+            [([f64::INFINITY, 3e-6, 1e-9], (None, None)), ([2e-6, 3e-6, f64::INFINITY], (Some((2e-6, 3e-6)), None))]
+        {
+            let mut buf = Cursor::new(Vec::new());
+            let mut enc = TiffEncoder::new(&mut buf).unwrap();
+            let mut image = enc.new_image::<colortype::Gray16>(3, 2).unwrap();
+            image.encoder().write_tag(Tag::Unknown(GEO_PIXEL_SCALE_TAG), &scale[..]).unwrap();
+            image.write_data(&[1u16; 6]).unwrap();
+            let map = read_map(buf.get_ref(), 0).unwrap();
+            assert_eq!((map.pixel_size, map.height_scale), expect, "{scale:?}");
+        }
     }
 
     /// A classic TIFF header whose only IFD claims `width x height` 32-bit

@@ -86,19 +86,14 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let Some((l, comment)) = chosen else {
         return Err(last_problem.expect("at least one header start"));
     };
-    let mut scan = Scan {
-        format: Format::Tmd,
-        channels: Vec::new(),
-        metadata: Vec::new(),
-        notes: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let mut scan = Scan::new(Format::Tmd);
     let (nx, ny) = (l.raw.nx, l.raw.ny);
-    let pixel_size = if l.lengths.0 > 0.0 && l.lengths.1 > 0.0 {
+    let usable = |v: f64| v.is_finite() && v > 0.0;
+    let pixel_size = if usable(l.lengths.0) && usable(l.lengths.1) {
         Some((l.lengths.0 * 1e-3 / nx as f64, l.lengths.1 * 1e-3 / ny as f64))
     } else {
         scan.warnings.push(format!(
-            "the lengths (x {}, y {} mm) are not positive: no pixel size taken from the file",
+            "the lengths (x {}, y {} mm) are not positive lengths: no pixel size taken from the file",
             l.lengths.0, l.lengths.1
         ));
         None
@@ -156,6 +151,7 @@ fn layout(c: &Cursor, start: usize) -> Result<Layout, ReadProblem> {
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{damaged_copies, read_every_channel};
 
     fn tmd_bytes(comment: &[u8], nx: u32, ny: u32, lengths: (f32, f32), heights: &[f32]) -> Vec<u8> {
         let mut b = b"Binary TrueMap Data File v2.0\r\n\0".to_vec();
@@ -183,6 +179,7 @@ mod tests {
             b"short\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0",
         ] {
             let bytes = tmd_bytes(comment, 3, 2, (1.5, 1.0), &HEIGHTS);
+            assert!(read(&bytes).is_ok());
             assert!(sniff(&bytes));
             let scan = read(&bytes).unwrap();
             let c = &scan.channels[0];
@@ -198,10 +195,12 @@ mod tests {
     }
 
     #[test]
-    fn zero_lengths_state_no_pixel_size() {
-        let scan = read(&tmd_bytes(b"\0", 3, 2, (0.0, 1.0), &HEIGHTS)).unwrap();
-        assert_eq!(scan.channels[0].pixel_size, None);
-        assert!(!scan.warnings.is_empty());
+    fn zero_infinite_or_undefined_lengths_state_no_pixel_size() {
+        for lengths in [(0.0, 1.0), (f32::INFINITY, 1.0), (1.0, f32::NAN), (-1.5, 1.0)] {
+            let scan = read(&tmd_bytes(b"\0", 3, 2, lengths, &HEIGHTS)).unwrap();
+            assert_eq!(scan.channels[0].pixel_size, None, "{lengths:?}");
+            assert!(scan.warnings.iter().any(|w| w.contains("no pixel size")), "{lengths:?}: {:?}", scan.warnings);
+        }
     }
 
     #[test]
@@ -233,6 +232,15 @@ mod tests {
         assert!(sniff(b"Binary TrueMap Data File v2.0\r\n\0"));
         for other in [&b"Binary TrueMap Data File \\ Ambios File Format\r\n"[..], b"II*\0", b"aISO-1.0", b"Binary"] {
             assert!(!sniff(other));
+        }
+    }
+
+    #[test]
+    fn damaged_bytes_never_panic() {
+        for comment in [&b"Created by TrueMap v6\r\n\0"[..], b"x\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0"] {
+            let bytes = tmd_bytes(comment, 3, 2, (1.5, 1.0), &HEIGHTS);
+            assert!(read(&bytes).is_ok());
+            damaged_copies(&bytes, 3000, |b| read_every_channel(b, read));
         }
     }
 }

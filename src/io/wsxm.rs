@@ -178,7 +178,8 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
     let mut integer = false;
     let gain = if sample.is_integer() {
         match &z {
-            Some((amplitude, _)) => {
+            // A Z Amplitude of 0 would make every height 0: it states no scale.
+            Some((amplitude, _)) if *amplitude != 0.0 => {
                 let (lo, hi) =
                     stored.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
                 let samples_range = (hi > lo).then_some(hi - lo);
@@ -216,8 +217,11 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
                     }
                 }
             }
-            None => {
-                warnings.push("the header has no Z Amplitude: heights are the stored counts".into());
+            _ => {
+                warnings.push(match &z {
+                    Some(_) => "the header's Z Amplitude is 0: heights are the stored counts".into(),
+                    None => "the header has no Z Amplitude: heights are the stored counts".into(),
+                });
                 (quantity, value_scale, unit, integer) = (Quantity::Length, None, None, true);
                 1.0
             }
@@ -279,7 +283,7 @@ fn pixel_size(
             if lx.is_some() {
                 warnings.push("the header has no Y Amplitude: the scan is taken as square".into());
             }
-            lx.map(|l| l * ny as f64 / nx as f64)
+            lx
         }
     };
     Ok(match (lx, ly) {
@@ -292,6 +296,7 @@ fn pixel_size(
 mod tests {
     use super::*;
     use crate::io::SampleSource;
+    use crate::io::testing::{Damage, read_every_channel};
 
     /// The header of a WSxM image after its three first lines, with `extra`
     /// lines in [General Info] and `misc` in [Miscellaneous].
@@ -367,6 +372,18 @@ mod tests {
     }
 
     #[test]
+    fn integer_counts_without_a_z_amplitude_or_of_a_zero_one_are_the_stored_counts() {
+        let misc = "    Maximum: 300\r\n    Minimum: -100\r\n";
+        for (extra, says) in [("", "no Z Amplitude"), ("    Z Amplitude: 0 nm\r\n", "Z Amplitude is 0")] {
+            let bytes = wsxm(Some("short"), 2, 2, &[-100.0, 0.0, 100.0, 300.0], extra, misc);
+            let m = map(&bytes);
+            assert!(m.warnings.iter().any(|w| w.contains(says) && w.contains("stored counts")), "{:?}", m.warnings);
+            assert_eq!((m.height_scale, m.integer, m.unit.as_deref()), (None, true, None));
+            assert_eq!(m.values.row(0).to_vec(), [300.0, 100.0]);
+        }
+    }
+
+    #[test]
     fn integer_counts_span_the_z_amplitude_over_the_header_range() {
         for kind in [None, Some("short"), Some("integer")] {
             let misc = "    Maximum: 300\r\n    Minimum: -100\r\n";
@@ -421,11 +438,12 @@ mod tests {
 
     #[test]
     fn a_missing_y_amplitude_means_a_square_scan() {
-        let text = header(Some("double"), 2, 2, ZNM, "").replace("    Y Amplitude: 0.2 \u{b5}m\r\n", "");
-        let scan = read(&assemble(&text, &samples(Some("double"), &[0.0; 4]))).unwrap();
+        // 300 nm over 3 columns and, as Gwyddion takes it, over 2 rows.
+        let text = header(Some("double"), 3, 2, ZNM, "").replace("    Y Amplitude: 0.2 \u{b5}m\r\n", "");
+        let scan = read(&assemble(&text, &samples(Some("double"), &[0.0; 6]))).unwrap();
         assert!(scan.warnings.iter().any(|w| w.contains("square")), "{:?}", scan.warnings);
         let (dx, dy) = scan.channels[0].pixel_size.unwrap();
-        assert!((dx - 1.5e-7).abs() < 1e-20 && (dy - 1.5e-7).abs() < 1e-20, "{dx} {dy}");
+        assert!((dx - 1e-7).abs() < 1e-20 && (dy - 1.5e-7).abs() < 1e-20, "{dx} {dy}");
     }
 
     #[test]
@@ -469,31 +487,8 @@ mod tests {
     fn damaged_bytes_never_panic() {
         let good =
             wsxm(Some("short"), 3, 2, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], ZNM, "    Maximum: 6\r\n    Minimum: 1\r\n");
-        // xorshift64: the same damage on every run.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for round in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..next() % 4 + 1 {
-                let at = (next() % bytes.len() as u64) as usize;
-                let r = next();
-                const PALETTE: &[u8] = b"0123456789-.e =:\n";
-                bytes[at] = if r % 2 == 0 { PALETTE[(r / 2 % PALETTE.len() as u64) as usize] } else { (r >> 8) as u8 };
-            }
-            if round % 7 == 0 {
-                bytes.truncate((next() % bytes.len() as u64) as usize);
-            }
-            if let Ok(scan) = read(&bytes) {
-                for i in 0..scan.channels.len() {
-                    let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(&bytes));
-                }
-            }
-        }
+        // Damage where the text header is read: its numbers and separators.
+        Damage::TEXT_HEADER.copies(&good, 3000, |b| read_every_channel(b, read));
     }
 
     #[test]
