@@ -1,4 +1,10 @@
-//! How much memory a solve needs and how much the machine has.
+//! How much memory a solve or a decoded map needs, and how much this process
+//! may still take: the least of the machine's available memory, the room
+//! left under the process's control group limit (cgroup v2 `memory.max`, or
+//! v1's `memory.limit_in_bytes`: a Slurm job, a container) and under its
+//! address-space and data limits (`ulimit -v`, `ulimit -d`). Exceeding any of
+//! them aborts the process, so every size that comes from input is checked
+//! here before it is allocated.
 
 use crate::elastic::{Boundary, Grid};
 
@@ -18,16 +24,89 @@ pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
 }
 
 /// Memory available to this process (bytes): `ASPERITY_MEMORY_LIMIT` if set
-/// (a number of bytes, or with a suffix: `512MiB`, `8GiB`), else Linux's
-/// `MemAvailable`; `None` when neither can be read.
+/// (a number of bytes, or with a suffix: `512MiB`, `8GiB`), else the least of
+/// Linux's `MemAvailable`, the room under the control group's limit and the
+/// room under the address-space and data limits; `None` when none of them
+/// can be read.
 pub fn available_bytes() -> Option<u64> {
     if let Ok(text) = std::env::var("ASPERITY_MEMORY_LIMIT") {
         return parse_bytes(&text);
     }
+    [mem_available(), cgroup_room(), rlimit_room()].into_iter().flatten().min()
+}
+
+/// `MemAvailable` of /proc/meminfo.
+fn mem_available() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
+}
+
+/// A number in a control group file (`max` is no limit).
+fn cgroup_number(path: &std::path::Path) -> Option<u64> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+}
+
+/// Room under this process's control group memory limit, v2 or v1.
+fn cgroup_room() -> Option<u64> {
+    let groups = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    let mut rooms = Vec::new();
+    for line in groups.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (_, controllers, path) = (parts.next()?, parts.next()?, parts.next()?);
+        let path = path.trim_start_matches('/');
+        if controllers.is_empty() {
+            // v2: the limits of this group and of every group above it.
+            let mut dir = std::path::Path::new("/sys/fs/cgroup").join(path);
+            loop {
+                if let (Some(max), Some(current)) =
+                    (cgroup_number(&dir.join("memory.max")), cgroup_number(&dir.join("memory.current")))
+                {
+                    rooms.push(max.saturating_sub(current));
+                }
+                if !dir.pop() || !dir.starts_with("/sys/fs/cgroup") {
+                    break;
+                }
+            }
+        } else if controllers.split(',').any(|c| c == "memory") {
+            let dir = std::path::Path::new("/sys/fs/cgroup/memory").join(path);
+            if let (Some(limit), Some(usage)) =
+                (cgroup_number(&dir.join("memory.limit_in_bytes")), cgroup_number(&dir.join("memory.usage_in_bytes")))
+            {
+                rooms.push(limit.saturating_sub(usage));
+            }
+        }
+    }
+    rooms.into_iter().min()
+}
+
+/// Room under the address-space (`RLIMIT_AS`) and data (`RLIMIT_DATA`)
+/// limits, read from /proc/self/limits: the soft limit minus what the
+/// process maps (`VmSize`, `VmData` of /proc/self/status).
+fn rlimit_room() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let used = |key: &str| -> u64 {
+        status
+            .lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+            .map_or(0, |kb| kb * 1024)
+    };
+    // `Max address space   unlimited   unlimited   bytes`: the soft limit
+    // is the first number after the name.
+    let soft = |name: &str| -> Option<u64> {
+        let line = limits.lines().find(|l| l.starts_with(name))?;
+        line[name.len()..].split_whitespace().next()?.parse().ok()
+    };
+    [
+        soft("Max address space").map(|l| l.saturating_sub(used("VmSize:"))),
+        soft("Max data size").map(|l| l.saturating_sub(used("VmData:"))),
+    ]
+    .into_iter()
+    .flatten()
+    .min()
 }
 
 /// `123`, `512KiB`, `64MiB`, `8GiB`, `1TiB` (also `k`, `M`, `G`, `T`, `KB`,
@@ -60,31 +139,37 @@ pub fn format_bytes(b: u64) -> String {
     if k == 0 { format!("{b} B") } else { format!("{v:.2} {}", units[k]) }
 }
 
-/// A solve that would need more memory than the machine has.
+/// Work that would need more memory than this process may take.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-#[error(
-    "a solve of {nx} x {ny} nodes needs about {}, and {} is available; use a smaller scan, or --force to try anyway",
-    format_bytes(*.needed),
-    format_bytes(*.available)
-)]
+#[error("{what} needs about {}, and {} is available", format_bytes(*.needed), format_bytes(*.available))]
 pub struct TooLarge {
-    /// Nodes along x.
-    pub nx: usize,
-    /// Nodes along y.
-    pub ny: usize,
+    /// What needs it: `a solve of 4096 x 4096 nodes`, `decoding a map of ...`.
+    pub what: String,
     /// Bytes needed.
     pub needed: u64,
     /// Bytes available.
     pub available: u64,
 }
 
-/// Refuses a solve of `grid` that needs more than the available memory.
-pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
-    let needed = solve_bytes(grid, boundary);
+/// Refuses work that needs `needed` bytes when less is available; `what`
+/// names it in the error.
+pub fn check(needed: u64, what: impl FnOnce() -> String) -> Result<(), TooLarge> {
     match available_bytes() {
-        Some(available) if needed > available => Err(TooLarge { nx: grid.nx, ny: grid.ny, needed, available }),
+        Some(available) if needed > available => Err(TooLarge { what: what(), needed, available }),
         _ => Ok(()),
     }
+}
+
+/// Refuses a solve of `grid` that needs more than the available memory.
+pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
+    check(solve_bytes(grid, boundary), || format!("a solve of {} x {} nodes", grid.nx, grid.ny))
+}
+
+/// Bytes to decode and prepare a map of `points` points for the statistics
+/// or a picture: the decoded map, its scaled and levelled copies, the hole
+/// filling's work arrays (an estimate on the large side, 48 bytes a point).
+pub fn map_bytes(points: usize) -> u64 {
+    points as u64 * 48
 }
 
 #[cfg(test)]
@@ -100,6 +185,20 @@ mod tests {
         assert_eq!(parse_bytes("lots"), None);
         assert_eq!(format_bytes(3 << 29), "1.50 GiB");
         assert_eq!(format_bytes(12), "12 B");
+    }
+
+    #[test]
+    fn the_process_limits_bound_what_is_available() {
+        // The test process runs under no address-space limit of its own, but
+        // the least of what can be read is what is reported.
+        let parts = [mem_available(), cgroup_room(), rlimit_room()];
+        if let Some(least) = parts.iter().flatten().min() {
+            if std::env::var("ASPERITY_MEMORY_LIMIT").is_err() {
+                assert_eq!(available_bytes(), Some(*least));
+            }
+        }
+        let e = check(u64::MAX, || "a test".into()).unwrap_err().to_string();
+        assert!(e.starts_with("a test needs about"), "{e}");
     }
 
     #[test]

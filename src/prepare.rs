@@ -7,8 +7,8 @@ use ndarray::Array2;
 
 use crate::elastic::Grid;
 use crate::io::{
-    Format, HeightMap, Overrides, Quantity, ReadError, ReadOptions, ScaleError, Source, read_height_map, to_profile,
-    to_surface,
+    Format, HeightMap, Overrides, Quantity, ReadError, ReadOptions, SampleSource, ScaleError, Source, read_scan,
+    to_profile, to_surface,
 };
 use crate::surface::{HolePolicy, Level, Profile, Surface, SurfaceError};
 
@@ -177,6 +177,25 @@ pub enum LoadedAny {
     Profile(LoadedProfile),
 }
 
+/// Reads the channel `read` names in `path`, once the memory its decoding
+/// and preparation take (`memory::map_bytes`) is known to be there: the file's
+/// header is read first, the samples only then.
+fn read_checked(path: &Path, read: &ReadOptions) -> Result<HeightMap, PrepareError> {
+    let wrap = |problem| ReadError { path: path.to_path_buf(), problem };
+    let scan = read_scan(path, read)?;
+    let index = match read.channel.as_deref() {
+        Some(name) => scan.find_channel(name).map_err(wrap)?,
+        None => scan.default_channel(),
+    };
+    if let Some(channel) = scan.channels.get(index) {
+        let (nx, ny) = channel.points();
+        crate::memory::check(crate::memory::map_bytes(nx * ny), || format!("preparing a map of {nx} x {ny} points"))
+            .map_err(|e| wrap(e.into()))?;
+    }
+    scan.into_channel(index, SampleSource::File(path))
+        .map_err(|problem| ReadError { path: path.to_path_buf(), problem }.into())
+}
+
 /// Reads the channel `read` names in `path`, applies the overrides and
 /// levels it (a profile by its line), whether it is a map or a profile.
 pub fn load_any(
@@ -185,7 +204,7 @@ pub fn load_any(
     read: &ReadOptions,
     level: Level,
 ) -> Result<LoadedAny, PrepareError> {
-    let map = read_height_map(path, read)?;
+    let map = read_checked(path, read)?;
     let scale_error = |source| PrepareError::Scale { path: path.to_path_buf(), source };
     let surface_error = |source| PrepareError::Surface { path: path.to_path_buf(), source };
     let named = |w: &Vec<String>| w.iter().map(|w| format!("{}: {w}", path.display())).collect();

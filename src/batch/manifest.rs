@@ -611,12 +611,45 @@ mod tests {
     }
 
     #[test]
-    fn bad_values_missing_files_and_duplicates_are_errors() {
+    fn a_missing_file_or_an_empty_pattern_is_a_surface_that_fails_alone() {
         let d = with_files(&["a.txt"]);
-        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"nope.txt\"\n")).unwrap_err().to_string();
-        assert!(e.contains("line 6") && e.contains("nope.txt"), "{e}");
-        let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"*.tif\"\n")).unwrap_err().to_string();
-        assert!(e.contains("matches no file"), "{e}");
+        let text = format!(
+            "{BASE}[[surface]]\npath = \"nope.txt\"\n[[surface]]\npath = \"*.tif\"\n[[surface]]\npath = \"a.txt\"\n"
+        );
+        let p = plan(d.path(), &text).unwrap();
+        let problems: Vec<Option<&str>> = p.surfaces.iter().map(|s| s.problem.as_deref()).collect();
+        assert!(problems[0].is_some_and(|m| m.contains("nope.txt")), "{problems:?}");
+        assert!(problems[1].is_some_and(|m| m.contains("pattern '*.tif' (line 8) matches no file")), "{problems:?}");
+        assert_eq!(problems[2], None);
+    }
+
+    #[test]
+    fn load_counts_are_bounded_before_anything_is_allocated() {
+        let d = with_files(&["a.txt"]);
+        for count in ["18446744073709551615", "1000000000", "100001"] {
+            let text = format!(
+                "[material]\nmodulus = \"100GPa\"\n[loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = {count}\n[[surface]]\npath = \"a.txt\"\n"
+            );
+            let e = plan(d.path(), &text).unwrap_err().to_string();
+            assert!(e.contains("at most 100000 loads") || e.contains("count"), "{count}: {e}");
+        }
+    }
+
+    #[test]
+    fn patterns_skip_the_results_folder() {
+        let d = with_files(&["a.txt", "out/maps/a.txt/10MPa/gap.txt"]);
+        let path = d.path().join("m.toml");
+        std::fs::write(&path, format!("{BASE}[[surface]]\npath = \"**/*.txt\"\n")).unwrap();
+        let all = Plan::from_file(&path).unwrap();
+        assert_eq!(all.surfaces.len(), 2);
+        let p = Plan::from_file_skipping(&path, Some(&d.path().join("out"))).unwrap();
+        let names: Vec<&str> = p.surfaces.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["a.txt"]);
+    }
+
+    #[test]
+    fn bad_values_and_duplicates_are_errors() {
+        let d = with_files(&["a.txt"]);
         let e = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"a.txt\"\n[[surface]]\npath = \"a.txt\"\n"))
             .unwrap_err()
             .to_string();

@@ -100,7 +100,7 @@ pub struct RunOptions {
 }
 
 /// Counts of a run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RunSummary {
     /// Cases in this shard.
     pub cases: usize,
@@ -117,6 +117,8 @@ pub struct RunSummary {
     /// Cases whose maps could not be written (their rows are kept; the maps
     /// are drawn on the next run).
     pub maps_failed: usize,
+    /// The surfaces that failed, with why, in manifest order.
+    pub failures: Vec<(String, String)>,
 }
 
 /// Errors that stop a run.
@@ -185,6 +187,7 @@ pub fn run(
                     let mut s = summary.lock().expect("lock");
                     s.failed += lost;
                     s.failed_surfaces += 1;
+                    s.failures.push((surface.name.clone(), message));
                 }
             }
         });
@@ -192,7 +195,10 @@ pub fn run(
     if let Some(e) = first_error.into_inner().expect("lock") {
         return Err(e.into());
     }
-    Ok(summary.into_inner().expect("lock"))
+    let mut summary = summary.into_inner().expect("lock");
+    let order = |name: &str| plan.surfaces.iter().position(|s| s.name == name);
+    summary.failures.sort_by_key(|(name, _)| order(name));
+    Ok(summary)
 }
 
 enum TaskError {
@@ -249,7 +255,7 @@ fn run_task(
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
-        let e = TooLarge { nx: grid.nx, ny: grid.ny, needed, available };
+        let e = TooLarge { what: format!("a solve of {} x {} nodes", grid.nx, grid.ny), needed, available };
         return Err(TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)));
     }
     let got = budget.acquire(needed);

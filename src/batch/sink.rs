@@ -394,6 +394,23 @@ impl ResultsDir {
         &self.rows
     }
 
+    /// Writes `failed.csv` (surface, reason) with the surfaces that failed in
+    /// this run, or removes it when none did.
+    pub fn write_failures(&self, failures: &[(String, String)]) -> Result<(), SinkError> {
+        let path = self.dir.join("failed.csv");
+        if failures.is_empty() {
+            return match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io_err(&path)(e)),
+                _ => Ok(()),
+            };
+        }
+        let mut text = String::from("surface,reason\n");
+        for (surface, reason) in failures {
+            text.push_str(&format!("{},{}\n", self::text(surface), self::text(reason)));
+        }
+        write_atomically(&path, text.as_bytes())
+    }
+
     /// Rewrites the results sorted (every row the folder holds), and the
     /// curves and plots of the cases in `current` (the keys of the manifest
     /// run: rows of earlier manifests never join a curve); returns the rows.

@@ -21,8 +21,8 @@ pub struct BatchArgs {
     /// Results folder [default: <manifest>-results beside the manifest].
     #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
     pub out: Option<PathBuf>,
-    /// Threads (0: every core).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    /// Threads (0: every core; at most 64, and at most 4 times the cores).
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = jobs)]
     pub jobs: usize,
     /// No progress bar.
     #[arg(long)]
@@ -48,6 +48,18 @@ pub struct MergeArgs {
     /// The merged results folder.
     #[arg(short = 'o', long = "out", value_name = "OUTDIR", required = true)]
     pub out: PathBuf,
+}
+
+/// clap value parser for `--jobs`: 0 (every core) to 64, and at most four
+/// threads a core (more only slows the solves down and costs memory).
+fn jobs(text: &str) -> Result<usize, String> {
+    let n: usize = text.parse().map_err(|_| format!("'{text}' is not a number of threads"))?;
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let most = 64.min(4 * cores);
+    if n > most {
+        return Err(format!("{n} threads: at most {most} on this machine ({cores} cores; 0 uses every core)"));
+    }
+    Ok(n)
 }
 
 /// Progress on stderr: hidden when stderr is not a terminal, or with --quiet.
@@ -84,7 +96,6 @@ impl Observer for Progress {
 }
 
 pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
-    let plan = Plan::from_file(&args.manifest)?;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("--shard: {e}"))?,
         None => Shard::ALL,
@@ -93,6 +104,8 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         let stem = args.manifest.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "batch".into());
         args.manifest.with_file_name(format!("{stem}-results"))
     });
+    // Patterns never pick up the batch's own output.
+    let plan = Plan::from_file_skipping(&args.manifest, Some(&out))?;
     let memory_budget = match args.memory_gib {
         Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
         Some(g) => anyhow::bail!("--memory-gib must be positive, got {g}"),
@@ -121,7 +134,9 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget, force: args.force }, &progress)?;
     progress.bar.finish_and_clear();
     let current = plan.case_keys();
-    let rows = sink.into_inner().expect("sink lock").finish(&current).context("writing the results")?;
+    let sink = sink.into_inner().expect("sink lock");
+    sink.write_failures(&summary.failures).context("writing failed.csv")?;
+    let rows = sink.finish(&current).context("writing the results")?;
     let earlier = rows.iter().filter(|r| !current.contains(&r.key)).count();
     let rows: Vec<ResultRow> = rows.into_iter().filter(|r| current.contains(&r.key)).collect();
 
@@ -141,6 +156,12 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         summary.failed,
         summary.failed_surfaces
     );
+    for (surface, reason) in &summary.failures {
+        println!("failed: {surface}: {reason}");
+    }
+    if !summary.failures.is_empty() {
+        println!("(the failed surfaces are listed in {})", out.join("failed.csv").display());
+    }
     if summary.maps_failed > 0 {
         println!("{} cases solved without their maps (drawn on the next run)", summary.maps_failed);
     }

@@ -237,7 +237,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let (heights, excluded) = (&prepared.heights, &prepared.excluded);
     let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     if !args.force {
-        asperity::memory::check_solve(grid, boundary).with_context(|| args.surface.display().to_string())?;
+        asperity::memory::check_solve(grid, boundary).map_err(|e| {
+            anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
+        })?;
     }
     let started = Instant::now();
     let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)

@@ -202,8 +202,8 @@ fn token_value(token: &str, decimal_comma: bool) -> Result<f64, ()> {
     let parsed = if decimal_comma { token.replace(',', ".").parse::<f64>() } else { token.parse::<f64>() };
     match parsed {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Ok(f64::NAN),
-        Err(_) => Err(()),
+        // `1e400` is a number too large for a double, not a marked hole.
+        Ok(_) | Err(_) => Err(()),
     }
 }
 
@@ -654,6 +654,12 @@ mod tests {
     fn text_token_names_line_and_column() {
         let e = matrix("# c\n1 2\n3 abc\n").unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("column 2") && e.contains("'abc'"), "{e}");
+    }
+
+    #[test]
+    fn a_number_too_large_for_a_double_is_an_error_not_a_hole() {
+        let e = matrix("1 2\n3 1e400\n").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("'1e400'"), "{e}");
     }
 
     #[test]

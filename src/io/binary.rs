@@ -324,6 +324,13 @@ impl RawSamples {
         self
     }
 
+    /// Refuses to decode a map larger than the memory this process may take.
+    fn check_memory(&self) -> Result<(), ReadProblem> {
+        let (nx, ny) = (self.nx, self.ny);
+        crate::memory::check((nx * ny) as u64 * 8, || format!("decoding a map of {nx} x {ny} points"))?;
+        Ok(())
+    }
+
     /// Decodes the samples out of the whole file held in memory.
     pub(super) fn decode(&self, file: &[u8]) -> Result<ndarray::Array2<f64>, ReadProblem> {
         let end = self.offset.checked_add(self.byte_len()).filter(|&e| e <= file.len()).ok_or_else(|| {
@@ -336,6 +343,7 @@ impl RawSamples {
                 ),
             ))
         })?;
+        self.check_memory()?;
         let mut out = vec![0.0; self.nx * self.ny];
         self.decode_run(&file[self.offset..end], 0, &mut out);
         Ok(self.arrange(out))
@@ -361,6 +369,7 @@ impl RawSamples {
         file.seek(SeekFrom::Start(self.offset as u64))?;
         let size = self.sample.size();
         let total = self.nx * self.ny;
+        self.check_memory()?;
         let mut out = vec![0.0; total];
         let mut buffer = vec![0u8; run.min(total) * size];
         let mut done = 0;

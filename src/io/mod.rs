@@ -217,6 +217,9 @@ pub enum ReadProblem {
     /// The channel asked for is not in the file.
     #[error("{0}")]
     NoChannel(String),
+    /// Decoding the map would need more memory than this process may take.
+    #[error(transparent)]
+    TooLarge(#[from] crate::memory::TooLarge),
     /// A format or variant that asperity does not read.
     #[error("unsupported format: {0}")]
     Unsupported(String),
@@ -377,6 +380,8 @@ fn known_unsupported(bytes: &[u8]) -> Option<String> {
 /// content.
 pub fn read_scan(path: &Path, options: &ReadOptions) -> Result<Scan, ReadError> {
     let wrap = |problem| ReadError { path: path.to_path_buf(), problem };
+    // A FIFO would block and a device never end: only regular files are read.
+    crate::files::regular_file(path).map_err(|e| wrap(ReadProblem::Io(e)))?;
     let bytes = std::fs::read(path).map_err(|e| wrap(ReadProblem::Io(e)))?;
     scan_bytes(&bytes, options).map_err(wrap)
 }
@@ -592,7 +597,7 @@ pub mod fuzzing {
         let Ok(scan) = scan else { return };
         let _ = scan.default_channel();
         for index in 0..scan.channels.len() {
-            let Ok(map) = scan.clone().into_map(Some(&index.to_string()), SampleSource::Bytes(bytes)) else {
+            let Ok(map) = scan.clone().into_channel(index, SampleSource::Bytes(bytes)) else {
                 continue;
             };
             let overrides = super::Overrides {

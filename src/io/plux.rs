@@ -103,6 +103,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Scan, ReadProblem> {
             scan.warnings.push(format!("{layer_name}/FILENAME_Z names '{entry}', already read for {first}: skipped"));
             continue;
         }
+        crate::memory::check(need as u64 * 3, || format!("decoding {layer_name} of {nx} x {ny} points"))?;
         let data = read_entry(&mut archive, &entry, need as u64).map_err(|e| bad(format!("{layer_name}: {e}")))?;
         if data.len() != need {
             return Err(bad(format!(

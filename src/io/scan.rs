@@ -178,7 +178,7 @@ impl Scan {
     /// The channel `selector` names (or the default one), decoded from
     /// `source` (the file this scan was read from), with the file's notes and
     /// warnings.
-    pub fn into_map(mut self, selector: Option<&str>, source: SampleSource<'_>) -> Result<HeightMap, ReadProblem> {
+    pub fn into_map(self, selector: Option<&str>, source: SampleSource<'_>) -> Result<HeightMap, ReadProblem> {
         if self.channels.is_empty() {
             return Err(ReadProblem::NoData("the file holds no data channel".into()));
         }
@@ -186,6 +186,18 @@ impl Scan {
             Some(s) => self.find_channel(s)?,
             None => self.default_channel(),
         };
+        self.into_channel(index, source)
+    }
+
+    /// The channel at `index` (from 0), decoded from `source`, with the
+    /// file's notes and warnings.
+    pub fn into_channel(mut self, index: usize, source: SampleSource<'_>) -> Result<HeightMap, ReadProblem> {
+        if index >= self.channels.len() {
+            return Err(ReadProblem::NoChannel(format!(
+                "no channel {index} in this file; its channels are {}",
+                self.channel_list()
+            )));
+        }
         let count = self.channels.len();
         let channel_list = self.channel_list();
         let channel = self.channels.swap_remove(index);

@@ -416,6 +416,7 @@ fn read_object(bytes: &[u8], o: &Object, index: usize, single: bool, scan: &mut 
     let what = format!("object {index} ({}, {} x {} points)", type_name(o.kind), o.nx, o.ny);
     // Where the points are and where the object ends.
     let (stored, end) = if o.compressed {
+        crate::memory::check((need + points * 8) as u64, || format!("decoding the compressed {what}"))?;
         let (raw, end) = inflate_streams(bytes, o, index, need)?;
         if o.compressed_size != 0 && o.compressed_size as usize != end - o.data {
             scan.warnings.push(format!(

@@ -69,7 +69,7 @@ pub(super) fn damaged_copies(bytes: &[u8], count: usize, check: impl FnMut(&[u8]
 pub(super) fn read_every_channel(bytes: &[u8], read: impl Fn(&[u8]) -> Result<Scan, ReadProblem>) {
     if let Ok(scan) = read(bytes) {
         for i in 0..scan.channels.len() {
-            let _ = scan.clone().into_map(Some(&i.to_string()), SampleSource::Bytes(bytes));
+            let _ = scan.clone().into_channel(i, SampleSource::Bytes(bytes));
         }
     }
 }

@@ -159,7 +159,16 @@ fn read_page(bytes: &[u8], page: usize) -> Result<(HeightMap, Option<RawSamples>
             Sample::I32 => DecodingResult::I32(Vec::new()),
             Sample::I64 => DecodingResult::I64(Vec::new()),
         },
-        None => decoder.read_image().map_err(tiff_err)?,
+        None => {
+            let bits = match colour {
+                tiff::ColorType::Gray(b) => u64::from(b).div_ceil(8),
+                _ => 8,
+            };
+            crate::memory::check((nx * ny) as u64 * (bits + 8), || {
+                format!("decoding a TIFF page of {nx} x {ny} points")
+            })?;
+            decoder.read_image().map_err(tiff_err)?
+        }
     };
     let (values, integer, kind) = match decoded {
         DecodingResult::U8(v) => (v.into_iter().map(f64::from).collect::<Vec<_>>(), true, "8-bit unsigned"),

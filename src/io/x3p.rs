@@ -117,6 +117,9 @@ pub(super) fn read_x3p(bytes: &[u8]) -> Result<Scan, ReadProblem> {
         t => return Err(ReadProblem::Unsupported(format!("X3P z data type '{t}'"))),
     };
     let n = nx * ny;
+    // The zip entry is inflated before its size is known for sure: check the
+    // memory its header asks for first.
+    crate::memory::check((n * (width + 8)) as u64, || format!("decoding the X3P map of {nx} x {ny} points"))?;
     let data = read_entry(&mut archive, &format!("{folder}{link}"), (n * width) as u64)?;
     if data.len() != n * width {
         return Err(bad(format!(
