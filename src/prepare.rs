@@ -80,20 +80,16 @@ pub enum PrepareError {
         source: SurfaceError,
     },
     /// The channel read does not hold heights.
-    #[error(
-        "{}: channel '{channel}' holds {}, not heights: choose a channel of heights (channels: {channels})",
-        path.display(),
-        unit.as_deref().map_or("values that are not lengths".to_string(), |u| format!("values in {u}"))
-    )]
+    #[error("{}: channel '{channel}' holds {what}, not heights: {hint}", path.display())]
     NotHeights {
         /// The file.
         path: PathBuf,
         /// The channel read.
         channel: String,
-        /// Its unit, as the file names it.
-        unit: Option<String>,
-        /// The file's channels.
-        channels: String,
+        /// What it holds: `values in deg`, `the pressures (Pa) of a contact solution`.
+        what: String,
+        /// What to do instead.
+        hint: String,
     },
     /// A profile where a map is needed.
     #[error("{}: channel '{channel}' is a profile (a line scan of {points} points): {what}", path.display())]
@@ -138,13 +134,28 @@ impl Loaded {
         if self.quantity == Quantity::Length {
             return Ok(self);
         }
-        Err(PrepareError::NotHeights {
-            path: path.to_path_buf(),
-            channel: self.channel,
-            unit: if self.quantity == Quantity::Pressure { Some("Pa".into()) } else { self.unit },
-            channels: self.channel_list,
-        })
+        Err(not_heights(path, self.channel, self.quantity, self.unit, &self.channel_list))
     }
+}
+
+/// The error for a channel of `quantity` read where heights are needed.
+pub fn not_heights(
+    path: &Path,
+    channel: String,
+    quantity: Quantity,
+    unit: Option<String>,
+    channels: &str,
+) -> PrepareError {
+    let solution = "give the scan it was solved on (asperity does not read its own maps as heights)".to_string();
+    let (what, hint) = match quantity {
+        Quantity::Pressure => ("the pressures (Pa) of a contact solution asperity wrote".to_string(), solution),
+        Quantity::Gap => ("the gaps (m) of a contact solution asperity wrote".to_string(), solution),
+        _ => (
+            unit.map_or("values that are not lengths".to_string(), |u| format!("values in {u}")),
+            format!("choose a channel of heights with --channel (channels: {channels})"),
+        ),
+    };
+    PrepareError::NotHeights { path: path.to_path_buf(), channel, what, hint }
 }
 
 /// One profile read, scaled and levelled.

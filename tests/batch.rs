@@ -248,3 +248,284 @@ fn generated_surfaces_read_back_with_their_scale_in_every_format() {
     let o = run(&["generate", "-o", dir.path().join("g.png").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// Runs a batch expecting exit code `code`; its stdout and stderr.
+fn batch(args: &[&str], code: i32) -> (String, String) {
+    let out = run(args);
+    let (stdout, stderr) =
+        (String::from_utf8_lossy(&out.stdout).to_string(), String::from_utf8_lossy(&out.stderr).to_string());
+    assert_eq!(out.status.code(), Some(code), "{args:?}\nstdout {stdout}\nstderr {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    (stdout, stderr)
+}
+
+/// A manifest of the surfaces `s*.tiff` with `top` at its top (top-level
+/// keys such as `maps = true`).
+fn manifest_with(dir: &Path, top: &str, loads: &str) -> PathBuf {
+    let path = dir.join("batch.toml");
+    let text = format!(
+        "{top}[material]\nmodulus = \"100GPa\"\npmax = \"2GPa\"\n[loads]\npressures = {loads}\n[[surface]]\npath = \"s*.tiff\"\n"
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Two surfaces of 32^2 and two loads in a fresh folder: the folder, the
+/// manifest (with `top` at its top) and the results folder.
+fn small_batch(top: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 2, 32);
+    let m = manifest_with(dir.path(), top, "[\"10MPa\", \"100MPa\"]");
+    let out = dir.path().join("out");
+    (dir, m, out)
+}
+
+#[test]
+fn a_second_run_on_a_folder_in_use_is_refused_naming_the_holder() {
+    let (_dir, m, out) = small_batch("");
+    std::fs::create_dir_all(&out).unwrap();
+    // This test process holds the folder's lock as a running batch would.
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .open(out.join(".asperity-lock"))
+        .unwrap();
+    lock.lock().unwrap();
+    std::fs::write(out.join(".asperity-lock"), std::process::id().to_string()).unwrap();
+    let (_, err) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 1);
+    assert!(
+        err.contains("in use by another asperity run") && err.contains(&format!("PID {}", std::process::id())),
+        "{err}"
+    );
+    assert!(err.contains("docs/cluster.md"), "{err}");
+    assert!(!out.join("results.jsonl").exists(), "nothing written while refused");
+    drop(lock);
+    batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
+}
+
+#[test]
+fn links_planted_in_the_results_folder_are_never_written_through() {
+    let (dir, m, out) = small_batch("");
+    let precious = dir.path().join("precious.txt");
+    std::fs::write(&precious, "keep me").unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::os::unix::fs::symlink(&precious, out.join("results.jsonl")).unwrap();
+    let (_, err) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 1);
+    assert!(err.contains("symbolic link"), "{err}");
+    std::fs::remove_file(out.join("results.jsonl")).unwrap();
+    // A linked curves folder is refused too; the rows are kept.
+    let elsewhere = dir.path().join("elsewhere");
+    std::fs::create_dir(&elsewhere).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, out.join("curves")).unwrap();
+    let (_, err) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 1);
+    assert!(err.contains("symbolic link"), "{err}");
+    assert_eq!(std::fs::read_dir(&elsewhere).unwrap().count(), 0);
+    assert_eq!(std::fs::read_to_string(&precious).unwrap(), "keep me");
+    assert_eq!(jsonl(&out).len(), 4, "the rows solved are kept");
+}
+
+#[test]
+fn the_same_bytes_under_two_names_are_two_surfaces() {
+    let (dir, m, out) = small_batch("");
+    std::fs::copy(dir.path().join("s0.tiff"), dir.path().join("s0_copy.tiff")).unwrap();
+    let (stdout, _) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
+    let rows = jsonl(&out);
+    let surfaces: HashSet<&str> = rows.iter().map(|r| r["surface"].as_str().unwrap()).collect();
+    assert_eq!(surfaces, HashSet::from(["s0.tiff", "s0_copy.tiff", "s1.tiff"]));
+    assert!(stdout.contains("6 solved, 0 already done"), "{stdout}");
+}
+
+#[test]
+fn an_edited_material_never_joins_the_earlier_curve() {
+    let (dir, m, out) = small_batch("");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    batch(&args, 0);
+    let text = std::fs::read_to_string(&m).unwrap().replace("100GPa", "200GPa");
+    std::fs::write(&m, text).unwrap();
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("4 rows of earlier runs"), "{stdout}");
+    assert_eq!(jsonl(&out).len(), 8, "the earlier rows stay in the results");
+    let curve = std::fs::read_to_string(out.join("curves/s0.tiff.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 4, "one point per load: {curve}");
+    assert!(curve.contains("E* = 200.000 GPa") && curve.contains(",200000000000.0,"), "{curve}");
+    // Merged without the manifest, the two moduli are two curves.
+    let merged = dir.path().join("merged");
+    ok(&run(&["merge", out.to_str().unwrap(), "-o", merged.to_str().unwrap()]));
+    let curves: Vec<String> = std::fs::read_dir(merged.join("curves"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("s0.tiff"))
+        .collect();
+    assert_eq!(curves.len(), 2, "{curves:?}");
+}
+
+#[test]
+fn a_case_without_its_maps_is_not_done() {
+    let (_dir, m, out) = small_batch("maps = true\n");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    // `maps` blocked by a file: the rows are written, the exit code says the maps are missing.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("maps"), "in the way").unwrap();
+    let (stdout, err) = batch(&args, 1);
+    assert!(err.contains("not written") && stdout.contains("4 cases solved without their maps"), "{stdout}\n{err}");
+    assert_eq!(jsonl(&out).len(), 4);
+    std::fs::remove_file(out.join("maps")).unwrap();
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("4 solved"), "{stdout}");
+    let case = out.join("maps/s0.tiff/10MPa");
+    for f in ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff"] {
+        assert!(case.join(f).is_file(), "{f}");
+    }
+    // A map removed later is drawn again; the cases with all their maps are done.
+    std::fs::remove_file(case.join("gap.png")).unwrap();
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("1 solved, 3 already done"), "{stdout}");
+    assert!(case.join("gap.png").is_file());
+    assert_eq!(jsonl(&out).len(), 4, "no row twice");
+}
+
+#[test]
+fn names_and_loads_that_round_alike_get_folders_of_their_own() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 2, 32);
+    let m = dir.path().join("batch.toml");
+    std::fs::write(
+        &m,
+        "maps = true\n[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\", \"10.0001MPa\"]\n\
+         [[surface]]\npath = \"s0.tiff\"\nname = \"a b\"\n[[surface]]\npath = \"s1.tiff\"\nname = \"a_b\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
+    let folders: Vec<PathBuf> = std::fs::read_dir(out.join("maps")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(folders.len(), 2, "{folders:?}");
+    for f in &folders {
+        let loads: Vec<String> =
+            std::fs::read_dir(f).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();
+        assert_eq!(loads.len(), 2, "{loads:?}");
+    }
+}
+
+#[test]
+fn a_pattern_never_picks_up_the_batchs_own_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 1, 32);
+    let m = dir.path().join("batch.toml");
+    std::fs::write(&m, "maps = true\n[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"**/*.tiff\"\n").unwrap();
+    // The default results folder sits beside the manifest.
+    for _ in 0..3 {
+        let (stdout, _) = batch(&["batch", m.to_str().unwrap(), "--quiet"], 0);
+        assert!(stdout.contains("1 cases in this run"), "{stdout}");
+    }
+    // Read as heights, a map asperity wrote is refused with the reason.
+    let pressure = dir.path().join("batch-results/maps/s0.tiff/10MPa/pressure.tiff");
+    let out = run(&["solve", pressure.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("pressures (Pa) of a contact solution") && err.contains("not heights"), "{err}");
+    let gap = dir.path().join("batch-results/maps/s0.tiff/10MPa/gap.tiff");
+    let out = run(&["stats", gap.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gaps (m) of a contact solution"));
+}
+
+#[test]
+fn absurd_counts_are_refused_and_a_missing_surface_fails_alone() {
+    let (dir, _, out) = small_batch("");
+    let m = dir.path().join("absurd.toml");
+    std::fs::write(&m, "[material]\nmodulus = \"100GPa\"\n[loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = 18446744073709551615\n[[surface]]\npath = \"s0.tiff\"\n").unwrap();
+    let (_, err) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap()], 1);
+    assert!(err.contains("at most 100000 loads"), "{err}");
+    let (_, err) = batch(&["batch", m.to_str().unwrap(), "--jobs", "100000"], 2);
+    assert!(err.contains("100000 threads"), "{err}");
+    let m = dir.path().join("missing.toml");
+    std::fs::write(
+        &m,
+        "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"nope.tiff\"\n\
+         [[surface]]\npath = \"none*.tiff\"\n[[surface]]\npath = \"s0.tiff\"\n",
+    )
+    .unwrap();
+    let (stdout, _) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 1);
+    assert!(stdout.contains("1 solved") && stdout.contains("2 failed surfaces"), "{stdout}");
+    let failed = std::fs::read_to_string(out.join("failed.csv")).unwrap();
+    assert!(
+        failed.starts_with("surface,reason\n") && failed.contains("nope.tiff") && failed.contains("matches no file"),
+        "{failed}"
+    );
+}
+
+#[test]
+fn a_surface_too_large_for_the_memory_fails_alone() {
+    let (dir, m, out) = small_batch("");
+    ok(&run(&[
+        "generate",
+        "-o",
+        dir.path().join("s9.tiff").to_str().unwrap(),
+        "--grid",
+        "512",
+        "--pixel-size",
+        "0.5um",
+    ]));
+    // 512^2 needs about 12 MiB to prepare and 50 MiB to solve; 32^2 needs far less.
+    let out_run = asperity()
+        .args(["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"])
+        .env("ASPERITY_MEMORY_LIMIT", "8MiB")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out_run.stdout);
+    assert_eq!(out_run.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("4 solved") && stdout.contains("1 failed surfaces"), "{stdout}");
+    let failed = std::fs::read_to_string(out.join("failed.csv")).unwrap();
+    assert!(failed.contains("s9.tiff") && failed.contains("needs about"), "{failed}");
+}
+
+#[test]
+fn a_fifo_or_a_device_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("scan.tiff");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    for path in [fifo.to_str().unwrap(), "/dev/zero"] {
+        let start = Instant::now();
+        let out = run(&["stats", path, "--pixel-size", "1um"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("not a file asperity can read"), "{err}");
+        assert!(start.elapsed() < Duration::from_secs(10));
+    }
+}
+
+#[test]
+fn sigterm_leaves_no_temporary_and_keeps_the_finished_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 3, 160);
+    let m = manifest_with(dir.path(), "maps = true\n", "{ from = \"5MPa\", to = \"1GPa\", count = 10 }");
+    let out = dir.path().join("out");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "1"];
+    let mut child = asperity().args(args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let start = Instant::now();
+    while std::fs::read_to_string(out.join("results.jsonl")).map(|t| t.lines().count()).unwrap_or(0) < 2 {
+        assert!(child.try_wait().unwrap().is_none(), "the batch ended before it could be stopped");
+        assert!(start.elapsed() < Duration::from_secs(120), "no results after 2 minutes");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143));
+    let mut temporaries = Vec::new();
+    let mut stack = vec![out.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if e.path().is_dir() {
+                stack.push(e.path());
+            } else if name.ends_with(".tmp") {
+                temporaries.push(e.path());
+            }
+        }
+    }
+    assert!(temporaries.is_empty(), "{temporaries:?}");
+    let done = jsonl(&out).len();
+    assert!(done >= 2, "finished rows kept");
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains(&format!("{} solved", 30 - done)), "{stdout}");
+}

@@ -345,6 +345,12 @@ impl Plan {
             if !(t.is_finite() && t > 0.0) {
                 return Err(invalid(format!("[solver] tol must be positive, got {t}")));
             }
+            if t >= 0.1 {
+                return Err(invalid(format!(
+                    "[solver] tol = {t}: a relative change of 10 % or more per iteration stops before the contact \
+                     is found; the default is 1e-8"
+                )));
+            }
             options.tol = t;
         }
         if let Some(n) = raw.solver.max_iter {

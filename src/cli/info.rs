@@ -80,6 +80,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
             quantity: match c.quantity {
                 Quantity::Length => "length",
                 Quantity::Pressure => "pressure",
+                Quantity::Gap => "gap",
                 Quantity::Other => "other",
             },
             unit: c.unit.clone(),

@@ -48,7 +48,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     };
     warn(&loaded.warnings);
     let dimension = match loaded.quantity {
-        Quantity::Length => Some(Dimension::Length),
+        Quantity::Length | Quantity::Gap => Some(Dimension::Length),
         Quantity::Pressure => Some(Dimension::Pressure),
         Quantity::Other => None,
     };
@@ -74,6 +74,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let g = surface.grid();
     let what = match loaded.quantity {
         Quantity::Length => "heights",
+        Quantity::Gap => "gap",
         Quantity::Pressure => "pressure",
         Quantity::Other => "values",
     };

@@ -218,11 +218,20 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     if !(args.tol.is_finite() && args.tol > 0.0) {
         bail!("--tol must be positive, got {}", args.tol);
     }
+    if args.tol >= 0.1 {
+        bail!(
+            "--tol {}: a relative change of 10 % or more per iteration stops before the contact is found; \
+             the default is 1e-8",
+            args.tol
+        );
+    }
     if args.max_iter == 0 {
         bail!("--max-iter must be at least 1");
     }
     let level = args.level.unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
 
+    // Reading, levelling and hole filling count in the set-up time.
+    let started = Instant::now();
     let prepared = prepare(&SurfaceSpec {
         path: args.surface.clone(),
         second: args.second.clone(),
@@ -241,7 +250,6 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    let started = Instant::now();
     let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)
         .with_context(|| args.surface.display().to_string())?;
     let setup_seconds = started.elapsed().as_secs_f64();

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use asperity::batch::write_atomically;
 use asperity::io::Quantity;
-use asperity::prepare::{LoadedAny, LoadedProfile, PrepareError};
+use asperity::prepare::{LoadedAny, LoadedProfile, not_heights};
 use asperity::surface::Level;
 use asperity::units::format_length;
 
@@ -128,13 +128,9 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
 
 fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
     if loaded.quantity != Quantity::Length {
-        return Err(PrepareError::NotHeights {
-            path: args.surface.clone(),
-            channel: loaded.channel,
-            unit: loaded.unit,
-            channels: "see asperity info".into(),
-        }
-        .into());
+        return Err(
+            not_heights(&args.surface, loaded.channel, loaded.quantity, loaded.unit, "see asperity info").into()
+        );
     }
     if args.psd.is_some() {
         anyhow::bail!("{}: --psd is written for maps; this file holds a profile", args.surface.display());

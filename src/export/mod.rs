@@ -148,7 +148,7 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
     );
     write(&dir.join("gap.png"), &gap.canvas.png())?;
     write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
-    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Length, s))?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
     Ok(())
 }
 

@@ -281,6 +281,9 @@ pub enum Quantity {
     Length,
     /// Pressures (Pa).
     Pressure,
+    /// Gaps between two bodies (m): the gap map of a solution asperity
+    /// wrote. A length, but not the heights of a surface.
+    Gap,
     /// Anything else (a phase, a voltage, a force): not heights.
     Other,
 }
@@ -289,7 +292,7 @@ impl Quantity {
     /// The SI unit (empty for other quantities).
     pub fn unit(&self) -> &'static str {
         match self {
-            Quantity::Length => "m",
+            Quantity::Length | Quantity::Gap => "m",
             Quantity::Pressure => "Pa",
             Quantity::Other => "",
         }

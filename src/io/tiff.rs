@@ -249,7 +249,11 @@ fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut 
     if let (Some(dx), Some(dy)) = (number("asperity_dx")?, number("asperity_dy")?) {
         map.pixel_size = Some((dx, dy));
         map.notes.push("pixel size from the asperity ImageDescription".into());
-        if value("asperity_value_unit") == Some("Pa") {
+        if value("asperity_map") == Some("gap") {
+            map.quantity = Quantity::Gap;
+            map.height_scale = Some(1.0);
+            map.notes.push("values are the gaps of a contact solution (m)".into());
+        } else if value("asperity_value_unit") == Some("Pa") {
             map.quantity = Quantity::Pressure;
             map.height_scale = Some(1.0);
             map.notes.push("values are pressures (Pa)".into());
@@ -459,6 +463,7 @@ pub fn write_float_tiff_annotated<W: std::io::Write + std::io::Seek>(
     if let Some((dx, dy)) = pixel_size {
         let unit = match quantity {
             Quantity::Length => "asperity_height_unit=m",
+            Quantity::Gap => "asperity_height_unit=m\nasperity_map=gap",
             Quantity::Pressure => "asperity_value_unit=Pa",
             // Values that are neither: no unit is claimed for them.
             Quantity::Other => "asperity_value_unit=",
