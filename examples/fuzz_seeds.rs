@@ -116,6 +116,23 @@ fn main() {
           [[surface]]\npath = \"a.tiff\"\nsecond = \"b.tiff\"\nname = \"ab\"\npixel_size = \"0.39um\"\nsize = [\"1mm\", \"1mm\"]\n\
           height_unit = \"nm\"\npage = 0\nlevel = \"plane\"\nholes = \"low\"\n",
     );
+    // Manifests with absurd numbers: counts, pages, channels, tolerances.
+    for (name, text) in [
+        (
+            "count-max.toml",
+            "[material]\nmodulus = 1e11\n[loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = 18446744073709551615\n[[surface]]\npath = \"a.tiff\"\n",
+        ),
+        (
+            "count-1e9.toml",
+            "[material]\nmodulus = 1e11\n[loads]\nfrom = 1e6\nto = 1e9\ncount = 1000000000\n[[surface]]\npath = \"a.tiff\"\n",
+        ),
+        (
+            "huge.toml",
+            "[material]\nmodulus = \"1e400GPa\"\npmax = -0\n[solver]\ntol = 1e-400\nmax_iter = 18446744073709551615\n[loads]\npressures = [\"1e308TPa\"]\n[[surface]]\npath = \"a.tiff\"\npage = 18446744073709551615\nchannel = -9223372036854775808\npixel_size = 1e-320\n",
+        ),
+    ] {
+        put(&root.join("manifest"), name, text.as_bytes());
+    }
     put(&root.join("opdx"), "map-and-profile.OPDx", &opdx_seed());
     put(&root.join("plux"), "layer.plux", &plux_seed());
     seed_from_samples(&root);

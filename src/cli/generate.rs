@@ -74,6 +74,8 @@ fn grid(text: &str) -> Result<(usize, usize), String> {
 
 pub fn run(args: GenerateArgs) -> Result<Outcome> {
     let (nx, ny) = args.grid;
+    // The spectrum (16 bytes a point), the heights and their copies, and the file.
+    asperity::memory::check((nx * ny) as u64 * 64, || format!("generating a surface of {nx} x {ny} points"))?;
     let dx = args.pixel_size;
     if !(dx.is_finite() && dx > 0.0) {
         bail!("--pixel-size must be positive, got {dx} m");
