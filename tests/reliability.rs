@@ -206,6 +206,7 @@ fn zero_negative_nan_and_out_of_range_parameters_are_refused() {
     refused(&solve(&s, &["--pixel-size=-1um"]), 1, &["s.tiff", "--pixel-size must be positive, got -0.000001 m"]);
     refused(&solve(&s, &["--tol", "nan"]), 1, &["--tol must be positive"]);
     refused(&solve(&s, &["--tol", "0"]), 1, &["--tol must be positive, got 0"]);
+    refused(&solve(&s, &["--tol", "0.5"]), 1, &["--tol 0.5: a relative change of 10 % or more"]);
     refused(&solve(&s, &["--max-iter", "0"]), 1, &["--max-iter must be at least 1"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2=-5GPa", "--nu2", "0.3"];
     refused(&solve(&s, &pair), 1, &["E2 must be positive"]);
