@@ -32,7 +32,7 @@ fn batch(dir: &std::path::Path, manifest: &str, jobs: usize, out: &str) -> (f64,
     let t = Instant::now();
     run(&plan, &sink, &RunOptions { jobs, shard: Shard::ALL, memory_budget: None, force: false }, &Silent).unwrap();
     let secs = t.elapsed().as_secs_f64();
-    (secs, sink.into_inner().unwrap().finish().unwrap())
+    (secs, sink.into_inner().unwrap().finish(&plan.case_keys()).unwrap())
 }
 
 fn main() {

@@ -4,32 +4,33 @@
 //!
 //! `cargo run --release --example warm_start` (needs ../shared/reference)
 
-use asperity::elastic::{Boundary, Grid};
+use asperity::contact::Contact;
+use asperity::elastic::Boundary;
 use asperity::io::{ReadOptions, read_height_map};
-use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
+use asperity::material::Yield;
+use asperity::surface::Surface;
 
 fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/rough-256-h08-s1.tiff");
     let map = read_height_map(&path, &ReadOptions::default()).expect("reference surface");
-    let grid = Grid { nx: 256, ny: 256, dx: 1e-4 / 256.0, dy: 1e-4 / 256.0 };
+    let surface = Surface::new(map.values, 1e-4 / 256.0, 1e-4 / 256.0).expect("surface");
     let loads: Vec<f64> = (0..10).map(|i| 1e7 * 100f64.powf(i as f64 / 9.0)).collect();
-    let options = SolverOptions::default();
-    for pmax in [None, Some(3e9)] {
+    for yielding in [Yield::Elastic, Yield::Pmax(3e9)] {
         for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
-            let mut solver = Solver::new(map.values.view(), grid, 1e11, boundary).expect("solver");
-            let (mut cold, mut warm) = (0, 0);
-            let mut previous: Option<ContactSolution> = None;
-            for &load in &loads {
-                let c = solver.solve(load, pmax, &options, InitialPressure::Uniform).expect("cold");
-                let init =
-                    previous.as_ref().map_or(InitialPressure::Uniform, |p| InitialPressure::Given(p.pressure.view()));
-                let w = solver.solve(load, pmax, &options, init).expect("warm");
-                assert_eq!(c.contact_nodes, w.contact_nodes, "cold and warm disagree at {load}");
-                cold += c.iterations;
-                warm += w.iterations;
-                previous = Some(w);
+            let contact = |warm| {
+                Contact::new(&surface).modulus(1e11).yielding(yielding).boundary(boundary).warm_start(warm).build()
+            };
+            let cold = contact(false).expect("contact").curve(&loads).expect("cold");
+            let warm = contact(true).expect("contact").curve(&loads).expect("warm");
+            for (c, w) in cold.iter().zip(&warm) {
+                assert_eq!(c.contact_nodes, w.contact_nodes, "cold and warm disagree at {}", c.mean_pressure);
             }
-            println!("pmax {pmax:?} {boundary:?}: cold {cold} iterations, warm {warm} iterations");
+            let iterations = |s: &[asperity::solver::ContactSolution]| s.iter().map(|r| r.iterations).sum::<usize>();
+            println!(
+                "{yielding:?} {boundary:?}: cold {} iterations, warm {} iterations",
+                iterations(&cold),
+                iterations(&warm)
+            );
         }
     }
 }

@@ -6,6 +6,7 @@
 //! the FFT operator of [`elastic`], and the CLI reports the result.
 
 pub mod batch;
+pub mod contact;
 pub mod elastic;
 pub mod export;
 pub mod files;

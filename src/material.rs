@@ -12,6 +12,81 @@ pub enum MaterialError {
     Poisson(&'static str, f64),
 }
 
+/// How stiff the contact is: the composite modulus `E*` (Pa) given, or the
+/// two bodies' Young's moduli (Pa) and Poisson's ratios.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stiffness {
+    /// `E*` itself (Pa).
+    Modulus(f64),
+    /// Two bodies: `1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2`; `E2 = infinity`
+    /// for a rigid counter-body.
+    Bodies {
+        /// Young's modulus of body 1 (Pa).
+        e1: f64,
+        /// Poisson's ratio of body 1.
+        nu1: f64,
+        /// Young's modulus of body 2 (Pa).
+        e2: f64,
+        /// Poisson's ratio of body 2.
+        nu2: f64,
+    },
+}
+
+/// Where the contact yields: never (elastic), at a yield pressure `p_max`
+/// (Pa), or at `p_max = 3 S` from the softer body's yield strength `S` (Pa).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Yield {
+    /// Elastic contact.
+    #[default]
+    Elastic,
+    /// The yield pressure (Pa).
+    Pmax(f64),
+    /// The yield strength of the softer body (Pa).
+    Strength(f64),
+}
+
+/// A checked material: the composite modulus and the yield pressure, with
+/// what they were made from (for reports).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Composite contact modulus `E*` (Pa).
+    pub modulus: f64,
+    /// Yield pressure (Pa); `None` for elastic contact.
+    pub pmax: Option<f64>,
+    /// How the modulus was given.
+    pub stiffness: Stiffness,
+    /// How the yield pressure was given.
+    pub yield_: Yield,
+}
+
+impl Material {
+    /// The material of `stiffness` and `yield_`, every number checked: moduli
+    /// and strengths positive (`E2` may be infinite), Poisson's ratios in
+    /// `[-1, 0.5]`.
+    pub fn new(stiffness: Stiffness, yield_: Yield) -> Result<Material, MaterialError> {
+        let modulus = match stiffness {
+            Stiffness::Modulus(e) => {
+                if !(e.is_finite() && e > 0.0) {
+                    return Err(MaterialError::NotPositive("modulus", e));
+                }
+                e
+            }
+            Stiffness::Bodies { e1, nu1, e2, nu2 } => contact_modulus(e1, nu1, e2, nu2)?,
+        };
+        let pmax = match yield_ {
+            Yield::Elastic => None,
+            Yield::Pmax(p) => {
+                if !(p.is_finite() && p > 0.0) {
+                    return Err(MaterialError::NotPositive("p_max", p));
+                }
+                Some(p)
+            }
+            Yield::Strength(s) => Some(yield_pressure(s)?),
+        };
+        Ok(Material { modulus, pmax, stiffness, yield_ })
+    }
+}
+
 /// Composite contact modulus `E*` (Pa) of two elastic bodies:
 /// `1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2` (Johnson, Contact Mechanics,
 /// eq. 4.15); `E1`, `E2` in Pa. A rigid body is `E = infinity`.
@@ -58,6 +133,22 @@ mod tests {
     fn rigid_counter_body_leaves_the_plane_strain_modulus() {
         let e = contact_modulus(70e9, 0.33, f64::INFINITY, 0.2).unwrap();
         assert!((e / (70e9 / (1.0 - 0.33f64.powi(2))) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_material_is_checked_once_whichever_way_it_is_given() {
+        let m = Material::new(Stiffness::Modulus(100e9), Yield::Strength(1e9)).unwrap();
+        assert_eq!((m.modulus, m.pmax), (100e9, Some(3e9)));
+        let b = Material::new(Stiffness::Bodies { e1: 210e9, nu1: 0.3, e2: f64::INFINITY, nu2: 0.3 }, Yield::Elastic);
+        assert!((b.unwrap().modulus / (210e9 / 0.91) - 1.0).abs() < 1e-15);
+        assert_eq!(
+            Material::new(Stiffness::Modulus(0.0), Yield::Elastic),
+            Err(MaterialError::NotPositive("modulus", 0.0))
+        );
+        assert_eq!(
+            Material::new(Stiffness::Modulus(1e9), Yield::Pmax(-1.0)),
+            Err(MaterialError::NotPositive("p_max", -1.0))
+        );
     }
 
     #[test]

@@ -3,8 +3,6 @@
 
 use std::path::{Path, PathBuf};
 
-use ndarray::Array2;
-
 use crate::elastic::Grid;
 use crate::io::{
     Format, HeightMap, Overrides, Quantity, ReadError, ReadOptions, SampleSource, ScaleError, Source, read_scan,
@@ -30,15 +28,19 @@ pub struct SurfaceSpec {
     pub level: Level,
     /// What to do with undefined points.
     pub holes: HolePolicy,
+    /// Read even when the preparation's estimated memory exceeds what is
+    /// available (the decoding itself is still checked).
+    pub force: bool,
 }
 
-/// A surface ready for the solver.
+/// A surface ready for a contact: the composite of the levelled maps, its
+/// undefined points still NaN (the contact handles them by `holes`).
 #[derive(Clone, Debug)]
 pub struct Prepared {
-    /// Composite heights (m), all finite.
-    pub heights: Array2<f64>,
-    /// Nodes that may not touch (`--holes low`), if any.
-    pub excluded: Option<Array2<bool>>,
+    /// The composite surface (m; NaN at undefined points).
+    pub surface: Surface,
+    /// What to do with its undefined points.
+    pub holes: HolePolicy,
     /// The grid.
     pub grid: Grid,
     /// Format of the first map, and of the second.
@@ -55,6 +57,13 @@ pub struct Prepared {
     pub height_source: Source,
     /// Contradicting overrides and assumptions, each naming its file.
     pub warnings: Vec<String>,
+}
+
+impl PrepareError {
+    /// True when the surface needs more memory than is available.
+    pub fn is_too_large(&self) -> bool {
+        matches!(self, PrepareError::Read(ReadError { problem: crate::io::ReadProblem::TooLarge(_), .. }))
+    }
 }
 
 /// Why a surface could not be prepared; every variant names the file.
@@ -191,14 +200,14 @@ pub enum LoadedAny {
 /// Reads the channel `read` names in `path`, once the memory its decoding
 /// and preparation take (`memory::map_bytes`) is known to be there: the file's
 /// header is read first, the samples only then.
-fn read_checked(path: &Path, read: &ReadOptions) -> Result<HeightMap, PrepareError> {
+fn read_checked(path: &Path, read: &ReadOptions, force: bool) -> Result<HeightMap, PrepareError> {
     let wrap = |problem| ReadError { path: path.to_path_buf(), problem };
     let scan = read_scan(path, read)?;
     let index = match read.channel.as_deref() {
         Some(name) => scan.find_channel(name).map_err(wrap)?,
         None => scan.default_channel(),
     };
-    if let Some(channel) = scan.channels.get(index) {
+    if let Some(channel) = scan.channels.get(index).filter(|_| !force) {
         let (nx, ny) = channel.points();
         crate::memory::check(crate::memory::map_bytes(nx * ny), || format!("preparing a map of {nx} x {ny} points"))
             .map_err(|e| wrap(e.into()))?;
@@ -215,7 +224,18 @@ pub fn load_any(
     read: &ReadOptions,
     level: Level,
 ) -> Result<LoadedAny, PrepareError> {
-    let map = read_checked(path, read)?;
+    load(path, overrides, read, level, false)
+}
+
+/// [`load_any`], the preparation's memory estimate skipped when `force`.
+fn load(
+    path: &Path,
+    overrides: &Overrides,
+    read: &ReadOptions,
+    level: Level,
+    force: bool,
+) -> Result<LoadedAny, PrepareError> {
+    let map = read_checked(path, read, force)?;
     let scale_error = |source| PrepareError::Scale { path: path.to_path_buf(), source };
     let surface_error = |source| PrepareError::Surface { path: path.to_path_buf(), source };
     let named = |w: &Vec<String>| w.iter().map(|w| format!("{}: {w}", path.display())).collect();
@@ -257,8 +277,9 @@ pub fn load_levelled(
     read: &ReadOptions,
     level: Level,
     what: &'static str,
+    force: bool,
 ) -> Result<Loaded, PrepareError> {
-    match load_any(path, overrides, read, level)? {
+    match load(path, overrides, read, level, force)? {
         LoadedAny::Map(map) => Ok(map),
         LoadedAny::Profile(p) => Err(PrepareError::Profile {
             path: path.to_path_buf(),
@@ -275,13 +296,15 @@ const PROFILE_SOLVE: &str = "solving the contact of a profile (plane-strain line
 /// Reads and prepares the surface of `spec`.
 pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
     let read = ReadOptions { page: spec.page, channel: spec.channel.clone() };
-    let first = load_levelled(&spec.path, &spec.overrides, &read, spec.level, PROFILE_SOLVE)?.heights(&spec.path)?;
+    let first = load_levelled(&spec.path, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?
+        .heights(&spec.path)?;
     let channel = first.channel.clone();
     let mut warnings = first.warnings;
     let mut surface = first.surface;
     let mut second_format = None;
     if let Some(second) = &spec.second {
-        let other = load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE)?.heights(second)?;
+        let other =
+            load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?.heights(second)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
         surface = surface.composite(&other.surface).map_err(|source| PrepareError::Surface {
@@ -290,12 +313,10 @@ pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
         })?;
     }
     let undefined_points = surface.undefined_points();
-    let (heights, excluded) =
-        surface.for_contact(spec.holes).map_err(|source| PrepareError::Surface { path: spec.path.clone(), source })?;
     Ok(Prepared {
-        heights,
-        excluded,
         grid: surface.grid(),
+        surface,
+        holes: spec.holes,
         format: first.format,
         second_format,
         channel,

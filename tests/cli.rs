@@ -435,7 +435,12 @@ fn non_positive_parameters_are_refused_before_solving() {
     run("1um", "0GPa", &["--pressure", "1MPa"], &["--modulus must be positive"]);
     run("1um", "100GPa", &["--pressure", "1MPa", "--pmax", "-3GPa"], &["--pmax must be positive"]);
     run("1um", "100GPa", &["--pressure", "0MPa"], &["--pressure must be positive"]);
-    run("1um", "100GPa", &["--pressure", "1MPa", "--yield-strength", "0"], &["yield strength must be positive"]);
+    run(
+        "1um",
+        "100GPa",
+        &["--pressure", "1MPa", "--yield-strength", "0"],
+        &["--yield-strength must be positive, got 0 Pa"],
+    );
     run(
         "1um",
         "100GPa",

@@ -282,7 +282,11 @@ fn manifests_with_unknown_keys_missing_files_or_duplicate_surfaces_are_refused()
     let dir = tempfile::tempdir().unwrap();
     generate(&dir.path().join("a.tiff"), 16, 3);
     let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\n[[surface]]\npath = \"b.tiff\"\n");
-    refused(&run(&["batch", m.to_str().unwrap()]), 1, &["m.toml", "line 7", "b.tiff", "No such file"]);
+    // A missing file fails alone: the others are solved.
+    let o = run(&["batch", m.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("b.tiff") && err.contains("No such file") && err.contains("going on with the other"), "{err}");
     let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\n[[surface]]\npath = \"a.tiff\"\n");
     refused(&run(&["batch", m.to_str().unwrap()]), 1, &["duplicate surface 'a.tiff'"]);
     let m = manifest(dir.path(), "[[surface]]\npath = \"a.tiff\"\npixelsize = \"1um\"\n");
@@ -425,7 +429,7 @@ fn a_solve_larger_than_the_memory_is_refused_unless_forced() {
         .env("ASPERITY_MEMORY_LIMIT", "64KiB")
         .output()
         .unwrap();
-    refused(&o, 1, &["64 x 64 nodes needs about", "64.00 KiB is available", "--force"]);
+    refused(&o, 1, &["a map of 64 x 64 points needs about", "64.00 KiB is available", "--force"]);
     let o = asperity()
         .args(["solve", s.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa", "--force"])
         .env("ASPERITY_MEMORY_LIMIT", "64KiB")
@@ -470,7 +474,10 @@ fn a_case_that_does_not_converge_is_flagged_everywhere_and_the_batch_goes_on() {
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert_eq!(csv.lines().filter(|l| l.contains(",false,")).count(), 4, "{csv}");
     let curve = std::fs::read_to_string(out.join("curves/s0.tiff.csv")).unwrap();
-    assert!(curve.lines().skip(2).all(|l| l.ends_with(",false")), "{curve}");
+    // The `converged` column of every point of the curve says false.
+    let header: Vec<&str> = curve.lines().nth(1).unwrap().split(',').collect();
+    let column = header.iter().position(|c| *c == "converged").unwrap();
+    assert!(curve.lines().skip(2).all(|l| l.split(',').nth(column) == Some("false")), "{curve}");
     let svg = std::fs::read_to_string(out.join("plots/area.svg")).unwrap();
     assert!(svg.contains("not converged"));
     for row in std::fs::read_to_string(out.join("results.jsonl")).unwrap().lines() {

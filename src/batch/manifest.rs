@@ -26,7 +26,7 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 
 use crate::io::Overrides;
-use crate::material::{contact_modulus, yield_pressure};
+use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::prepare::SurfaceSpec;
 use crate::solver::{Restart, SolverOptions};
 use crate::surface::{HolePolicy, Level};
@@ -211,15 +211,6 @@ pub struct PlannedSurface {
     pub line: usize,
 }
 
-/// The material of a batch.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Material {
-    /// Composite contact modulus (Pa).
-    pub modulus: f64,
-    /// Yield pressure (Pa), `None` for elastic contact.
-    pub pmax: Option<f64>,
-}
-
 /// A manifest expanded: every surface, every load, the same material and
 /// solver options for all.
 #[derive(Clone, Debug, PartialEq)]
@@ -314,31 +305,31 @@ impl Plan {
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
         let m = &raw.material;
-        let modulus = match (m.modulus, m.e1, m.nu1, m.e2, m.nu2) {
-            (Some(e), None, None, None, None) => {
-                if !(e.0.is_finite() && e.0 > 0.0) {
-                    return Err(invalid(format!("[material] modulus must be positive, got {} Pa", e.0)));
-                }
-                e.0
-            }
-            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => {
-                contact_modulus(e1.0, nu1, e2.0, nu2).map_err(|e| invalid(format!("[material]: {e}")))?
-            }
+        let stiffness = match (m.modulus, m.e1, m.nu1, m.e2, m.nu2) {
+            (Some(e), None, None, None, None) => Stiffness::Modulus(e.0),
+            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Stiffness::Bodies { e1: e1.0, nu1, e2: e2.0, nu2 },
             _ => {
                 return Err(invalid("[material] needs modulus, or all of e1, nu1, e2, nu2 (not both)".into()));
             }
         };
-        let pmax = match (m.pmax, m.yield_strength) {
-            (Some(p), None) => {
-                if !(p.0.is_finite() && p.0 > 0.0) {
-                    return Err(invalid(format!("[material] pmax must be positive, got {} Pa", p.0)));
-                }
-                Some(p.0)
-            }
-            (None, Some(s)) => Some(yield_pressure(s.0).map_err(|e| invalid(format!("[material]: {e}")))?),
-            (None, None) => None,
+        let yielding = match (m.pmax, m.yield_strength) {
+            (Some(p), None) => Yield::Pmax(p.0),
+            (None, Some(s)) => Yield::Strength(s.0),
+            (None, None) => Yield::Elastic,
             (Some(_), Some(_)) => return Err(invalid("[material] has both pmax and yield_strength: give one".into())),
         };
+        let material = Material::new(stiffness, yielding).map_err(|e| match e {
+            MaterialError::NotPositive(name, v) => {
+                let key = match name {
+                    "p_max" => "pmax",
+                    "yield strength" => "yield_strength",
+                    other => other,
+                };
+                invalid(format!("[material] {key} must be positive, got {v} Pa"))
+            }
+            other => invalid(format!("[material]: {other}")),
+        })?;
+        let pmax = material.pmax;
 
         let mut options = SolverOptions::default();
         if let Some(t) = raw.solver.tol {
@@ -487,6 +478,7 @@ impl Plan {
                         channel: s.channel.as_ref().map(|c| c.0.clone()),
                         level,
                         holes,
+                        force: false,
                     },
                     content: match content_b {
                         Some(b) => format!("{content_a}+{b}"),
@@ -499,7 +491,7 @@ impl Plan {
         }
         Ok(Plan {
             manifest: path.to_path_buf(),
-            material: Material { modulus, pmax },
+            material,
             periodic: raw.solver.periodic.unwrap_or(false),
             options,
             warm_start: raw.solver.warm_start.unwrap_or(true),
@@ -578,7 +570,7 @@ mod tests {
     fn manifest_expands_to_a_plan() {
         let d = with_files(&["scans/a.txt", "scans/b.txt", "c.txt"]);
         let p = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"scans/*.txt\"\npixel_size = \"0.5um\"\n[[surface]]\npath = \"c.txt\"\nlevel = \"none\"\n")).unwrap();
-        assert_eq!(p.material, Material { modulus: 100e9, pmax: Some(3e9) });
+        assert_eq!((p.material.modulus, p.material.pmax), (100e9, Some(3e9)));
         assert_eq!(p.pressures, vec![10e6, 1e9]);
         let names: Vec<&str> = p.surfaces.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, vec!["scans/a.txt", "scans/b.txt", "c.txt"]);

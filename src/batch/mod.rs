@@ -8,6 +8,6 @@ mod manifest;
 mod run;
 mod sink;
 
-pub use manifest::{ManifestError, Material, Plan, PlannedSurface};
+pub use manifest::{ManifestError, Plan, PlannedSurface};
 pub use run::{Observer, RunError, RunOptions, RunSummary, Shard, Silent, run};
 pub use sink::{ResultRow, ResultsDir, SinkError, curve_file_name, merge, write_atomically};

@@ -9,11 +9,11 @@ use rayon::prelude::*;
 
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
+use crate::contact::Contact;
 use crate::elastic::Boundary;
 use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
-use crate::solver::{ContactSolution, InitialPressure, Solver};
 
 /// A share of the cases for one process of a cluster job: the tasks whose
 /// index (in manifest order) is `index` modulo `count`.
@@ -245,7 +245,8 @@ fn run_task(
     if let Some(problem) = &surface.problem {
         return Err(TaskError::Case(problem.clone(), lost(0)));
     }
-    let prepared = prepare(&surface.spec).map_err(|e| TaskError::Case(e.to_string(), lost(0)))?;
+    let spec = crate::prepare::SurfaceSpec { force, ..surface.spec.clone() };
+    let prepared = prepare(&spec).map_err(|e| TaskError::Case(e.to_string(), lost(0)))?;
     for w in &prepared.warnings {
         observer.warning(w);
     }
@@ -260,29 +261,27 @@ fn run_task(
     }
     let got = budget.acquire(needed);
     let result = (|| {
-        let mut solver = Solver::with_excluded(
-            prepared.heights.view(),
-            prepared.excluded.as_ref(),
-            grid,
-            plan.material.modulus,
-            boundary,
-        )
-        .map_err(|e| TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)))?;
-        let mut previous: Option<ContactSolution> = None;
+        let mut contact = Contact::new(&prepared.surface)
+            .stiffness(plan.material.stiffness)
+            .yielding(plan.material.yield_)
+            .boundary(boundary)
+            .options(plan.options)
+            .holes(prepared.holes)
+            .warm_start(plan.warm_start)
+            .build()
+            .map_err(|e| TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)))?;
         let (lx, ly) = grid.size();
         for (k, (&pressure, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             if !todo[k] {
-                previous = None;
+                // A load done before: the next starts afresh, as it did then.
+                contact.forget();
                 continue;
             }
-            let initial = match (&previous, plan.warm_start) {
-                (Some(p), true) => InitialPressure::Given(p.pressure.view()),
-                _ => InitialPressure::Uniform,
-            };
             let started = Instant::now();
-            let solution = solver
-                .solve_observed(pressure, plan.material.pmax, &plan.options, initial, &mut |it, _| {
-                    observer.iteration(&surface.name, pressure, it)
+            let solution = contact
+                .solve_observed(pressure, &mut |it, _| {
+                    observer.iteration(&surface.name, pressure, it);
+                    std::ops::ControlFlow::Continue(())
                 })
                 .map_err(|e| {
                     let done = todo[..k].iter().filter(|t| **t).count();
@@ -346,7 +345,6 @@ fn run_task(
                 }
             }
             observer.case_done(&row, false);
-            previous = Some(solution);
         }
         Ok(())
     })();

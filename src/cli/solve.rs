@@ -7,9 +7,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 
+use asperity::contact::Contact;
 use asperity::elastic::Boundary;
-use asperity::material::{contact_modulus, yield_pressure};
-use asperity::solver::{ContactSolution, InitialPressure, Restart, Solver, SolverOptions};
+use asperity::material::{Material, MaterialError, Stiffness, Yield};
+use asperity::solver::{ContactSolution, Restart, SolverOptions};
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
@@ -184,26 +185,42 @@ fn check_positive(flag: &str, value: f64, unit: &str) -> Result<()> {
     Ok(())
 }
 
-pub fn run(args: SolveArgs) -> Result<Outcome> {
-    // Materials first: nothing is read before the parameters are known good.
-    let (modulus, materials) = match (args.modulus, args.e1, args.nu1, args.e2, args.nu2) {
-        (Some(m), ..) => {
-            check_positive("--modulus", m, "Pa")?;
-            (m, None)
-        }
-        (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => {
-            let m = contact_modulus(e1, nu1, e2, nu2).context("materials")?;
-            (m, Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 }))
-        }
+/// The material the flags give, checked once by the library; its errors
+/// name the flags.
+fn material(args: &SolveArgs) -> Result<Material> {
+    let stiffness = match (args.modulus, args.e1, args.nu1, args.e2, args.nu2) {
+        (Some(m), ..) => Stiffness::Modulus(m),
+        (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Stiffness::Bodies { e1, nu1, e2, nu2 },
         _ => bail!("give --modulus, or all of --e1 --nu1 --e2 --nu2"),
     };
-    let pmax = match (args.pmax, args.yield_strength) {
-        (Some(c), _) => {
-            check_positive("--pmax", c, "Pa")?;
-            Some(c)
+    let yielding = match (args.pmax, args.yield_strength) {
+        (Some(c), _) => Yield::Pmax(c),
+        (None, Some(s)) => Yield::Strength(s),
+        (None, None) => Yield::Elastic,
+    };
+    Material::new(stiffness, yielding).map_err(|e| match e {
+        MaterialError::NotPositive(name, v) => {
+            let flag = match name {
+                "modulus" => "--modulus",
+                "p_max" => "--pmax",
+                "yield strength" => "--yield-strength",
+                other => other,
+            };
+            anyhow::anyhow!("{flag} must be positive, got {v} Pa")
         }
-        (None, Some(s)) => Some(yield_pressure(s).context("--yield-strength")?),
-        (None, None) => None,
+        other => anyhow::anyhow!("{other}"),
+    })
+}
+
+pub fn run(args: SolveArgs) -> Result<Outcome> {
+    // Materials first: nothing is read before the parameters are known good.
+    let material = material(&args)?;
+    let (modulus, pmax) = (material.modulus, material.pmax);
+    let materials = match material.stiffness {
+        Stiffness::Bodies { e1, nu1, e2, nu2 } => {
+            Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 })
+        }
+        Stiffness::Modulus(_) => None,
     };
     for &p in &args.pressures {
         check_positive("--pressure", p, "Pa")?;
@@ -240,39 +257,40 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         channel: args.input.channel.clone(),
         level,
         holes: args.holes,
+        force: args.force,
+    })
+    .map_err(|e| {
+        if e.is_too_large() { anyhow::anyhow!("{e}; use a smaller scan, or --force to try anyway") } else { e.into() }
     })?;
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
-    let (heights, excluded) = (&prepared.heights, &prepared.excluded);
     let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     if !args.force {
         asperity::memory::check_solve(grid, boundary).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    let mut solver = Solver::with_excluded(heights.view(), excluded.as_ref(), grid, modulus, boundary)
+    let options = SolverOptions { tol: args.tol, max_iter: args.max_iter, restart: args.restart };
+    let mut contact = Contact::new(&prepared.surface)
+        .stiffness(material.stiffness)
+        .yielding(material.yield_)
+        .boundary(boundary)
+        .options(options)
+        .holes(prepared.holes)
+        .build()
         .with_context(|| args.surface.display().to_string())?;
     let setup_seconds = started.elapsed().as_secs_f64();
-    let options = SolverOptions { tol: args.tol, max_iter: args.max_iter, restart: args.restart };
 
-    // Increasing loads, each warm-started from the previous solution.
-    let mut order: Vec<usize> = (0..args.pressures.len()).collect();
-    order.sort_by(|&a, &b| args.pressures[a].total_cmp(&args.pressures[b]));
-    let mut results: Vec<Option<(ContactSolution, f64)>> = (0..args.pressures.len()).map(|_| None).collect();
-    let mut previous: Option<usize> = None;
-    for &i in &order {
-        let start = Instant::now();
-        let initial = match previous.and_then(|j| results[j].as_ref()) {
-            Some((prev, _)) => InitialPressure::Given(prev.pressure.view()),
-            None => InitialPressure::Uniform,
-        };
-        let solution = solver.solve(args.pressures[i], pmax, &options, initial).with_context(|| {
-            format!("{}: solving at {}", args.surface.display(), format_pressure(args.pressures[i]))
-        })?;
-        results[i] = Some((solution, start.elapsed().as_secs_f64()));
-        previous = Some(i);
-    }
-    let results: Vec<(ContactSolution, f64)> = results.into_iter().map(|r| r.expect("every load solved")).collect();
+    // Increasing loads, each warm-started from the previous solution, reported in the order given.
+    let results: Vec<(ContactSolution, f64)> = contact
+        .curve(&args.pressures)
+        .with_context(|| format!("{}: solving", args.surface.display()))?
+        .into_iter()
+        .map(|s| {
+            let seconds = s.timings.total_seconds;
+            (s, seconds)
+        })
+        .collect();
 
     let (lx, ly) = grid.size();
     let cases: Vec<CaseReport> = results

@@ -19,6 +19,7 @@
 mod iteration;
 mod load;
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use ndarray::{Array2, ArrayView2, Zip};
@@ -185,6 +186,33 @@ impl Complementarity {
     }
 }
 
+/// Why the iterations of a solve stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// The relative pressure change reached the tolerance and the load is
+    /// carried to 1e-9.
+    Converged,
+    /// The iteration limit came first.
+    IterationLimit,
+    /// The tolerance was reached but the load is not carried to 1e-9.
+    LoadNotMet,
+    /// The caller stopped the solve (its observer said so).
+    Interrupted,
+}
+
+impl Termination {
+    /// `converged`, `iteration_limit`, `load_not_met`, `interrupted`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Termination::Converged => "converged",
+            Termination::IterationLimit => "iteration_limit",
+            Termination::LoadNotMet => "load_not_met",
+            Termination::Interrupted => "interrupted",
+        }
+    }
+}
+
 /// The solution of one contact case.
 #[derive(Clone, Debug)]
 pub struct ContactSolution {
@@ -210,8 +238,10 @@ pub struct ContactSolution {
     /// The last relative error.
     pub error: f64,
     /// True when the error reached the tolerance within the iteration limit
-    /// and the load is carried to 1e-9.
+    /// and the load is carried to 1e-9 (`termination` is `Converged`).
     pub converged: bool,
+    /// Why the iterations stopped.
+    pub termination: Termination,
     /// Complementarity residuals of the final state.
     pub residuals: Complementarity,
     /// Nodes with `p > 0`.
@@ -389,18 +419,20 @@ impl Solver {
         options: &SolverOptions,
         initial: InitialPressure,
     ) -> Result<ContactSolution, SolverError> {
-        self.solve_observed(mean_pressure, pmax, options, initial, &mut |_, _| {})
+        self.solve_observed(mean_pressure, pmax, options, initial, &mut |_, _| ControlFlow::Continue(()))
     }
 
     /// As [`Solver::solve`], calling `observer(iteration, error)` after every
     /// iteration (for progress reports; the solver itself prints nothing).
+    /// When it returns `ControlFlow::Break`, the solve stops there and the
+    /// state reached is returned with `Termination::Interrupted`.
     pub fn solve_observed(
         &mut self,
         mean_pressure: f64,
         pmax: Option<f64>,
         options: &SolverOptions,
         initial: InitialPressure,
-        observer: &mut dyn FnMut(usize, f64),
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
     ) -> Result<ContactSolution, SolverError> {
         check_positive("mean pressure", mean_pressure)?;
         if let Some(c) = pmax {
@@ -427,23 +459,28 @@ impl Solver {
         let mut state = CgState::new(1.0 / self.self_compliance, options.restart);
         // Grows by doubling at most a few times; not once per iteration.
         let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
-        let mut converged = false;
+        let mut termination = Termination::IterationLimit;
         let iterating = Instant::now();
         for _ in 0..options.max_iter {
             let error = self.work.iterate(&mut self.op, &self.separation, cap, target, &mut state);
             history.push(error);
-            observer(history.len(), error);
             if error <= options.tol {
-                converged = true;
+                termination = Termination::Converged;
+                break;
+            }
+            if observer(history.len(), error).is_break() {
+                termination = Termination::Interrupted;
                 break;
             }
         }
         let iteration_seconds = iterating.elapsed().as_secs_f64();
-        let mut solution = self.finish(mean_pressure, pmax, history, converged);
+        let mut solution = self.finish(mean_pressure, pmax, history, termination == Termination::Converged);
         // A load the projection could not meet is not a converged answer.
-        if solution.load_error.abs() > 1e-9 {
-            solution.converged = false;
+        if termination == Termination::Converged && solution.load_error.abs() > 1e-9 {
+            termination = Termination::LoadNotMet;
         }
+        solution.termination = termination;
+        solution.converged = termination == Termination::Converged;
         solution.timings = Timings {
             total_seconds: started.elapsed().as_secs_f64(),
             iteration_seconds,
@@ -590,6 +627,7 @@ impl Solver {
             error: history.last().copied().unwrap_or(0.0),
             error_history: history,
             converged,
+            termination: if converged { Termination::Converged } else { Termination::IterationLimit },
             residuals,
             contact_nodes,
             plastic_nodes,

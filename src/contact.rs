@@ -1,0 +1,322 @@
+//! The contact of a surface against a flat, load after load: the library's
+//! main entry point.
+//!
+//! ```
+//! use asperity::contact::Contact;
+//! use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
+//! use asperity::surface::Surface;
+//!
+//! // A 64 x 64 rough surface, 0.5 um pixels, rms slope 0.1.
+//! let dx = 0.5e-6;
+//! let heights = with_rms_slope(self_affine(&SelfAffine::square(64, 0.8, 1)), dx, dx, 0.1);
+//! let surface = Surface::new(heights, dx, dx).unwrap();
+//! let mut contact = Contact::new(&surface).modulus(100e9).pmax(3e9).build().unwrap();
+//! // Loads in any order: solved increasing, each warm-started from the
+//! // previous one, returned in the order given.
+//! let curve = contact.curve(&[100e6, 10e6]).unwrap();
+//! assert!(curve[0].area_fraction() > curve[1].area_fraction());
+//! // The pressure carries the load: its mean is the mean pressure.
+//! let mean = curve[1].pressure.mean().unwrap();
+//! assert!((mean / 10e6 - 1.0).abs() < 1e-9);
+//! ```
+
+use std::ops::ControlFlow;
+
+use ndarray::Array2;
+
+use crate::elastic::Boundary;
+use crate::material::{Material, MaterialError, Stiffness, Yield};
+use crate::solver::{ContactSolution, InitialPressure, Restart, Solver, SolverError, SolverOptions};
+use crate::surface::{HolePolicy, Surface, SurfaceError};
+
+/// Why a contact could not be set up or solved.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ContactError {
+    /// No modulus was given.
+    #[error("the contact modulus is not given: give E* or the two bodies' moduli and Poisson's ratios")]
+    NoModulus,
+    /// The material's numbers are not valid.
+    #[error(transparent)]
+    Material(#[from] MaterialError),
+    /// The surface's holes could not be handled as asked.
+    #[error(transparent)]
+    Surface(#[from] SurfaceError),
+    /// The solver refused the problem.
+    #[error(transparent)]
+    Solver(#[from] SolverError),
+}
+
+/// The settings of a [`Contact`], made by [`Contact::new`].
+#[derive(Clone, Debug)]
+pub struct ContactBuilder<'s> {
+    surface: &'s Surface,
+    stiffness: Option<Stiffness>,
+    yield_: Yield,
+    boundary: Boundary,
+    options: SolverOptions,
+    holes: HolePolicy,
+    warm_start: bool,
+}
+
+impl<'s> ContactBuilder<'s> {
+    /// The composite contact modulus `E*` (Pa).
+    pub fn modulus(mut self, modulus: f64) -> Self {
+        self.stiffness = Some(Stiffness::Modulus(modulus));
+        self
+    }
+
+    /// The two bodies' Young's moduli (Pa) and Poisson's ratios, instead of
+    /// `E*` (`e2 = f64::INFINITY` for a rigid counter-body).
+    pub fn bodies(mut self, e1: f64, nu1: f64, e2: f64, nu2: f64) -> Self {
+        self.stiffness = Some(Stiffness::Bodies { e1, nu1, e2, nu2 });
+        self
+    }
+
+    /// The material's stiffness, however given.
+    pub fn stiffness(mut self, stiffness: Stiffness) -> Self {
+        self.stiffness = Some(stiffness);
+        self
+    }
+
+    /// The yield pressure `p_max` (Pa): nodal pressures are capped there.
+    pub fn pmax(mut self, pmax: f64) -> Self {
+        self.yield_ = Yield::Pmax(pmax);
+        self
+    }
+
+    /// Where the contact yields, however given (the default: elastic).
+    pub fn yielding(mut self, yield_: Yield) -> Self {
+        self.yield_ = yield_;
+        self
+    }
+
+    /// The half-space: [`Boundary::NonPeriodic`] (the default, DC-FFT) or
+    /// [`Boundary::Periodic`].
+    pub fn boundary(mut self, boundary: Boundary) -> Self {
+        self.boundary = boundary;
+        self
+    }
+
+    /// Periodic (`true`) or non-periodic half-space.
+    pub fn periodic(self, periodic: bool) -> Self {
+        self.boundary(if periodic { Boundary::Periodic } else { Boundary::NonPeriodic })
+    }
+
+    /// The accuracy goal: the relative change of the pressure per iteration
+    /// (the paper's eq. 17; default 1e-8).
+    pub fn tol(mut self, tol: f64) -> Self {
+        self.options.tol = tol;
+        self
+    }
+
+    /// The most iterations of one solve (default 5000).
+    pub fn max_iter(mut self, max_iter: usize) -> Self {
+        self.options.max_iter = max_iter;
+        self
+    }
+
+    /// When the conjugate direction restarts (default never).
+    pub fn restart(mut self, restart: Restart) -> Self {
+        self.options.restart = restart;
+        self
+    }
+
+    /// All solver options at once.
+    pub fn options(mut self, options: SolverOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// What to do with the surface's undefined points (default: fill them).
+    pub fn holes(mut self, holes: HolePolicy) -> Self {
+        self.holes = holes;
+        self
+    }
+
+    /// Start each solve from the previous solution (the default) or afresh.
+    pub fn warm_start(mut self, warm_start: bool) -> Self {
+        self.warm_start = warm_start;
+        self
+    }
+
+    /// Checks the settings, handles the surface's holes and plans the
+    /// elastic operator: the contact is ready to solve loads.
+    pub fn build(self) -> Result<Contact, ContactError> {
+        let material = Material::new(self.stiffness.ok_or(ContactError::NoModulus)?, self.yield_)?;
+        if !(self.options.tol.is_finite() && self.options.tol > 0.0) {
+            return Err(SolverError::NonPositive { name: "tolerance", value: self.options.tol }.into());
+        }
+        let (heights, excluded) = self.surface.for_contact(self.holes)?;
+        let solver = Solver::with_excluded(
+            heights.view(),
+            excluded.as_ref(),
+            self.surface.grid(),
+            material.modulus,
+            self.boundary,
+        )?;
+        Ok(Contact { solver, material, options: self.options, warm_start: self.warm_start, previous: None })
+    }
+}
+
+/// The contact of one surface against a flat, ready to solve loads one after
+/// another: the elastic operator is planned once, and each solve starts from
+/// the previous solution.
+pub struct Contact {
+    solver: Solver,
+    material: Material,
+    options: SolverOptions,
+    warm_start: bool,
+    /// The pressure of the last solve, the next one's start.
+    previous: Option<Array2<f64>>,
+}
+
+impl Contact {
+    /// The settings of the contact of `surface` (m, undefined points NaN):
+    /// give at least the modulus, then [`ContactBuilder::build`].
+    pub fn new(surface: &Surface) -> ContactBuilder<'_> {
+        ContactBuilder {
+            surface,
+            stiffness: None,
+            yield_: Yield::Elastic,
+            boundary: Boundary::NonPeriodic,
+            options: SolverOptions::default(),
+            holes: HolePolicy::Fill,
+            warm_start: true,
+        }
+    }
+
+    /// The material, checked.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// The solver options.
+    pub fn options(&self) -> &SolverOptions {
+        &self.options
+    }
+
+    /// The underlying solver (its grid and boundary).
+    pub fn solver(&self) -> &Solver {
+        &self.solver
+    }
+
+    /// Solves the contact at the mean nominal pressure `mean_pressure` (Pa),
+    /// starting from the previous solution (scaled to the new load).
+    pub fn solve(&mut self, mean_pressure: f64) -> Result<ContactSolution, ContactError> {
+        self.solve_observed(mean_pressure, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// As [`Contact::solve`], calling `observer(iteration, error)` after
+    /// every iteration; `ControlFlow::Break` stops the solve there (its
+    /// solution then says `Termination::Interrupted`).
+    pub fn solve_observed(
+        &mut self,
+        mean_pressure: f64,
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
+    ) -> Result<ContactSolution, ContactError> {
+        let initial = match (&self.previous, self.warm_start) {
+            (Some(p), true) => InitialPressure::Given(p.view()),
+            _ => InitialPressure::Uniform,
+        };
+        let solution =
+            self.solver.solve_observed(mean_pressure, self.material.pmax, &self.options, initial, observer)?;
+        self.previous = Some(solution.pressure.clone());
+        Ok(solution)
+    }
+
+    /// Forgets the previous solution: the next solve starts afresh.
+    pub fn forget(&mut self) {
+        self.previous = None;
+    }
+
+    /// Solves every load of `pressures` (Pa), in increasing order (each from
+    /// the previous, lower one), and returns the solutions in the order given.
+    pub fn curve(&mut self, pressures: &[f64]) -> Result<Vec<ContactSolution>, ContactError> {
+        self.curve_observed(pressures, &mut |_, _, _| ControlFlow::Continue(()))
+    }
+
+    /// As [`Contact::curve`], calling `observer(load index, iteration,
+    /// error)` after every iteration; `ControlFlow::Break` stops the solve at
+    /// hand and the curve with it: the solutions returned are those solved,
+    /// in the order given, the stopped one with `Termination::Interrupted`.
+    pub fn curve_observed(
+        &mut self,
+        pressures: &[f64],
+        observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
+    ) -> Result<Vec<ContactSolution>, ContactError> {
+        let mut order: Vec<usize> = (0..pressures.len()).collect();
+        order.sort_by(|&a, &b| pressures[a].total_cmp(&pressures[b]));
+        let mut solved: Vec<Option<ContactSolution>> = (0..pressures.len()).map(|_| None).collect();
+        for &k in &order {
+            let solution = self.solve_observed(pressures[k], &mut |it, e| observer(k, it, e))?;
+            let stop = solution.termination == crate::solver::Termination::Interrupted;
+            solved[k] = Some(solution);
+            if stop {
+                break;
+            }
+        }
+        Ok(solved.into_iter().flatten().collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Termination;
+    use crate::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
+
+    fn rough(n: usize) -> Surface {
+        let dx = 1e-6;
+        Surface::new(with_rms_slope(self_affine(&SelfAffine::square(n, 0.8, 3)), dx, dx, 0.1), dx, dx).unwrap()
+    }
+
+    #[test]
+    fn a_curve_is_solved_increasing_and_returned_in_the_order_given() {
+        let s = rough(32);
+        let mut c = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        let curve = c.curve(&[1e9, 1e7, 1e8]).unwrap();
+        let loads: Vec<f64> = curve.iter().map(|r| r.mean_pressure).collect();
+        assert_eq!(loads, [1e9, 1e7, 1e8]);
+        assert!(curve.iter().all(|r| r.termination == Termination::Converged));
+        // The same answers as cold solves, to the tolerance.
+        for r in &curve {
+            let mut cold = Contact::new(&s).modulus(100e9).pmax(3e9).warm_start(false).build().unwrap();
+            let again = cold.solve(r.mean_pressure).unwrap();
+            let diff = (&again.pressure - &r.pressure).mapv(f64::abs).sum() / r.pressure.sum();
+            assert!(diff < 1e-5, "{diff}");
+        }
+    }
+
+    #[test]
+    fn an_observer_can_stop_a_solve() {
+        let s = rough(32);
+        let mut c = Contact::new(&s).modulus(100e9).build().unwrap();
+        let r = c
+            .solve_observed(1e8, &mut |it, _| if it >= 2 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) });
+        let r = r.unwrap();
+        assert_eq!((r.termination, r.iterations, r.converged), (Termination::Interrupted, 2, false));
+        let curve = c.curve_observed(&[1e7, 1e8], &mut |k, _, _| {
+            if k == 1 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+        });
+        let curve = curve.unwrap();
+        assert_eq!(curve.len(), 2);
+        assert_eq!(curve[1].termination, Termination::Interrupted);
+    }
+
+    #[test]
+    fn settings_are_checked_when_built() {
+        let s = rough(8);
+        assert_eq!(Contact::new(&s).build().err(), Some(ContactError::NoModulus));
+        assert!(matches!(Contact::new(&s).modulus(-1.0).build(), Err(ContactError::Material(_))));
+        assert!(matches!(Contact::new(&s).modulus(1e9).pmax(0.0).build(), Err(ContactError::Material(_))));
+        assert!(matches!(Contact::new(&s).modulus(1e9).tol(0.0).build(), Err(ContactError::Solver(_))));
+        let mut h = s.heights().clone();
+        h[[2, 2]] = f64::NAN;
+        let holed = Surface::new(h, 1e-6, 1e-6).unwrap();
+        assert!(matches!(
+            Contact::new(&holed).modulus(1e9).holes(HolePolicy::Error).build(),
+            Err(ContactError::Surface(SurfaceError::Holes { .. }))
+        ));
+        assert!(Contact::new(&holed).modulus(1e9).holes(HolePolicy::Low).build().is_ok());
+    }
+}
