@@ -1,14 +1,13 @@
 //! `asperity batch` and `asperity merge`.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use asperity::batch::{Observer, Plan, ResultRow, ResultsDir, RunOptions, Shard, merge, run};
+use asperity::batch::{Observer, Plan, ResultRow, RunOptions, Shard, default_results_folder, merge, run_manifest};
 use asperity::units::format_pressure;
 
 use super::Outcome;
@@ -100,24 +99,14 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         Some(s) => Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("--shard: {e}"))?,
         None => Shard::ALL,
     };
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = args.manifest.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "batch".into());
-        args.manifest.with_file_name(format!("{stem}-results"))
-    });
-    // Patterns never pick up the batch's own output.
-    let plan = Plan::from_file_skipping(&args.manifest, Some(&out))?;
     let memory_budget = match args.memory_gib {
         Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
         Some(g) => anyhow::bail!("--memory-gib must be positive, got {g}"),
         None => None,
     };
-    let sink = ResultsDir::open(&out).context("results folder")?;
-    if sink.torn_line_dropped {
-        eprintln!(
-            "asperity: note: {}: a torn last line (an interrupted write) was dropped; its case is solved again",
-            out.join("results.jsonl").display()
-        );
-    }
+    // The bar's length: the cases of this shard (the manifest is read again by the run).
+    let out = args.out.clone().unwrap_or_else(|| default_results_folder(&args.manifest));
+    let plan = Plan::from_file_skipping(&args.manifest, Some(&out))?;
     let owned = plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).count();
     let total = (owned * plan.pressures.len()) as u64;
     let bar = ProgressBar::with_draw_target(
@@ -128,17 +117,11 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} cases, {per_sec}, ETA {eta} {msg}").expect("valid template"),
     );
     bar.enable_steady_tick(Duration::from_millis(250));
-    let sink = Mutex::new(sink);
     let progress = Progress { bar };
-    let summary =
-        run(&plan, &sink, &RunOptions { jobs: args.jobs, shard, memory_budget, force: args.force }, &progress)?;
+    let options = RunOptions { jobs: args.jobs, shard, memory_budget, force: args.force };
+    let report = run_manifest(&args.manifest, Some(&out), &options, &progress)?;
     progress.bar.finish_and_clear();
-    let current = plan.case_keys();
-    let sink = sink.into_inner().expect("sink lock");
-    sink.write_failures(&summary.failures).context("writing failed.csv")?;
-    let rows = sink.finish(&current).context("writing the results")?;
-    let earlier = rows.iter().filter(|r| !current.contains(&r.key)).count();
-    let rows: Vec<ResultRow> = rows.into_iter().filter(|r| current.contains(&r.key)).collect();
+    let (rows, earlier, summary) = (report.rows, report.earlier_rows, report.summary);
 
     print_rows(&rows);
     if earlier > 0 {

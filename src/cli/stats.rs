@@ -10,6 +10,7 @@ use asperity::batch::write_atomically;
 use asperity::io::Quantity;
 use asperity::prepare::{LoadedAny, LoadedProfile, not_heights};
 use asperity::surface::Level;
+use asperity::surface::stats::SurfaceReport;
 use asperity::units::format_length;
 
 use super::Outcome;
@@ -35,53 +36,18 @@ pub struct StatsArgs {
     pub periodic: bool,
 }
 
-/// The JSON document of `asperity stats --json` for a map.
+/// The JSON document of `asperity stats --json`: the file, then the
+/// library's report of the map (`SurfaceReport`) or profile (`ProfileReport`).
 #[derive(Serialize)]
-struct Report {
+struct Report<T: Serialize> {
     surface: String,
     format: String,
     channel: String,
-    nx: usize,
-    ny: usize,
-    pixel_size_m: [f64; 2],
-    size_m: [f64; 2],
     pixel_size_source: String,
     height_scale_source: String,
-    undefined_points: usize,
     levelling: String,
-    sa_m: f64,
-    sq_m: f64,
-    sp_m: f64,
-    sv_m: f64,
-    sz_m: f64,
-    ssk: f64,
-    sku: f64,
-    sdq: f64,
-    sdr: f64,
-}
-
-/// The JSON document of `asperity stats --json` for a profile (ISO 4287).
-#[derive(Serialize)]
-struct ProfileReport {
-    surface: String,
-    format: String,
-    channel: String,
-    nx: usize,
-    ny: usize,
-    pixel_size_m: [f64; 2],
-    size_m: [f64; 2],
-    pixel_size_source: String,
-    height_scale_source: String,
-    undefined_points: usize,
-    levelling: String,
-    ra_m: f64,
-    rq_m: f64,
-    rp_m: f64,
-    rv_m: f64,
-    rz_m: f64,
-    rsk: f64,
-    rku: f64,
-    rdq: f64,
+    #[serde(flatten)]
+    stats: T,
 }
 
 pub fn run(args: StatsArgs) -> Result<Outcome> {
@@ -90,30 +56,14 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
         LoadedAny::Profile(profile) => return run_profile(&args, profile),
     };
     let surface = &loaded.surface;
-    let grid = surface.grid();
-    let st = surface.stats();
-    let m = st.moments;
     let report = Report {
         surface: args.surface.display().to_string(),
         format: loaded.format.to_string(),
         channel: loaded.channel.clone(),
-        nx: grid.nx,
-        ny: grid.ny,
-        pixel_size_m: [grid.dx, grid.dy],
-        size_m: [grid.size().0, grid.size().1],
         pixel_size_source: loaded.pixel_source.to_string(),
         height_scale_source: loaded.height_source.to_string(),
-        undefined_points: surface.undefined_points(),
         levelling: args.level.to_string(),
-        sa_m: m.sa,
-        sq_m: m.sq,
-        sp_m: m.sp,
-        sv_m: m.sv,
-        sz_m: m.sz,
-        ssk: m.ssk,
-        sku: m.sku,
-        sdq: st.slopes.sdq,
-        sdr: st.slopes.sdr,
+        stats: surface.report(),
     };
     if let Some(path) = &args.psd {
         write_psd(path, &args.surface, surface, args.periodic)?;
@@ -137,28 +87,14 @@ fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
     }
     // "plane" levels a profile by its least-squares line.
     let levelling = if args.level == Level::Plane { "line".to_string() } else { args.level.to_string() };
-    let p = &loaded.profile;
-    let st = p.stats();
-    let report = ProfileReport {
+    let report = Report {
         surface: args.surface.display().to_string(),
         format: loaded.format.to_string(),
         channel: loaded.channel.clone(),
-        nx: p.heights().len(),
-        ny: 1,
-        pixel_size_m: [p.dx(), 0.0],
-        size_m: [p.length(), 0.0],
         pixel_size_source: loaded.pixel_source.to_string(),
         height_scale_source: loaded.height_source.to_string(),
-        undefined_points: p.undefined_points(),
         levelling,
-        ra_m: st.ra,
-        rq_m: st.rq,
-        rp_m: st.rp,
-        rv_m: st.rv,
-        rz_m: st.rz,
-        rsk: st.rsk,
-        rku: st.rku,
-        rdq: st.rdq,
+        stats: loaded.profile.report(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -169,20 +105,24 @@ fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
         report.surface,
         report.format,
         report.channel,
-        report.nx,
-        format_length(report.pixel_size_m[0]),
-        format_length(report.size_m[0])
+        report.stats.nx,
+        format_length(report.stats.pixel_size_m[0]),
+        format_length(report.stats.size_m[0])
     );
-    println!("          levelling {}, {} undefined points", report.levelling, report.undefined_points);
+    println!("          levelling {}, {} undefined points", report.levelling, report.stats.undefined_points);
     println!();
-    for (name, value) in
-        [("Ra", report.ra_m), ("Rq", report.rq_m), ("Rp", report.rp_m), ("Rv", report.rv_m), ("Rz", report.rz_m)]
-    {
+    for (name, value) in [
+        ("Ra", report.stats.ra_m),
+        ("Rq", report.stats.rq_m),
+        ("Rp", report.stats.rp_m),
+        ("Rv", report.stats.rv_m),
+        ("Rz", report.stats.rz_m),
+    ] {
         println!("{name:>4}  {}", format_length(value));
     }
-    println!("{:>4}  {:.4}", "Rsk", report.rsk);
-    println!("{:>4}  {:.4}", "Rku", report.rku);
-    println!("{:>4}  {:.5}", "Rdq", report.rdq);
+    println!("{:>4}  {:.4}", "Rsk", report.stats.rsk);
+    println!("{:>4}  {:.4}", "Rku", report.stats.rku);
+    println!("{:>4}  {:.5}", "Rdq", report.stats.rdq);
     Ok(Outcome::Success)
 }
 
@@ -213,26 +153,27 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
     write_atomically(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
-fn print_table(r: &Report) {
+fn print_table(r: &Report<SurfaceReport>) {
+    let t = &r.stats;
     println!(
         "surface   {} ({}, channel '{}', {} x {} points, pixel {} x {}, size {} x {})",
         r.surface,
         r.format,
         r.channel,
-        r.nx,
-        r.ny,
-        format_length(r.pixel_size_m[0]),
-        format_length(r.pixel_size_m[1]),
-        format_length(r.size_m[0]),
-        format_length(r.size_m[1])
+        t.nx,
+        t.ny,
+        format_length(t.pixel_size_m[0]),
+        format_length(t.pixel_size_m[1]),
+        format_length(t.size_m[0]),
+        format_length(t.size_m[1])
     );
-    println!("          levelling {}, {} undefined points", r.levelling, r.undefined_points);
+    println!("          levelling {}, {} undefined points", r.levelling, t.undefined_points);
     println!();
-    for (name, value) in [("Sa", r.sa_m), ("Sq", r.sq_m), ("Sp", r.sp_m), ("Sv", r.sv_m), ("Sz", r.sz_m)] {
+    for (name, value) in [("Sa", t.sa_m), ("Sq", t.sq_m), ("Sp", t.sp_m), ("Sv", t.sv_m), ("Sz", t.sz_m)] {
         println!("{name:>4}  {}", format_length(value));
     }
-    println!("{:>4}  {:.4}", "Ssk", r.ssk);
-    println!("{:>4}  {:.4}", "Sku", r.sku);
-    println!("{:>4}  {:.5}", "Sdq", r.sdq);
-    println!("{:>4}  {:.5} ({:.3} %)", "Sdr", r.sdr, 100.0 * r.sdr);
+    println!("{:>4}  {:.4}", "Ssk", t.ssk);
+    println!("{:>4}  {:.4}", "Sku", t.sku);
+    println!("{:>4}  {:.5}", "Sdq", t.sdq);
+    println!("{:>4}  {:.5} ({:.3} %)", "Sdr", t.sdr, 100.0 * t.sdr);
 }

@@ -46,6 +46,39 @@ pub struct ProfileStats {
     pub rdq: f64,
 }
 
+/// A profile's points and ISO 4287 parameters, with their units in their
+/// names: the fields of `asperity stats --json` for a profile (the CLI adds
+/// the file's).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ProfileReport {
+    /// Points.
+    pub nx: usize,
+    /// Always 1.
+    pub ny: usize,
+    /// `[dx, 0]` (m).
+    pub pixel_size_m: [f64; 2],
+    /// `[L, 0]`, `L = n dx` (m).
+    pub size_m: [f64; 2],
+    /// Undefined points.
+    pub undefined_points: usize,
+    /// Mean absolute height (m).
+    pub ra_m: f64,
+    /// Root-mean-square height (m).
+    pub rq_m: f64,
+    /// Highest peak (m).
+    pub rp_m: f64,
+    /// Deepest valley, positive (m).
+    pub rv_m: f64,
+    /// `Rp + Rv` (m).
+    pub rz_m: f64,
+    /// Skewness.
+    pub rsk: f64,
+    /// Kurtosis.
+    pub rku: f64,
+    /// Root-mean-square slope.
+    pub rdq: f64,
+}
+
 impl Profile {
     /// A profile of heights (m; NaN marks undefined points) at spacing `dx`
     /// (m); refuses fewer than 2 points, infinite heights, profiles without
@@ -137,6 +170,27 @@ impl Profile {
             z - (0..terms).map(|r| coefficients[r] * b[r]).sum::<f64>()
         }));
         Ok(Profile { heights, dx: self.dx })
+    }
+
+    /// The points and the parameters, as `asperity stats --json` reports
+    /// them for a profile.
+    pub fn report(&self) -> ProfileReport {
+        let st = self.stats();
+        ProfileReport {
+            nx: self.heights.len(),
+            ny: 1,
+            pixel_size_m: [self.dx, 0.0],
+            size_m: [self.length(), 0.0],
+            undefined_points: self.undefined_points(),
+            ra_m: st.ra,
+            rq_m: st.rq,
+            rp_m: st.rp,
+            rv_m: st.rv,
+            rz_m: st.rz,
+            rsk: st.rsk,
+            rku: st.rku,
+            rdq: st.rdq,
+        }
     }
 
     /// ISO 4287 parameters of the profile as it is (level it first).

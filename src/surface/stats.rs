@@ -119,6 +119,63 @@ impl Surface {
         let g = self.grid();
         Stats { moments: moments(&self.heights), slopes: slopes(&self.heights, g.dx, g.dy) }
     }
+
+    /// The grid and the parameters, as `asperity stats --json` reports them.
+    pub fn report(&self) -> SurfaceReport {
+        let g = self.grid();
+        let (st, (lx, ly)) = (self.stats(), g.size());
+        let m = st.moments;
+        SurfaceReport {
+            nx: g.nx,
+            ny: g.ny,
+            pixel_size_m: [g.dx, g.dy],
+            size_m: [lx, ly],
+            undefined_points: self.undefined_points(),
+            sa_m: m.sa,
+            sq_m: m.sq,
+            sp_m: m.sp,
+            sv_m: m.sv,
+            sz_m: m.sz,
+            ssk: m.ssk,
+            sku: m.sku,
+            sdq: st.slopes.sdq,
+            sdr: st.slopes.sdr,
+        }
+    }
+}
+
+/// A surface's grid and ISO 25178-2 parameters, with their units in their
+/// names: the fields of `asperity stats --json` (the CLI adds the file's).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SurfaceReport {
+    /// Points along x.
+    pub nx: usize,
+    /// Points along y.
+    pub ny: usize,
+    /// `[dx, dy]` (m).
+    pub pixel_size_m: [f64; 2],
+    /// `[Lx, Ly]` (m).
+    pub size_m: [f64; 2],
+    /// Undefined points.
+    pub undefined_points: usize,
+    /// Mean absolute height (m).
+    pub sa_m: f64,
+    /// Root-mean-square height (m).
+    pub sq_m: f64,
+    /// Highest peak (m).
+    pub sp_m: f64,
+    /// Deepest pit, positive (m).
+    pub sv_m: f64,
+    /// `Sp + Sv` (m).
+    pub sz_m: f64,
+    /// Skewness.
+    pub ssk: f64,
+    /// Kurtosis.
+    pub sku: f64,
+    /// Root-mean-square gradient.
+    pub sdq: f64,
+    /// Developed interfacial area ratio (a fraction).
+    pub sdr: f64,
 }
 
 #[cfg(test)]
