@@ -1,9 +1,45 @@
 //! asperity: contact of rough surfaces, from measured scans to contact area.
 //!
-//! The library holds the science; the `asperity` binary is a thin CLI on top.
-//! Data flows one way: [`io`] reads a file into a [`surface::Surface`] (SI
-//! units), [`solver`] solves the elastic-perfectly plastic contact on it with
-//! the FFT operator of [`elastic`], and the CLI reports the result.
+//! The library holds the science; the `asperity` command line (the default
+//! feature `cli`) and the Python package are thin clients of it. Data flows
+//! one way: [`io`] reads a file (every channel, with the scale the file
+//! states) and [`prepare`] makes it a [`surface::Surface`] in SI units,
+//! levelled; [`contact::Contact`] solves the elastic-perfectly plastic
+//! contact on it with the FFT operator of [`elastic`] and the solver of
+//! [`solver`]; [`export`] draws the maps; [`batch`] runs many surfaces and
+//! loads from a manifest.
+//!
+//! The main path, from a file to a load-area curve and its maps:
+//!
+//! ```no_run
+//! use asperity::contact::Contact;
+//! use asperity::export::{CaseLabel, load_folder, write_case_maps};
+//! use asperity::io::{Overrides, ReadOptions};
+//! use asperity::prepare::{LoadedAny, load_any};
+//! use asperity::surface::Level;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! // Read the default channel of heights, plane-levelled; the file states
+//! // its pixel size and height unit.
+//! let path = std::path::Path::new("scan.sur");
+//! let LoadedAny::Map(map) = load_any(path, &Overrides::default(), &ReadOptions::default(), Level::Plane)? else {
+//!     panic!("a profile");
+//! };
+//! // E* = 100 GPa, p_max = 3 GPa, non-periodic (DC-FFT).
+//! let mut contact = Contact::new(&map.surface).modulus(100e9).pmax(3e9).build()?;
+//! for s in contact.curve(&[10e6, 100e6, 1e9])? {
+//!     println!("{} Pa: area {:.4}, plastic {:.4}", s.mean_pressure, s.area_fraction(), s.plastic_fraction());
+//!     // pressure.png, contact.png, gap.png, pressure.tiff, gap.tiff in maps/<load>/
+//!     let (lx, ly) = map.surface.size();
+//!     let label = CaseLabel { surface: "scan.sur".into(), mean_pressure: s.mean_pressure, load: s.mean_pressure * lx * ly, pmax: Some(3e9) };
+//!     let dir = std::path::Path::new("maps").join(load_folder(s.mean_pressure));
+//!     write_case_maps(&dir, &s, map.surface.grid(), &label)?;
+//! }
+//! # Ok(())
+//! # }
+//! ```
+
+#![deny(missing_docs)]
 
 pub mod batch;
 pub mod contact;

@@ -265,12 +265,12 @@ impl ElasticOperator {
     /// Rows of the grid in one task of [`ElasticOperator::forward_rows`] and
     /// [`ElasticOperator::inverse_rows`]: the items passed to them cover
     /// `row_chunk()` rows each (the last one the rest).
-    pub fn row_chunk(&self) -> usize {
+    pub(crate) fn row_chunk(&self) -> usize {
         self.row_chunk
     }
 
     /// Number of row tasks, `ny / row_chunk()` rounded up.
-    pub fn row_tasks(&self) -> usize {
+    pub(crate) fn row_tasks(&self) -> usize {
         self.grid.ny.div_ceil(self.row_chunk)
     }
 
@@ -279,7 +279,7 @@ impl ElasticOperator {
     /// transformed. `items` yields one item per row task, in row order: the
     /// caller's slices of those rows, so that work on the nodes can be fused
     /// with the transform while the row is in cache.
-    pub fn forward_rows<I, F>(&mut self, items: I, fill: F)
+    pub(crate) fn forward_rows<I, F>(&mut self, items: I, fill: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &mut [f64]) + Sync + Send,
@@ -306,7 +306,7 @@ impl ElasticOperator {
     /// transforms. Returns the energy `sum_i x_i (K x)_i` of the input `x`
     /// of stage 1 by Parseval's theorem, `sum_q K(q) |X(q)|^2`, summed in
     /// column order (the same for any number of threads).
-    pub fn convolve_columns(&mut self) -> f64 {
+    pub(crate) fn convolve_columns(&mut self) -> f64 {
         let (ny, nyf, nxf) = (self.grid.ny, self.nyf, self.nxf);
         let col_chunk = self.col_chunk;
         let (fwd, inv) = (&self.col_forward, &self.col_inverse);
@@ -357,7 +357,7 @@ impl ElasticOperator {
     /// Stage 3: inverse row transforms of the `ny` kept rows; `take(item, r,
     /// row)` receives the `nx` output values of row `r` of the item's block
     /// (items as in [`ElasticOperator::forward_rows`]).
-    pub fn inverse_rows<I, F>(&mut self, items: I, take: F)
+    pub(crate) fn inverse_rows<I, F>(&mut self, items: I, take: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &[f64]) + Sync + Send,
