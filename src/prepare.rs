@@ -161,7 +161,7 @@ pub fn not_heights(
         Quantity::Gap => ("the gaps (m) of a contact solution asperity wrote".to_string(), solution),
         _ => (
             unit.map_or("values that are not lengths".to_string(), |u| format!("values in {u}")),
-            format!("choose a channel of heights with --channel (channels: {channels})"),
+            format!("choose a channel of heights (channels: {channels})"),
         ),
     };
     PrepareError::NotHeights { path: path.to_path_buf(), channel, what, hint }

@@ -430,8 +430,8 @@ fn non_positive_parameters_are_refused_before_solving() {
         a.extend_from_slice(more);
         expect_error(&a, needles);
     };
-    run("0", "100GPa", &["--pressure", "1MPa"], &["--pixel-size must be positive"]);
-    run("-1um", "100GPa", &["--pressure", "1MPa"], &["--pixel-size must be positive"]);
+    run("0", "100GPa", &["--pressure", "1MPa"], &["the pixel size must be positive", "(--pixel-size)"]);
+    run("-1um", "100GPa", &["--pressure", "1MPa"], &["the pixel size must be positive", "(--pixel-size)"]);
     run("1um", "0GPa", &["--pressure", "1MPa"], &["--modulus must be positive"]);
     run("1um", "100GPa", &["--pressure", "1MPa", "--pmax", "-3GPa"], &["--pmax must be positive"]);
     run("1um", "100GPa", &["--pressure", "0MPa"], &["--pressure must be positive"]);

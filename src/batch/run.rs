@@ -9,11 +9,12 @@ use rayon::prelude::*;
 
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
-use crate::contact::Contact;
+use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
 use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
+use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
 /// index (in manifest order) is `index` modulo `count`.
@@ -201,6 +202,22 @@ pub fn run(
     Ok(summary)
 }
 
+/// The manifest keys that give what a preparation error asks for.
+fn manifest_hint(e: &crate::prepare::PrepareError) -> Option<&'static str> {
+    use crate::io::ScaleError;
+    use crate::prepare::PrepareError;
+    match e {
+        PrepareError::Scale { source: ScaleError::NoPixelSize(_), .. } => Some("pixel_size or size in its [[surface]]"),
+        PrepareError::Scale { source: ScaleError::IntegerNeedsScale, .. } => {
+            Some("height_scale or height_unit in its [[surface]]")
+        }
+        PrepareError::NotHeights { hint, .. } if hint.starts_with("choose a channel") => {
+            Some("channel = ... in its [[surface]]")
+        }
+        _ => None,
+    }
+}
+
 enum TaskError {
     Sink(SinkError),
     /// The message and the number of cases lost.
@@ -246,7 +263,10 @@ fn run_task(
         return Err(TaskError::Case(problem.clone(), lost(0)));
     }
     let spec = crate::prepare::SurfaceSpec { force, ..surface.spec.clone() };
-    let prepared = prepare(&spec).map_err(|e| TaskError::Case(e.to_string(), lost(0)))?;
+    let prepared = prepare(&spec).map_err(|e| {
+        let hint = manifest_hint(&e).map(|h| format!(" ({h})")).unwrap_or_default();
+        TaskError::Case(format!("{e}{hint}"), lost(0))
+    })?;
     for w in &prepared.warnings {
         observer.warning(w);
     }
@@ -269,7 +289,15 @@ fn run_task(
             .holes(prepared.holes)
             .warm_start(plan.warm_start)
             .build()
-            .map_err(|e| TaskError::Case(format!("{}: {e}", surface.spec.path.display()), lost(0)))?;
+            .map_err(|e| {
+                let hint = match &e {
+                    ContactError::Surface(SurfaceError::Holes { .. }) => {
+                        " (holes = \"fill\" or \"low\" in its [[surface]])"
+                    }
+                    _ => "",
+                };
+                TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
+            })?;
         let (lx, ly) = grid.size();
         for (k, (&pressure, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             if !todo[k] {

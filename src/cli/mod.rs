@@ -102,7 +102,9 @@ pub fn main() -> ExitCode {
 }
 
 /// The error and its causes joined by `: `, leaving out a cause whose text the
-/// message already holds (library errors name their file and embed their cause).
+/// message already holds (library errors name their file and embed their
+/// cause), then the flags that would mend it, where the library's error
+/// (worded for any caller) says what to give.
 fn error_message(e: &anyhow::Error) -> String {
     let mut message = String::new();
     for cause in e.chain() {
@@ -113,7 +115,41 @@ fn error_message(e: &anyhow::Error) -> String {
             message = format!("{message}: {text}");
         }
     }
-    message
+    match flag_hint(e) {
+        Some(hint) => format!("{message} ({hint})"),
+        None => message,
+    }
+}
+
+/// The command-line flags that give what an error of the library asks for.
+fn flag_hint(e: &anyhow::Error) -> Option<String> {
+    use asperity::io::{ScaleError, Setting};
+    use asperity::prepare::PrepareError;
+    use asperity::surface::SurfaceError;
+    let flag = |s: &Setting| match s {
+        Setting::PixelSize => "--pixel-size",
+        Setting::Size => "--size",
+        Setting::HeightScale => "--height-scale",
+        Setting::HeightUnit => "--height-unit",
+    };
+    for cause in e.chain() {
+        if let Some(s) = cause.downcast_ref::<ScaleError>() {
+            return match s {
+                ScaleError::NoPixelSize(_) => Some("--pixel-size or --size".into()),
+                ScaleError::IntegerNeedsScale => Some("--height-scale or --height-unit".into()),
+                ScaleError::Conflict(a, b, _) => Some(format!("{} and {}", flag(a), flag(b))),
+                ScaleError::NotPositive(s, _) => Some(flag(s).into()),
+                _ => None,
+            };
+        }
+        if let Some(SurfaceError::Holes { .. }) = cause.downcast_ref::<SurfaceError>() {
+            return Some("--holes fill or --holes low".into());
+        }
+        if let Some(PrepareError::NotHeights { hint, .. }) = cause.downcast_ref::<PrepareError>() {
+            return hint.starts_with("choose a channel").then(|| "--channel".into());
+        }
+    }
+    None
 }
 
 /// clap value parser for lengths (`0.39um`, `1e-6`), in metres.

@@ -51,7 +51,7 @@ use ndarray::Array2;
 pub use self::binary::{Invalid, RawSamples};
 pub use self::gsf::write_gsf;
 pub use self::netcdf::write_netcdf;
-pub use self::scale::{Overrides, ScaleError, Scaled, ScaledProfile, Source, to_profile, to_surface};
+pub use self::scale::{Overrides, ScaleError, Scaled, ScaledProfile, Setting, Source, to_profile, to_surface};
 pub use self::scan::{Channel, ChannelData, SampleSource, Scan};
 pub use self::tiff::{write_float_tiff, write_float_tiff_annotated, write_float_tiff_with_unit};
 pub use crate::files::write_atomically;

@@ -64,21 +64,46 @@ pub struct Scaled {
     pub quantity: super::Quantity,
 }
 
+/// A scale the user gives (a flag on the command line, a key in a manifest,
+/// an argument in Python).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setting {
+    /// The (square) pixel size.
+    PixelSize,
+    /// The scan's size `Lx x Ly`.
+    Size,
+    /// Metres per stored value.
+    HeightScale,
+    /// The unit of the stored values.
+    HeightUnit,
+}
+
+impl fmt::Display for Setting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Setting::PixelSize => "pixel size",
+            Setting::Size => "scan size",
+            Setting::HeightScale => "height scale",
+            Setting::HeightUnit => "height unit",
+        })
+    }
+}
+
 /// Why a height map cannot become a surface.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ScaleError {
     /// Neither the file nor the user gives a pixel size.
-    #[error("the file states no pixel size{0}: give --pixel-size or --size")]
+    #[error("the file states no pixel size{0}: give the pixel size or the scan's size")]
     NoPixelSize(String),
     /// Integer values without a height scale.
-    #[error("integer heights need a height scale, and the file states none: give --height-scale (metres per count)")]
+    #[error("integer heights need a height scale, and the file states none: give the height scale (metres per count)")]
     IntegerNeedsScale,
-    /// Two flags that set the same thing.
-    #[error("{0} and {1} both set the {2}: give one")]
-    Conflict(&'static str, &'static str, &'static str),
+    /// Two settings that set the same thing.
+    #[error("the {0} and the {1} both set the {2}: give one")]
+    Conflict(Setting, Setting, &'static str),
     /// A scale that is zero, negative or not finite.
-    #[error("{0} must be positive, got {1} m")]
-    NotPositive(&'static str, f64),
+    #[error("the {0} must be positive, got {1} m")]
+    NotPositive(Setting, f64),
     /// A profile where a map is needed, or a map where a profile is.
     #[error("{0}")]
     Shape(String),
@@ -92,9 +117,11 @@ fn differs(a: f64, b: f64) -> bool {
 }
 
 fn check_overrides(o: &Overrides) -> Result<(), ScaleError> {
-    for (name, v) in
-        [("--pixel-size", o.pixel_size), ("--height-scale", o.height_scale), ("--height-unit", o.height_unit)]
-    {
+    for (name, v) in [
+        (Setting::PixelSize, o.pixel_size),
+        (Setting::HeightScale, o.height_scale),
+        (Setting::HeightUnit, o.height_unit),
+    ] {
         if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(ScaleError::NotPositive(name, v));
         }
@@ -102,7 +129,7 @@ fn check_overrides(o: &Overrides) -> Result<(), ScaleError> {
     if let Some((w, h)) = o.size {
         for v in [w, h] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ScaleError::NotPositive("--size", v));
+                return Err(ScaleError::NotPositive(Setting::Size, v));
             }
         }
     }
@@ -114,7 +141,7 @@ fn check_overrides(o: &Overrides) -> Result<(), ScaleError> {
 fn pixel_size(map: &HeightMap, o: &Overrides, warnings: &mut Vec<String>) -> Result<((f64, f64), Source), ScaleError> {
     let (ny, nx) = map.values.dim();
     let user = match (o.pixel_size, o.size) {
-        (Some(_), Some(_)) => return Err(ScaleError::Conflict("--pixel-size", "--size", "pixel size")),
+        (Some(_), Some(_)) => return Err(ScaleError::Conflict(Setting::PixelSize, Setting::Size, "pixel size")),
         (Some(p), None) => Some((p, p)),
         (None, Some((w, _))) if ny == 1 => Some((w / nx as f64, w / nx as f64)),
         (None, Some((w, h))) => Some((w / nx as f64, h / ny as f64)),
@@ -155,7 +182,9 @@ fn value_scale(
     warnings: &mut Vec<String>,
 ) -> Result<(f64, Source, Quantity), ScaleError> {
     let user = match (o.height_scale, o.height_unit) {
-        (Some(_), Some(_)) => return Err(ScaleError::Conflict("--height-scale", "--height-unit", "height scale")),
+        (Some(_), Some(_)) => {
+            return Err(ScaleError::Conflict(Setting::HeightScale, Setting::HeightUnit, "height scale"));
+        }
         (a, b) => a.or(b),
     };
     match (user, map.quantity) {
@@ -185,7 +214,9 @@ fn value_scale(
         (None, Some(f)) => Ok((f, Source::File, map.quantity)),
         (None, None) if map.integer => Err(ScaleError::IntegerNeedsScale),
         (None, None) => {
-            warnings.push("heights taken as metres: the file does not state their unit (--height-unit sets it)".into());
+            warnings.push(
+                "heights taken as metres: the file does not state their unit (giving the height unit sets it)".into(),
+            );
             Ok((1.0, Source::Assumed, map.quantity))
         }
     }
@@ -318,7 +349,7 @@ mod tests {
         let o = Overrides { pixel_size: Some(1e-6), size: Some((1e-5, 1e-5)), ..Default::default() };
         assert!(matches!(to_surface(map(None, None, false), &o), Err(ScaleError::Conflict(..))));
         let o = Overrides { pixel_size: Some(-1e-6), ..Default::default() };
-        assert!(matches!(to_surface(map(None, None, false), &o), Err(ScaleError::NotPositive("--pixel-size", _))));
+        assert!(matches!(to_surface(map(None, None, false), &o), Err(ScaleError::NotPositive(Setting::PixelSize, _))));
         let o = Overrides {
             pixel_size: Some(1e-6),
             height_scale: Some(1e-9),

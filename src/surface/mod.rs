@@ -45,7 +45,10 @@ pub enum SurfaceError {
     #[error("the surfaces do not share a grid: {0}")]
     GridMismatch(String),
     /// Undefined points where the chosen hole policy refuses them.
-    #[error("{count} undefined points (first at row {row}, column {col}); choose --holes fill or --holes low")]
+    #[error(
+        "{count} undefined points (first at row {row}, column {col}): fill them or keep them out of contact \
+         (the hole policies fill and low)"
+    )]
     Holes {
         /// Number of undefined points.
         count: usize,
