@@ -1,0 +1,1181 @@
+//! The Python module `asperity._asperity`: a thin client of the asperity
+//! library, as the command line is. It turns Python arguments into the
+//! library's types (SI floats, or strings with units parsed by the library),
+//! calls the library, and turns its answers into numpy arrays, dicts and
+//! exceptions carrying the library's messages. No physics here.
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use ndarray::{Array1, Array2};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyMemoryError, PyOSError, PyRuntimeError, PyTypeError, PyUserWarning, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString, PyTuple};
+
+use asperity::batch::{BatchError, Observer, RunOptions, Shard, run_manifest};
+use asperity::contact::{Contact as LibContact, ContactError};
+use asperity::elastic::{Boundary, Grid};
+use asperity::io::{Overrides, ReadOptions, ReadProblem};
+use asperity::material::{Stiffness, Yield};
+use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
+use asperity::solver::{ContactSolution, Restart, SolverOptions};
+use asperity::surface::{HolePolicy, Level, Profile as LibProfile, Surface as LibSurface};
+use asperity::units::{Dimension, length_unit_factor, parse_quantity};
+
+create_exception!(
+    asperity,
+    Error,
+    PyOSError,
+    "A file could not be read, or a batch could not run: the message is the library's (the text the \
+     command line prints after `asperity: error: `). A subclass of OSError."
+);
+
+// ---------------------------------------------------------------- errors
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A failure to read or prepare a file: `asperity.Error`, except a channel
+/// that the file does not have (a bad argument: ValueError) and a map too
+/// large for the memory (MemoryError).
+fn prepare_error(e: PrepareError) -> PyErr {
+    match &e {
+        PrepareError::Read(r) if matches!(r.problem, ReadProblem::NoChannel(_)) => value_error(e),
+        _ if e.is_too_large() => PyMemoryError::new_err(e.to_string()),
+        _ => Error::new_err(e.to_string()),
+    }
+}
+
+/// A contact that could not be set up or solved: the arguments are wrong.
+fn contact_error(e: ContactError) -> PyErr {
+    value_error(e)
+}
+
+fn batch_error(e: BatchError) -> PyErr {
+    Error::new_err(e.to_string())
+}
+
+fn warn(py: Python<'_>, messages: &[String]) -> PyResult<()> {
+    let category = py.get_type::<PyUserWarning>();
+    for m in messages {
+        PyErr::warn(py, &category, &std::ffi::CString::new(m.as_str()).unwrap_or_default(), 1)?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------- arguments
+
+/// A quantity given as a float (SI) or as a string with a unit (`"100GPa"`,
+/// `"0.5um"`), parsed by the library.
+fn quantity(obj: &Bound<'_, PyAny>, dimension: Dimension, name: &str) -> PyResult<f64> {
+    if let Ok(text) = obj.cast::<PyString>() {
+        return parse_quantity(&text.to_cow()?, dimension).map_err(|e| PyValueError::new_err(format!("{name}: {e}")));
+    }
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PyTypeError::new_err(format!("{name} must be a number or a string with a unit, got a bool")));
+    }
+    obj.extract::<f64>().map_err(|_| {
+        let unit = match dimension {
+            Dimension::Length => "m, or a string such as '0.5um'",
+            Dimension::Pressure => "Pa, or a string such as '100GPa'",
+        };
+        let kind = obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
+        PyTypeError::new_err(format!("{name} must be a number in {unit}; got {kind}"))
+    })
+}
+
+fn optional_quantity(obj: Option<&Bound<'_, PyAny>>, dimension: Dimension, name: &str) -> PyResult<Option<f64>> {
+    obj.filter(|o| !o.is_none()).map(|o| quantity(o, dimension, name)).transpose()
+}
+
+/// One length or a pair `(x, y)` of lengths.
+fn length_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(f64, f64)> {
+    if obj.cast::<PyString>().is_err()
+        && let Ok(items) = obj.extract::<Vec<Bound<'_, PyAny>>>()
+    {
+        if items.len() != 2 {
+            return Err(PyValueError::new_err(format!("{name} must be one length or two (x, y), got {}", items.len())));
+        }
+        return Ok((quantity(&items[0], Dimension::Length, name)?, quantity(&items[1], Dimension::Length, name)?));
+    }
+    let d = quantity(obj, Dimension::Length, name)?;
+    Ok((d, d))
+}
+
+fn parse_level(text: &str) -> PyResult<Level> {
+    text.parse::<Level>().map_err(PyValueError::new_err)
+}
+
+fn parse_holes(text: &str) -> PyResult<HolePolicy> {
+    match text {
+        "fill" => Ok(HolePolicy::Fill),
+        "low" => Ok(HolePolicy::Low),
+        "error" => Ok(HolePolicy::Error),
+        _ => Err(PyValueError::new_err(format!("unknown hole policy '{text}' (fill, low or error)"))),
+    }
+}
+
+/// Heights from any array-like, as a float64 array of `ndim` dimensions.
+fn float_array<'py>(py: Python<'py>, heights: &Bound<'py, PyAny>, ndim: usize) -> PyResult<Bound<'py, PyAny>> {
+    let numpy = py.import("numpy")?;
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("dtype", "float64")?;
+    let array = numpy.call_method("asarray", (heights,), Some(&kwargs))?;
+    let got: usize = array.getattr("ndim")?.extract()?;
+    if got != ndim {
+        let what = if ndim == 2 { "a 2-D array indexed [y, x]" } else { "a 1-D array" };
+        return Err(PyValueError::new_err(format!("heights must be {what}, got {got} dimensions")));
+    }
+    Ok(array)
+}
+
+/// A library report (a serde struct) as Python objects, through its JSON:
+/// the keys, their order and the values `--json` prints.
+fn report<'py>(py: Python<'py>, report: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(report).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+// ---------------------------------------------------------------- surfaces
+
+/// Where a surface read from a file came from.
+#[derive(Clone, Debug)]
+struct Origin {
+    path: String,
+    format: String,
+    channel: String,
+    pixel_source: String,
+    height_source: String,
+}
+
+/// A height map: heights (m) on a regular grid, indexed [y, x], NaN at
+/// undefined points (holes), with pixel sizes dx along x (columns) and dy
+/// along y (rows), in metres.
+///
+/// Surface(heights, pixel_size=None, *, size=None)
+///
+/// heights: any 2-D array-like of heights in metres, rows = y (converted
+/// to float64; NaN marks a hole). pixel_size: dx = dy (m), or (dx, dy);
+/// floats in metres or strings with a unit ("0.5um"). size: (Lx, Ly) (m)
+/// instead of pixel_size. asperity.read(path) reads one from a file.
+#[pyclass(module = "asperity", name = "Surface", frozen)]
+struct Surface {
+    inner: LibSurface,
+    origin: Option<Origin>,
+}
+
+#[pymethods]
+impl Surface {
+    #[new]
+    #[pyo3(signature = (heights, pixel_size=None, *, size=None))]
+    fn new(
+        py: Python<'_>,
+        heights: &Bound<'_, PyAny>,
+        pixel_size: Option<&Bound<'_, PyAny>>,
+        size: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let array = float_array(py, heights, 2)?;
+        let h: Array2<f64> = array.cast::<PyArray2<f64>>()?.to_owned_array();
+        let (ny, nx) = h.dim();
+        let (dx, dy) = match (pixel_size.filter(|p| !p.is_none()), size.filter(|s| !s.is_none())) {
+            (Some(p), None) => length_pair(p, "pixel_size")?,
+            (None, Some(s)) => {
+                let (lx, ly) = length_pair(s, "size")?;
+                (lx / nx.max(1) as f64, ly / ny.max(1) as f64)
+            }
+            (Some(_), Some(_)) => return Err(PyValueError::new_err("pixel_size and size both set the grid: give one")),
+            (None, None) => return Err(PyValueError::new_err("give pixel_size= (m) or size= (m)")),
+        };
+        let inner = LibSurface::new(h, dx, dy).map_err(value_error)?;
+        Ok(Surface { inner, origin: None })
+    }
+
+    /// The heights (m) as a new float64 numpy array of shape (ny, nx),
+    /// indexed [y, x]; NaN at undefined points. A copy: changing it leaves
+    /// the surface as it is.
+    #[getter]
+    fn heights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        PyArray2::from_array(py, self.inner.heights())
+    }
+
+    /// (dx, dy): the pixel sizes (m) along x (columns) and y (rows).
+    #[getter]
+    fn pixel_size(&self) -> (f64, f64) {
+        let g = self.inner.grid();
+        (g.dx, g.dy)
+    }
+
+    /// (ny, nx): points along y (rows) and x (columns), as numpy's shape.
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        self.inner.heights().dim()
+    }
+
+    /// (Lx, Ly) = (nx dx, ny dy): the physical size (m).
+    #[getter]
+    fn size(&self) -> (f64, f64) {
+        self.inner.size()
+    }
+
+    /// Number of undefined (NaN) points.
+    #[getter]
+    fn undefined_points(&self) -> usize {
+        self.inner.undefined_points()
+    }
+
+    /// The file the surface was read from (None for a surface made from an array).
+    #[getter]
+    fn path(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.path.clone())
+    }
+
+    /// The file's format as the library names it ("sur", "tiff", ...); None for an array.
+    #[getter]
+    fn format(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.format.clone())
+    }
+
+    /// The channel of the file that was read; None for an array.
+    #[getter]
+    fn channel(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.channel.clone())
+    }
+
+    /// Where the pixel size came from: "file", "user" or "assumed"; None for an array.
+    #[getter]
+    fn pixel_size_source(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.pixel_source.clone())
+    }
+
+    /// Where the height scale came from: "file", "user" or "assumed"; None for an array.
+    #[getter]
+    fn height_scale_source(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.height_source.clone())
+    }
+
+    /// level(mode="plane") -> Surface
+    ///
+    /// A new surface minus the least-squares form of `mode` over the defined
+    /// points: "none", "mean", "plane" (tilt) or "quadratic" (tilt and bow).
+    #[pyo3(signature = (mode="plane"))]
+    fn level(&self, mode: &str) -> PyResult<Surface> {
+        let levelled = self.inner.level(parse_level(mode)?).map_err(value_error)?;
+        Ok(Surface { inner: levelled.surface, origin: self.origin.clone() })
+    }
+
+    /// stats(level="plane") -> dict
+    ///
+    /// ISO 25178-2 parameters of the surface levelled by `level` (as
+    /// `asperity stats --json` reports them): nx, ny, pixel_size_m [dx, dy],
+    /// size_m [Lx, Ly], undefined_points, sa_m, sq_m, sp_m, sv_m, sz_m (m),
+    /// ssk, sku (dimensionless; sku is 3 for Gaussian heights), sdq (rms
+    /// gradient) and sdr (developed area ratio, a fraction).
+    #[pyo3(signature = (level="plane"))]
+    fn stats<'py>(&self, py: Python<'py>, level: &str) -> PyResult<Bound<'py, PyAny>> {
+        let levelled = self.inner.level(parse_level(level)?).map_err(value_error)?;
+        report(py, &levelled.surface.report())
+    }
+
+    fn __repr__(&self) -> String {
+        let (ny, nx) = self.shape();
+        let (dx, dy) = self.pixel_size();
+        let from = self.origin.as_ref().map(|o| format!(", path={:?}", o.path)).unwrap_or_default();
+        format!("Surface(shape=({ny}, {nx}), pixel_size=({dx:e}, {dy:e}) m{from})")
+    }
+}
+
+/// A profile (line scan): heights (m) at points dx (m) apart, NaN at
+/// undefined points. asperity.read gives one for a file that holds a line
+/// scan. Contact does not take profiles: the contact of a profile
+/// (plane-strain line contact) is not supported.
+///
+/// Profile(heights, pixel_size)
+///
+/// heights: a 1-D array-like of heights in metres. pixel_size: the spacing
+/// dx (m; a float or a string with a unit).
+#[pyclass(module = "asperity", name = "Profile", frozen)]
+struct Profile {
+    inner: LibProfile,
+    origin: Option<Origin>,
+}
+
+#[pymethods]
+impl Profile {
+    #[new]
+    fn new(py: Python<'_>, heights: &Bound<'_, PyAny>, pixel_size: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let array = float_array(py, heights, 1)?;
+        let h: Array1<f64> = array.cast::<PyArray1<f64>>()?.to_owned_array();
+        let dx = quantity(pixel_size, Dimension::Length, "pixel_size")?;
+        Ok(Profile { inner: LibProfile::new(h, dx).map_err(value_error)?, origin: None })
+    }
+
+    /// The heights (m) as a new 1-D float64 numpy array; NaN at undefined points.
+    #[getter]
+    fn heights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_array(py, self.inner.heights())
+    }
+
+    /// The spacing dx of the points (m).
+    #[getter]
+    fn pixel_size(&self) -> f64 {
+        self.inner.dx()
+    }
+
+    /// (n,): the number of points, as numpy's shape.
+    #[getter]
+    fn shape(&self) -> (usize,) {
+        (self.inner.heights().len(),)
+    }
+
+    /// The length n dx (m).
+    #[getter]
+    fn length(&self) -> f64 {
+        self.inner.length()
+    }
+
+    /// Number of undefined (NaN) points.
+    #[getter]
+    fn undefined_points(&self) -> usize {
+        self.inner.undefined_points()
+    }
+
+    /// The file the profile was read from (None for one made from an array).
+    #[getter]
+    fn path(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.path.clone())
+    }
+
+    /// The file's format as the library names it; None for an array.
+    #[getter]
+    fn format(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.format.clone())
+    }
+
+    /// The channel of the file that was read; None for an array.
+    #[getter]
+    fn channel(&self) -> Option<String> {
+        self.origin.as_ref().map(|o| o.channel.clone())
+    }
+
+    /// level(mode="plane") -> Profile
+    ///
+    /// A new profile minus its least-squares mean ("mean"), line ("plane")
+    /// or parabola ("quadratic"); "none" leaves it.
+    #[pyo3(signature = (mode="plane"))]
+    fn level(&self, mode: &str) -> PyResult<Profile> {
+        let inner = self.inner.level(parse_level(mode)?).map_err(value_error)?;
+        Ok(Profile { inner, origin: self.origin.clone() })
+    }
+
+    /// stats(level="plane") -> dict
+    ///
+    /// ISO 4287 parameters of the profile levelled by `level` ("plane"
+    /// removes its line), as `asperity stats --json` reports a profile: nx,
+    /// ny (1), pixel_size_m [dx, 0], size_m [L, 0], undefined_points, ra_m,
+    /// rq_m, rp_m, rv_m, rz_m (m), rsk, rku (dimensionless) and rdq (rms slope).
+    #[pyo3(signature = (level="plane"))]
+    fn stats<'py>(&self, py: Python<'py>, level: &str) -> PyResult<Bound<'py, PyAny>> {
+        let levelled = self.inner.level(parse_level(level)?).map_err(value_error)?;
+        report(py, &levelled.report())
+    }
+
+    fn __repr__(&self) -> String {
+        let from = self.origin.as_ref().map(|o| format!(", path={:?}", o.path)).unwrap_or_default();
+        format!("Profile(points={}, pixel_size={:e} m{from})", self.inner.heights().len(), self.inner.dx())
+    }
+}
+
+/// read(path, channel=None, *, pixel_size=None, size=None, height_unit=None,
+/// height_scale=None, page=0) -> Surface | Profile
+///
+/// Reads a height map (or a line scan) in any format asperity reads, the
+/// format detected from the content. The heights are as the file holds
+/// them, in metres (not levelled: Surface.stats and Contact level them).
+///
+/// channel: the channel of a multi-channel file, by name or index (default:
+/// the first channel of heights). What the file lacks can be given:
+/// pixel_size (m; one for square pixels, as a float or "0.39um"), size
+/// (Lx, Ly) (m) instead, height_unit (the unit of the stored values: "nm",
+/// "um", ...), or height_scale (metres per stored value). page: the page of
+/// a multi-page TIFF. A file holding a line scan gives a Profile.
+///
+/// Raises asperity.Error (an OSError) when the file cannot be read,
+/// ValueError for a channel the file does not have or a bad argument, and
+/// MemoryError for a map too large for the memory. Warnings of the library
+/// (assumed units, overrides contradicting the file) are UserWarnings.
+#[pyfunction]
+#[pyo3(signature = (path, channel=None, *, pixel_size=None, size=None, height_unit=None, height_scale=None, page=0))]
+#[allow(clippy::too_many_arguments)]
+fn read<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    channel: Option<&Bound<'py, PyAny>>,
+    pixel_size: Option<&Bound<'py, PyAny>>,
+    size: Option<&Bound<'py, PyAny>>,
+    height_unit: Option<&str>,
+    height_scale: Option<&Bound<'py, PyAny>>,
+    page: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let channel = match channel.filter(|c| !c.is_none()) {
+        None => None,
+        Some(c) if c.cast::<PyString>().is_ok() => Some(c.extract::<String>()?),
+        Some(c) => Some(
+            c.extract::<usize>()
+                .map_err(|_| PyTypeError::new_err("channel must be a name (str) or an index (int) from 0"))?
+                .to_string(),
+        ),
+    };
+    let overrides = Overrides {
+        pixel_size: optional_quantity(pixel_size, Dimension::Length, "pixel_size")?,
+        size: size.filter(|s| !s.is_none()).map(|s| length_pair(s, "size")).transpose()?,
+        height_scale: optional_quantity(height_scale, Dimension::Length, "height_scale")?,
+        height_unit: height_unit
+            .map(|u| {
+                length_unit_factor(u).ok_or_else(|| {
+                    PyValueError::new_err(format!("height_unit: '{u}' is not a length unit (m, mm, um, nm, A)"))
+                })
+            })
+            .transpose()?,
+    };
+    let options = ReadOptions { page, channel };
+    let loaded = py.detach(|| load_any(&path, &overrides, &options, Level::None)).map_err(prepare_error)?;
+    let shown = path.display().to_string();
+    match loaded {
+        LoadedAny::Map(map) => {
+            let map = map.heights(&path).map_err(prepare_error)?;
+            warn(py, &map.warnings)?;
+            let origin = Origin {
+                path: shown,
+                format: map.format.to_string(),
+                channel: map.channel,
+                pixel_source: map.pixel_source.to_string(),
+                height_source: map.height_source.to_string(),
+            };
+            Ok(Bound::new(py, Surface { inner: map.surface, origin: Some(origin) })?.into_any())
+        }
+        LoadedAny::Profile(p) => {
+            if p.quantity != asperity::io::Quantity::Length {
+                return Err(prepare_error(not_heights(&path, p.channel, p.quantity, p.unit, "see asperity info")));
+            }
+            warn(py, &p.warnings)?;
+            let origin = Origin {
+                path: shown,
+                format: p.format.to_string(),
+                channel: p.channel,
+                pixel_source: p.pixel_source.to_string(),
+                height_source: p.height_source.to_string(),
+            };
+            Ok(Bound::new(py, Profile { inner: p.profile, origin: Some(origin) })?.into_any())
+        }
+    }
+}
+
+// ---------------------------------------------------------------- solving
+
+/// Runs `work` with the GIL released; `work` calls its argument after every
+/// iteration of a solve and stops the solve on `Break`. A pending Ctrl-C
+/// (KeyboardInterrupt, or whatever the SIGINT handler raises) stops the
+/// solve at the next iteration and is raised.
+///
+/// Without a pool of its own the solve runs on this thread, and each
+/// iteration takes the GIL back just to check the signals. In a pool the
+/// solve runs on one of its threads, where Python does not see signals:
+/// this thread then waits for it, checking the signals every few
+/// milliseconds, and tells the solve to stop.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    pool: Option<&rayon::ThreadPool>,
+    work: impl FnOnce(&mut dyn FnMut() -> ControlFlow<()>) -> T + Send,
+) -> PyResult<T> {
+    let mut pending: Option<PyErr> = None;
+    let out = match pool {
+        None => py.detach(|| {
+            let mut check = || match Python::attach(|py| py.check_signals()) {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    pending = Some(e);
+                    ControlFlow::Break(())
+                }
+            };
+            work(&mut check)
+        }),
+        Some(pool) => py.detach(|| {
+            let stop = AtomicBool::new(false);
+            let done = AtomicBool::new(false);
+            let waiting = std::thread::current();
+            std::thread::scope(|scope| {
+                let solving = scope.spawn(|| {
+                    let out = pool.install(|| {
+                        work(&mut || {
+                            if stop.load(Ordering::Relaxed) {
+                                ControlFlow::Break(())
+                            } else {
+                                ControlFlow::Continue(())
+                            }
+                        })
+                    });
+                    done.store(true, Ordering::Release);
+                    waiting.unpark();
+                    out
+                });
+                while !done.load(Ordering::Acquire) {
+                    std::thread::park_timeout(Duration::from_millis(5));
+                    if pending.is_none()
+                        && let Err(e) = Python::attach(|py| py.check_signals())
+                    {
+                        pending = Some(e);
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+                solving.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+        }),
+    };
+    match pending {
+        Some(e) => Err(e),
+        None => Ok(out),
+    }
+}
+
+/// The contact of a surface against a rigid flat (or of two bodies through
+/// their composite surface), elastic-perfectly plastic, solved by the FFT
+/// conjugate gradient of the library: set up once, then solve loads one
+/// after another, each starting from the previous solution.
+///
+/// Contact(surface, modulus=None, pmax=None, *, periodic=False, level=None,
+///         holes="fill", tol=1e-8, max_iter=5000, restart="never",
+///         e1=None, nu1=None, e2=None, nu2=None, yield_strength=None,
+///         threads=None, warm_start=True, force=False)
+///
+/// modulus: the composite contact modulus E* (Pa), or the two bodies' Young's
+/// moduli e1, e2 (Pa; e2=float("inf") or "rigid" for a rigid flat) and
+/// Poisson's ratios nu1, nu2, with 1/E* = (1 - nu1^2)/e1 + (1 - nu2^2)/e2.
+/// pmax: the yield pressure (Pa; pressures are capped there), or
+/// yield_strength S (Pa) of the softer body for pmax = 3 S; neither is
+/// elastic. Pressures and moduli are floats in Pa or strings with a unit
+/// ("100GPa").
+/// periodic: a periodic surface (Fourier kernel) instead of an isolated
+/// one (DC-FFT, the default).
+/// level: "none", "mean", "plane" or "quadratic", removed from the surface
+/// before the contact. Default: "none" for a surface made from an array;
+/// for a surface read from a file what the command line does: "plane", or
+/// "mean" when periodic.
+/// holes: undefined points are filled by Laplace interpolation ("fill"),
+/// kept out of contact ("low"), or refused ("error").
+/// tol: the relative change of the pressure per iteration at which a solve
+/// stops. max_iter: the most iterations of one solve. restart: "never" or
+/// "entry" (the conjugate direction restarts when a node enters the
+/// contact or leaves the cap).
+/// threads: solve in a thread pool of this many threads, made once for
+/// this contact (default: the library's shared pool, one thread per core).
+/// warm_start: start each solve from the previous solution (default) or
+/// afresh. force: set up even when the estimated memory exceeds what the
+/// machine has.
+///
+/// Raises ValueError for bad arguments (with the library's message), TypeError
+/// for arguments of the wrong type and MemoryError when the solve would not
+/// fit in the memory.
+#[pyclass(module = "asperity", name = "Contact")]
+struct Contact {
+    inner: LibContact,
+    pool: Option<rayon::ThreadPool>,
+    threads: Option<usize>,
+    grid: Grid,
+    level: Level,
+    holes: HolePolicy,
+}
+
+#[pymethods]
+impl Contact {
+    #[new]
+    #[pyo3(signature = (
+        surface, modulus=None, pmax=None, *, periodic=false, level=None, holes="fill", tol=1e-8,
+        max_iter=5000, restart="never", e1=None, nu1=None, e2=None, nu2=None, yield_strength=None,
+        threads=None, warm_start=true, force=false
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        surface: &Bound<'_, PyAny>,
+        modulus: Option<&Bound<'_, PyAny>>,
+        pmax: Option<&Bound<'_, PyAny>>,
+        periodic: bool,
+        level: Option<&str>,
+        holes: &str,
+        tol: f64,
+        max_iter: usize,
+        restart: &str,
+        e1: Option<&Bound<'_, PyAny>>,
+        nu1: Option<f64>,
+        e2: Option<&Bound<'_, PyAny>>,
+        nu2: Option<f64>,
+        yield_strength: Option<&Bound<'_, PyAny>>,
+        threads: Option<usize>,
+        warm_start: bool,
+        force: bool,
+    ) -> PyResult<Self> {
+        if surface.cast::<Profile>().is_ok() {
+            return Err(PyValueError::new_err(
+                "the contact of a profile (a line scan; plane-strain line contact) is not supported: \
+                 Contact needs a Surface (a map)",
+            ));
+        }
+        let surface = surface.cast::<Surface>().map_err(|_| {
+            PyTypeError::new_err(
+                "Contact needs an asperity.Surface: asperity.read(path), or asperity.Surface(heights, pixel_size=...)",
+            )
+        })?;
+        let surface = surface.get();
+
+        let modulus = optional_quantity(modulus, Dimension::Pressure, "modulus")?;
+        let e1 = optional_quantity(e1, Dimension::Pressure, "e1")?;
+        let e2 = match e2.filter(|e| !e.is_none()) {
+            Some(e) if e.extract::<String>().is_ok_and(|t| t == "inf" || t == "rigid") => Some(f64::INFINITY),
+            other => optional_quantity(other, Dimension::Pressure, "e2")?,
+        };
+        let stiffness = match (modulus, e1, nu1, e2, nu2) {
+            (Some(m), None, None, None, None) => Some(Stiffness::Modulus(m)),
+            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Some(Stiffness::Bodies { e1, nu1, e2, nu2 }),
+            (None, None, None, None, None) => None,
+            (Some(_), ..) => {
+                return Err(PyValueError::new_err("give modulus, or e1, nu1, e2 and nu2: not both"));
+            }
+            _ => return Err(PyValueError::new_err("give all of e1, nu1, e2 and nu2 (or modulus)")),
+        };
+        let yielding = match (
+            optional_quantity(pmax, Dimension::Pressure, "pmax")?,
+            optional_quantity(yield_strength, Dimension::Pressure, "yield_strength")?,
+        ) {
+            (Some(_), Some(_)) => return Err(PyValueError::new_err("give pmax or yield_strength, not both")),
+            (Some(c), None) => Yield::Pmax(c),
+            (None, Some(s)) => Yield::Strength(s),
+            (None, None) => Yield::Elastic,
+        };
+        if max_iter == 0 {
+            return Err(PyValueError::new_err("max_iter must be at least 1"));
+        }
+        let restart = Restart::parse(restart)
+            .ok_or_else(|| PyValueError::new_err(format!("unknown restart '{restart}' (never or entry)")))?;
+        let holes = parse_holes(holes)?;
+        let level = match level {
+            Some(l) => parse_level(l)?,
+            None if surface.origin.is_none() => Level::None,
+            None if periodic => Level::Mean,
+            None => Level::Plane,
+        };
+        let boundary = if periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
+        let grid = surface.inner.grid();
+        if !force {
+            asperity::memory::check_solve(grid, boundary).map_err(|e| {
+                PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway"))
+            })?;
+        }
+        let pool = match threads {
+            None => None,
+            Some(0) => return Err(PyValueError::new_err("threads must be at least 1 (None: one per core)")),
+            Some(n) => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| PyRuntimeError::new_err(format!("thread pool: {e}")))?,
+            ),
+        };
+        let options = SolverOptions { tol, max_iter, restart };
+        let source = &surface.inner;
+        // Levelling, hole filling and the FFT plans, without the GIL and in
+        // the pool the solves will run in (the operator sizes its work to it).
+        let build = || -> Result<LibContact, PyErr> {
+            let levelled = source.level(level).map_err(value_error)?;
+            let mut builder = LibContact::new(&levelled.surface)
+                .yielding(yielding)
+                .boundary(boundary)
+                .options(options)
+                .holes(holes)
+                .warm_start(warm_start);
+            if let Some(s) = stiffness {
+                builder = builder.stiffness(s);
+            }
+            builder.build().map_err(contact_error)
+        };
+        let inner = py.detach(|| match &pool {
+            Some(p) => p.install(build),
+            None => build(),
+        })?;
+        Ok(Contact { inner, pool, threads, grid, level, holes })
+    }
+
+    /// solve(mean_pressure=None, *, load=None) -> Solution
+    ///
+    /// Solves the contact at the mean nominal pressure W / (Lx Ly) (Pa; a
+    /// float or a string such as "100MPa"), or at the load W (N), starting
+    /// from the previous solution (scaled to the new load). The GIL is
+    /// released; Ctrl-C stops the solve within one iteration and raises
+    /// KeyboardInterrupt, leaving the contact usable.
+    #[pyo3(signature = (mean_pressure=None, *, load=None))]
+    fn solve(
+        &mut self,
+        py: Python<'_>,
+        mean_pressure: Option<&Bound<'_, PyAny>>,
+        load: Option<f64>,
+    ) -> PyResult<Solution> {
+        let p = self.pressure_of(mean_pressure, load)?;
+        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
+        let solution =
+            interruptible(py, pool, |check| inner.solve_observed(p, &mut |_, _| check()))?.map_err(contact_error)?;
+        Ok(Solution { inner: solution, size: self.grid.size() })
+    }
+
+    /// curve(mean_pressures=None, *, loads=None) -> list[Solution]
+    ///
+    /// Solves every mean pressure (Pa; floats or strings with a unit), or
+    /// every load (N), in increasing order, each from the previous one, and
+    /// returns the solutions in the order given. The GIL is released; Ctrl-C
+    /// stops the curve within one iteration and raises KeyboardInterrupt.
+    #[pyo3(signature = (mean_pressures=None, *, loads=None))]
+    fn curve(
+        &mut self,
+        py: Python<'_>,
+        mean_pressures: Option<Vec<Bound<'_, PyAny>>>,
+        loads: Option<Vec<f64>>,
+    ) -> PyResult<Vec<Solution>> {
+        let pressures: Vec<f64> = match (mean_pressures, loads) {
+            (Some(ps), None) => {
+                ps.iter().map(|p| quantity(p, Dimension::Pressure, "mean pressure")).collect::<PyResult<_>>()?
+            }
+            (None, Some(ws)) => ws.iter().map(|&w| self.pressure_of(None, Some(w))).collect::<PyResult<_>>()?,
+            _ => return Err(PyValueError::new_err("give the mean pressures (Pa) or the loads (N): one of them")),
+        };
+        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
+        let solutions = interruptible(py, pool, |check| inner.curve_observed(&pressures, &mut |_, _, _| check()))?
+            .map_err(contact_error)?;
+        let size = self.grid.size();
+        Ok(solutions.into_iter().map(|inner| Solution { inner, size }).collect())
+    }
+
+    /// forget() -> None
+    ///
+    /// Forgets the previous solution: the next solve starts afresh.
+    fn forget(&mut self) {
+        self.inner.forget();
+    }
+
+    /// The composite contact modulus E* (Pa).
+    #[getter]
+    fn modulus(&self) -> f64 {
+        self.inner.material().modulus
+    }
+
+    /// The yield pressure (Pa); None for an elastic contact.
+    #[getter]
+    fn pmax(&self) -> Option<f64> {
+        self.inner.material().pmax
+    }
+
+    /// True for the periodic half-space, False for an isolated surface (DC-FFT).
+    #[getter]
+    fn periodic(&self) -> bool {
+        self.inner.solver().boundary() == Boundary::Periodic
+    }
+
+    /// The levelling applied to the surface: "none", "mean", "plane" or "quadratic".
+    #[getter]
+    fn level(&self) -> &'static str {
+        self.level.name()
+    }
+
+    /// What was done with undefined points: "fill", "low" or "error".
+    #[getter]
+    fn holes(&self) -> &'static str {
+        self.holes.name()
+    }
+
+    /// The tolerance on the relative pressure change per iteration.
+    #[getter]
+    fn tol(&self) -> f64 {
+        self.inner.options().tol
+    }
+
+    /// The most iterations of one solve.
+    #[getter]
+    fn max_iter(&self) -> usize {
+        self.inner.options().max_iter
+    }
+
+    /// When the conjugate direction restarts: "never" or "entry".
+    #[getter]
+    fn restart(&self) -> &'static str {
+        self.inner.options().restart.name()
+    }
+
+    /// The threads of this contact's own pool; None for the shared pool.
+    #[getter]
+    fn threads(&self) -> Option<usize> {
+        self.threads
+    }
+
+    /// (ny, nx): the grid's points along y and x.
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        (self.grid.ny, self.grid.nx)
+    }
+
+    /// (dx, dy): the pixel sizes (m).
+    #[getter]
+    fn pixel_size(&self) -> (f64, f64) {
+        (self.grid.dx, self.grid.dy)
+    }
+
+    /// (Lx, Ly): the nominal size (m); the load is the mean pressure times Lx Ly.
+    #[getter]
+    fn size(&self) -> (f64, f64) {
+        self.grid.size()
+    }
+
+    fn __repr__(&self) -> String {
+        let m = self.inner.material();
+        let pmax = m.pmax.map_or("None".to_string(), |c| format!("{c:e} Pa"));
+        format!(
+            "Contact(shape=({}, {}), modulus={:e} Pa, pmax={pmax}, periodic={}, level={:?})",
+            self.grid.ny,
+            self.grid.nx,
+            m.modulus,
+            if self.periodic() { "True" } else { "False" },
+            self.level.name()
+        )
+    }
+}
+
+impl Contact {
+    /// The mean pressure (Pa) of a mean pressure or of a load (N).
+    fn pressure_of(&self, mean_pressure: Option<&Bound<'_, PyAny>>, load: Option<f64>) -> PyResult<f64> {
+        match (mean_pressure.filter(|p| !p.is_none()), load) {
+            (Some(p), None) => quantity(p, Dimension::Pressure, "mean pressure"),
+            (None, Some(w)) => {
+                let (lx, ly) = self.grid.size();
+                Ok(w / (lx * ly))
+            }
+            _ => Err(PyValueError::new_err("give the mean pressure (Pa) or the load (N): one of them")),
+        }
+    }
+}
+
+/// The solution of one contact solve. Scalars are in SI units; the maps
+/// are new numpy arrays of shape (ny, nx), indexed [y, x].
+#[pyclass(module = "asperity", name = "Solution", frozen)]
+struct Solution {
+    inner: ContactSolution,
+    size: (f64, f64),
+}
+
+#[pymethods]
+impl Solution {
+    /// The real contact area fraction: nodes with p > 0 over all nodes.
+    #[getter]
+    fn area_fraction(&self) -> f64 {
+        self.inner.area_fraction()
+    }
+
+    /// The plastic fraction: nodes at the cap pmax over nodes in contact (0 when elastic).
+    #[getter]
+    fn plastic_fraction(&self) -> f64 {
+        self.inner.plastic_fraction()
+    }
+
+    /// The rigid approach w (m).
+    #[getter]
+    fn approach(&self) -> f64 {
+        self.inner.approach
+    }
+
+    /// The mean gap (m) over the points with a surface, contact points counting as 0.
+    #[getter]
+    fn mean_gap(&self) -> f64 {
+        self.inner.mean_gap()
+    }
+
+    /// The largest nodal pressure (Pa).
+    #[getter]
+    fn max_pressure(&self) -> f64 {
+        self.inner.max_pressure()
+    }
+
+    /// The mean nominal pressure W / (Lx Ly) asked for (Pa).
+    #[getter]
+    fn mean_pressure(&self) -> f64 {
+        self.inner.mean_pressure
+    }
+
+    /// The load W = mean pressure x Lx Ly (N).
+    #[getter]
+    fn load(&self) -> f64 {
+        self.inner.mean_pressure * self.size.0 * self.size.1
+    }
+
+    /// The yield pressure (Pa); None for an elastic contact.
+    #[getter]
+    fn pmax(&self) -> Option<f64> {
+        self.inner.pmax
+    }
+
+    /// Iterations done.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.inner.iterations
+    }
+
+    /// True when the solve reached the tolerance and carries the load (termination "converged").
+    #[getter]
+    fn converged(&self) -> bool {
+        self.inner.converged
+    }
+
+    /// Why the iterations stopped: "converged", "iteration_limit", "load_not_met" or "interrupted".
+    #[getter]
+    fn termination(&self) -> &'static str {
+        self.inner.termination.name()
+    }
+
+    /// The last relative change of the pressure (dimensionless, the paper's eq. 17).
+    #[getter]
+    fn error(&self) -> f64 {
+        self.inner.error
+    }
+
+    /// The relative change of the pressure after each iteration, as a 1-D numpy array.
+    #[getter]
+    fn error_history<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.error_history)
+    }
+
+    /// The largest complementarity residual, relative to the height range (dimensionless).
+    #[getter]
+    fn residual(&self) -> f64 {
+        self.inner.residuals.max()
+    }
+
+    /// The complementarity residuals relative to the height range: gap_on_contact,
+    /// penetration_outside, opening_on_capped (dimensionless), and scale_m, the length (m)
+    /// they are relative to.
+    #[getter]
+    fn residuals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.inner.residuals;
+        let d = PyDict::new(py);
+        d.set_item("gap_on_contact", r.gap_on_contact)?;
+        d.set_item("penetration_outside", r.penetration_outside)?;
+        d.set_item("opening_on_capped", r.opening_on_capped)?;
+        d.set_item("scale_m", r.scale_m)?;
+        Ok(d)
+    }
+
+    /// The relative load error sum(p) dx dy / W - 1 (dimensionless).
+    #[getter]
+    fn load_error(&self) -> f64 {
+        self.inner.load_error
+    }
+
+    /// Nodes in contact (p > 0).
+    #[getter]
+    fn contact_nodes(&self) -> usize {
+        self.inner.contact_nodes
+    }
+
+    /// Nodes at the cap pmax.
+    #[getter]
+    fn plastic_nodes(&self) -> usize {
+        self.inner.plastic_nodes
+    }
+
+    /// Contact nodes on the border of a non-periodic grid (non-zero: the scan is too small
+    /// for the load).
+    #[getter]
+    fn edge_contact_nodes(&self) -> usize {
+        self.inner.edge_contact_nodes
+    }
+
+    /// The wall time of the solve (s).
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.inner.timings.total_seconds
+    }
+
+    /// (ny, nx): the shape of the maps.
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        self.inner.pressure.dim()
+    }
+
+    /// The nodal pressure (Pa): float64 array [y, x].
+    #[getter]
+    fn pressure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        PyArray2::from_array(py, &self.inner.pressure)
+    }
+
+    /// The gap (m): float64 array [y, x]; 0 on free contact nodes, negative on capped ones
+    /// (the plastic penetration), positive outside the contact, NaN on points kept out of
+    /// contact (holes="low").
+    #[getter]
+    fn gap<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        PyArray2::from_array(py, &self.inner.gap)
+    }
+
+    /// The elastic deflection u = K p (m): float64 array [y, x].
+    #[getter]
+    fn deflection<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        PyArray2::from_array(py, &self.inner.deflection)
+    }
+
+    /// The contact mask p > 0: bool array [y, x].
+    #[getter]
+    fn contact<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
+        self.inner.contact_mask().into_pyarray(py)
+    }
+
+    /// The plastic mask p at the cap pmax: bool array [y, x] (all False when elastic).
+    #[getter]
+    fn plastic<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
+        self.inner.plastic_mask().into_pyarray(py)
+    }
+
+    /// to_dict() -> dict
+    ///
+    /// The scalars of the solution with their units in their names, as a case of
+    /// `asperity solve --json`: mean_pressure_pa, load_n, area_fraction, plastic_fraction,
+    /// contact_nodes, plastic_nodes, approach_m, mean_gap_m, max_pressure_pa, iterations,
+    /// converged, termination, error, residual, load_error, edge_contact_nodes, seconds.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("mean_pressure_pa", self.mean_pressure())?;
+        d.set_item("load_n", self.load())?;
+        d.set_item("area_fraction", self.area_fraction())?;
+        d.set_item("plastic_fraction", self.plastic_fraction())?;
+        d.set_item("contact_nodes", self.contact_nodes())?;
+        d.set_item("plastic_nodes", self.plastic_nodes())?;
+        d.set_item("approach_m", self.approach())?;
+        d.set_item("mean_gap_m", self.mean_gap())?;
+        d.set_item("max_pressure_pa", self.max_pressure())?;
+        d.set_item("iterations", self.iterations())?;
+        d.set_item("converged", self.converged())?;
+        d.set_item("termination", self.termination())?;
+        d.set_item("error", self.error())?;
+        d.set_item("residual", self.residual())?;
+        d.set_item("load_error", self.load_error())?;
+        d.set_item("edge_contact_nodes", self.edge_contact_nodes())?;
+        d.set_item("seconds", self.seconds())?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Solution(mean_pressure={:e} Pa, area_fraction={:.6}, plastic_fraction={:.6}, iterations={}, \
+             termination={:?})",
+            self.inner.mean_pressure,
+            self.area_fraction(),
+            self.plastic_fraction(),
+            self.inner.iterations,
+            self.termination()
+        )
+    }
+}
+
+// ---------------------------------------------------------------- batch
+
+/// Keeps what the batch says for the user, to show as warnings when it ends.
+#[derive(Default)]
+struct Collected {
+    messages: Mutex<Vec<String>>,
+}
+
+impl Observer for Collected {
+    fn task_failed(&self, surface: &str, error: &str) {
+        self.messages.lock().expect("lock").push(format!("{surface}: {error}; going on with the other surfaces"));
+    }
+    fn warning(&self, message: &str) {
+        self.messages.lock().expect("lock").push(message.to_string());
+    }
+}
+
+/// batch(manifest, out=None, *, jobs=0, shard=None, memory_gib=None, force=False) -> dict
+///
+/// Runs the batch of a TOML manifest as `asperity batch` does, writing the same
+/// results folder (results.csv, results.jsonl, failed.csv, curves/, maps/); a batch
+/// stopped before its end resumes where it was. out: the results folder (default:
+/// <manifest>-results beside the manifest). jobs: threads (0: one per core). shard:
+/// "I/N" or "auto" (a cluster job array's share of the surfaces). memory_gib: the memory
+/// the solves may hold at once (GiB; default 3/4 of the available memory). force: solve
+/// surfaces larger than the memory estimate allows.
+///
+/// Returns a dict: cases, solved, skipped, not_converged, failed (cases lost),
+/// failed_surfaces, maps_failed, failures (a list of (surface, reason)), out (the folder),
+/// and rows (the results of the manifest's cases, as dicts with the keys of
+/// results.jsonl). The GIL is released while the batch runs; Ctrl-C takes effect when it
+/// ends. Raises asperity.Error when the manifest or the results folder fails.
+#[pyfunction]
+#[pyo3(signature = (manifest, out=None, *, jobs=0, shard=None, memory_gib=None, force=false))]
+fn batch<'py>(
+    py: Python<'py>,
+    manifest: PathBuf,
+    out: Option<PathBuf>,
+    jobs: usize,
+    shard: Option<&str>,
+    memory_gib: Option<f64>,
+    force: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let shard = match shard {
+        Some(s) => {
+            Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| PyValueError::new_err(format!("shard: {e}")))?
+        }
+        None => Shard::ALL,
+    };
+    let memory_budget = match memory_gib {
+        Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
+        Some(g) => return Err(PyValueError::new_err(format!("memory_gib must be positive, got {g}"))),
+        None => None,
+    };
+    let options = RunOptions { jobs, shard, memory_budget, force };
+    let observer = Collected::default();
+    let result = py.detach(|| run_manifest(&manifest, out.as_deref(), &options, &observer));
+    warn(py, &observer.messages.into_inner().expect("lock"))?;
+    let report_ = result.map_err(batch_error)?;
+    let s = &report_.summary;
+    let d = PyDict::new(py);
+    d.set_item("cases", s.cases)?;
+    d.set_item("solved", s.solved)?;
+    d.set_item("skipped", s.skipped)?;
+    d.set_item("not_converged", s.not_converged)?;
+    d.set_item("failed", s.failed)?;
+    d.set_item("failed_surfaces", s.failed_surfaces)?;
+    d.set_item("maps_failed", s.maps_failed)?;
+    let failures: Vec<Bound<'py, PyTuple>> =
+        s.failures.iter().map(|(surface, reason)| PyTuple::new(py, [surface, reason])).collect::<PyResult<_>>()?;
+    d.set_item("failures", failures)?;
+    d.set_item("out", path_text(&report_.out))?;
+    d.set_item("rows", report(py, &report_.rows)?)?;
+    Ok(d)
+}
+
+fn path_text(path: &Path) -> String {
+    path.display().to_string()
+}
+
+// ---------------------------------------------------------------- module
+
+/// asperity: contact of rough surfaces, from measured scans to contact area.
+#[pymodule]
+fn _asperity(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("Error", m.py().get_type::<Error>())?;
+    m.add_class::<Surface>()?;
+    m.add_class::<Profile>()?;
+    m.add_class::<Contact>()?;
+    m.add_class::<Solution>()?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(batch, m)?)?;
+    Ok(())
+}
