@@ -1,0 +1,87 @@
+"""Hertz: a sphere (a paraboloid of radius R) on a flat, non-periodic, elastic and capped,
+against the closed form a = (3 W R / (4 E*))^(1/3), p0 = 3 W / (2 pi a^2), approach a^2 / R,
+with the settings of the repository's tests/hertz.rs."""
+
+import math
+
+import numpy as np
+import pytest
+
+import asperity
+
+MODULUS = 100e9
+RADIUS = 10e-3
+DX = 1e-6
+N = 129
+
+
+def sphere():
+    c = (N - 1) / 2
+    x = (np.arange(N) - c) * DX
+    z = -(x[None, :] ** 2 + x[:, None] ** 2) / (2 * RADIUS)
+    return asperity.Surface(z, pixel_size=DX)
+
+
+def hertz(load):
+    a = (3 * load * RADIUS / (4 * MODULUS)) ** (1 / 3)
+    return a, 3 * load / (2 * math.pi * a * a)
+
+
+def solve(load, pmax=None):
+    c = asperity.Contact(sphere(), modulus=MODULUS, pmax=pmax, tol=1e-12, max_iter=2000)
+    return c.solve(load=load)
+
+
+# The load of a contact radius of 30 cells.
+LOAD = 4 * MODULUS * (30 * DX) ** 3 / (3 * RADIUS)
+
+
+def test_hertz_contact_radius_peak_pressure_and_approach_within_two_percent():
+    a, p0 = hertz(LOAD)
+    r = solve(LOAD)
+    assert r.converged and r.termination == "converged"
+    radius = math.sqrt(r.contact_nodes * DX * DX / math.pi)
+    assert radius == pytest.approx(a, rel=0.02)
+    assert r.max_pressure == pytest.approx(p0, rel=0.02)
+    assert r.approach == pytest.approx(a * a / RADIUS, rel=0.02)
+    assert r.edge_contact_nodes == 0
+    assert r.load == pytest.approx(LOAD, rel=1e-14)
+    # The load is carried by the pressures, to 1e-10.
+    assert r.pressure.sum() * DX * DX == pytest.approx(LOAD, rel=1e-10)
+    # The contact map is the disc p > 0.
+    assert r.contact.sum() == r.contact_nodes
+
+
+def test_capped_hertz_respects_pmax_and_complementarity():
+    _, p0 = hertz(LOAD)
+    elastic = solve(LOAD)
+    pmax = 0.7 * elastic.max_pressure
+    r = solve(LOAD, pmax=pmax)
+    assert r.converged
+    assert r.pmax == pmax
+    assert r.max_pressure <= pmax * (1 + 1e-9)
+    assert r.plastic_nodes > 0 and 0 < r.plastic_fraction < 1
+    assert r.plastic.sum() == r.plastic_nodes
+    # Capped: the contact grows to carry the same load.
+    assert r.contact_nodes > elastic.contact_nodes
+    assert r.residual < 1e-6
+    # Negative gap (the plastic penetration) on capped nodes only.
+    assert np.all(r.gap[r.plastic] <= 1e-12)
+
+
+def test_pmax_above_the_peak_leaves_the_elastic_solution():
+    elastic = solve(LOAD)
+    capped = solve(LOAD, pmax=1.5 * elastic.max_pressure)
+    assert capped.plastic_nodes == 0
+    assert capped.contact_nodes == elastic.contact_nodes
+    assert np.max(np.abs(capped.pressure - elastic.pressure)) < 1e-8 * elastic.max_pressure
+
+
+def test_yield_strength_and_bodies_give_the_same_material():
+    e = 210e9
+    c = asperity.Contact(sphere(), e1=e, nu1=0.3, e2="rigid", nu2=0.3, yield_strength="1GPa")
+    assert c.modulus == pytest.approx(e / (1 - 0.09), rel=1e-15)
+    assert c.pmax == 3e9
+    d = asperity.Contact(sphere(), e1="210GPa", nu1=0.3, e2=210e9, nu2=0.3)
+    assert d.modulus == pytest.approx(e / (2 * 0.91), rel=1e-15)
+    assert d.pmax is None
