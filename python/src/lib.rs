@@ -512,7 +512,9 @@ fn interruptible<T: Send>(
             let waiting = std::thread::current();
             std::thread::scope(|scope| {
                 let solving = scope.spawn(|| {
-                    let out = pool.install(|| {
+                    // Wakes the waiting thread when the solve ends, even by a panic.
+                    let _finished = Finished { done: &done, waiting: &waiting };
+                    pool.install(|| {
                         work(&mut || {
                             if stop.load(Ordering::Relaxed) {
                                 ControlFlow::Break(())
@@ -520,10 +522,7 @@ fn interruptible<T: Send>(
                                 ControlFlow::Continue(())
                             }
                         })
-                    });
-                    done.store(true, Ordering::Release);
-                    waiting.unpark();
-                    out
+                    })
                 });
                 while !done.load(Ordering::Acquire) {
                     std::thread::park_timeout(Duration::from_millis(5));
@@ -541,6 +540,19 @@ fn interruptible<T: Send>(
     match pending {
         Some(e) => Err(e),
         None => Ok(out),
+    }
+}
+
+/// Sets `done` and wakes `waiting` when dropped.
+struct Finished<'a> {
+    done: &'a AtomicBool,
+    waiting: &'a std::thread::Thread,
+}
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::Release);
+        self.waiting.unpark();
     }
 }
 
