@@ -54,7 +54,7 @@ fn main() {
                  [loads]\npressures = {{ from = \"10MPa\", to = \"1GPa\", count = 10 }}\n[[surface]]\npath = \"s0.tiff\"\n"
             )
         };
-        let iterations = |rows: &[asperity::batch::ResultRow]| rows.iter().map(|r| r.iterations).sum::<usize>();
+        let iterations = |rows: &[asperity::batch::ResultRow]| rows.iter().map(|r| r.case.iterations).sum::<usize>();
         let cold = iterations(&batch(dir.path(), &m(false), 1, "cold").1);
         let warm = iterations(&batch(dir.path(), &m(true), 1, "warm").1);
         println!("{label:>22} {cold:>8} {warm:>8} {:>6.2}", cold as f64 / warm as f64);

@@ -16,7 +16,7 @@ fn main() {
     let n: usize = args.get(1).map_or(128, |s| s.parse().expect("N"));
     let seeds: u64 = args.get(2).map_or(6, |s| s.parse().expect("SEEDS"));
     let dx = 1e-4 / n as f64;
-    let restart = args.get(3).map_or(Restart::Never, |s| Restart::parse(s).expect("RESTART: never or entry"));
+    let restart = args.get(3).map_or(Restart::Never, |s| s.parse::<Restart>().expect("RESTART: never or entry"));
     let options = SolverOptions { tol: 1e-10, max_iter: 5000, restart };
     let (mut total, mut failures, mut worst) = (0, 0, 0.0f64);
     let (mut iterations_elastic, mut iterations_capped) = (0, 0);

@@ -143,9 +143,7 @@ impl<'s> ContactBuilder<'s> {
     /// elastic operator: the contact is ready to solve loads.
     pub fn build(self) -> Result<Contact, ContactError> {
         let material = Material::new(self.stiffness.ok_or(ContactError::NoModulus)?, self.yield_)?;
-        if !(self.options.tol.is_finite() && self.options.tol > 0.0) {
-            return Err(SolverError::NonPositive { name: "tolerance", value: self.options.tol }.into());
-        }
+        self.options.check()?;
         let (heights, excluded) = self.surface.for_contact(self.holes)?;
         let solver = Solver::with_excluded(
             heights.view(),
@@ -173,6 +171,8 @@ pub struct Contact {
 impl Contact {
     /// The settings of the contact of `surface` (m, undefined points NaN):
     /// give at least the modulus, then [`ContactBuilder::build`].
+    // `Contact::new(&surface)...build()` reads as the contact it makes.
+    #[allow(clippy::new_ret_no_self)]
     pub fn new(surface: &Surface) -> ContactBuilder<'_> {
         ContactBuilder {
             surface,

@@ -51,6 +51,8 @@ pub mod material;
 pub mod memory;
 pub mod prepare;
 pub mod reference;
+pub mod settings;
 pub mod solver;
+pub mod summary;
 pub mod surface;
 pub mod units;

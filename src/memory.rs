@@ -192,10 +192,10 @@ mod tests {
         // The test process runs under no address-space limit of its own, but
         // the least of what can be read is what is reported.
         let parts = [mem_available(), cgroup_room(), rlimit_room()];
-        if let Some(least) = parts.iter().flatten().min() {
-            if std::env::var("ASPERITY_MEMORY_LIMIT").is_err() {
-                assert_eq!(available_bytes(), Some(*least));
-            }
+        if let Some(least) = parts.iter().flatten().min()
+            && std::env::var("ASPERITY_MEMORY_LIMIT").is_err()
+        {
+            assert_eq!(available_bytes(), Some(*least));
         }
         let e = check(u64::MAX, || "a test".into()).unwrap_err().to_string();
         assert!(e.starts_with("a test needs about"), "{e}");

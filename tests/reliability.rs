@@ -202,8 +202,16 @@ fn zero_negative_nan_and_out_of_range_parameters_are_refused() {
     refused(&solve(&s, &["--modulus=0GPa"]), 1, &["--modulus must be positive, got 0 Pa"]);
     refused(&solve(&s, &["--pmax=-1GPa"]), 1, &["--pmax must be positive"]);
     refused(&solve(&s, &["--yield-strength=0MPa"]), 1, &["--yield-strength", "must be positive"]);
-    refused(&solve(&s, &["--pixel-size=0um"]), 1, &["s.tiff", "the pixel size must be positive, got 0 m (--pixel-size)"]);
-    refused(&solve(&s, &["--pixel-size=-1um"]), 1, &["s.tiff", "the pixel size must be positive, got -0.000001 m (--pixel-size)"]);
+    refused(
+        &solve(&s, &["--pixel-size=0um"]),
+        1,
+        &["s.tiff", "the pixel size must be positive, got 0 m (--pixel-size)"],
+    );
+    refused(
+        &solve(&s, &["--pixel-size=-1um"]),
+        1,
+        &["s.tiff", "the pixel size must be positive, got -0.000001 m (--pixel-size)"],
+    );
     refused(&solve(&s, &["--tol", "nan"]), 1, &["--tol must be positive"]);
     refused(&solve(&s, &["--tol", "0"]), 1, &["--tol must be positive, got 0"]);
     refused(&solve(&s, &["--tol", "0.5"]), 1, &["--tol 0.5: a relative change of 10 % or more"]);

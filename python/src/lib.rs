@@ -25,6 +25,7 @@ use asperity::io::{Overrides, ReadOptions, ReadProblem};
 use asperity::material::{Stiffness, Yield};
 use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
+use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level, Profile as LibProfile, Surface as LibSurface};
 use asperity::units::{Dimension, length_unit_factor, parse_quantity};
 
@@ -111,15 +112,6 @@ fn length_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(f64, f64)> {
 
 fn parse_level(text: &str) -> PyResult<Level> {
     text.parse::<Level>().map_err(PyValueError::new_err)
-}
-
-fn parse_holes(text: &str) -> PyResult<HolePolicy> {
-    match text {
-        "fill" => Ok(HolePolicy::Fill),
-        "low" => Ok(HolePolicy::Low),
-        "error" => Ok(HolePolicy::Error),
-        _ => Err(PyValueError::new_err(format!("unknown hole policy '{text}' (fill, low or error)"))),
-    }
 }
 
 /// Heights from any array-like, as a float64 array of `ndim` dimensions.
@@ -670,19 +662,15 @@ impl Contact {
             (None, Some(s)) => Yield::Strength(s),
             (None, None) => Yield::Elastic,
         };
-        if max_iter == 0 {
-            return Err(PyValueError::new_err("max_iter must be at least 1"));
-        }
-        let restart = Restart::parse(restart)
-            .ok_or_else(|| PyValueError::new_err(format!("unknown restart '{restart}' (never or entry)")))?;
-        let holes = parse_holes(holes)?;
+        let restart = restart.parse::<Restart>().map_err(PyValueError::new_err)?;
+        let holes = holes.parse::<HolePolicy>().map_err(PyValueError::new_err)?;
+        let boundary = if periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
+        // Arrays are taken as given; a measured scan is levelled as the CLI levels it.
         let level = match level {
             Some(l) => parse_level(l)?,
             None if surface.origin.is_none() => Level::None,
-            None if periodic => Level::Mean,
-            None => Level::Plane,
+            None => asperity::settings::default_level(boundary),
         };
-        let boundary = if periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
         let grid = surface.inner.grid();
         if !force {
             asperity::memory::check_solve(grid, boundary).map_err(|e| {
@@ -741,7 +729,7 @@ impl Contact {
         let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
         let solution =
             interruptible(py, pool, |check| inner.solve_observed(p, &mut |_, _| check()))?.map_err(contact_error)?;
-        Ok(Solution { inner: solution, size: self.grid.size() })
+        Ok(Solution { inner: solution, grid: self.grid })
     }
 
     /// curve(mean_pressures=None, *, loads=None) -> list[Solution]
@@ -767,8 +755,8 @@ impl Contact {
         let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
         let solutions = interruptible(py, pool, |check| inner.curve_observed(&pressures, &mut |_, _, _| check()))?
             .map_err(contact_error)?;
-        let size = self.grid.size();
-        Ok(solutions.into_iter().map(|inner| Solution { inner, size }).collect())
+        let grid = self.grid;
+        Ok(solutions.into_iter().map(|inner| Solution { inner, grid }).collect())
     }
 
     /// forget() -> None
@@ -883,7 +871,7 @@ impl Contact {
 #[pyclass(module = "asperity", name = "Solution", frozen)]
 struct Solution {
     inner: ContactSolution,
-    size: (f64, f64),
+    grid: Grid,
 }
 
 #[pymethods]
@@ -927,7 +915,8 @@ impl Solution {
     /// The load W = mean pressure x Lx Ly (N).
     #[getter]
     fn load(&self) -> f64 {
-        self.inner.mean_pressure * self.size.0 * self.size.1
+        let (lx, ly) = self.grid.size();
+        self.inner.mean_pressure * lx * ly
     }
 
     /// The yield pressure (Pa); None for an elastic contact.
@@ -1057,30 +1046,14 @@ impl Solution {
 
     /// to_dict() -> dict
     ///
-    /// The scalars of the solution with their units in their names, as a case of
-    /// `asperity solve --json`: mean_pressure_pa, load_n, area_fraction, plastic_fraction,
-    /// contact_nodes, plastic_nodes, approach_m, mean_gap_m, max_pressure_pa, iterations,
-    /// converged, termination, error, residual, load_error, edge_contact_nodes, seconds.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        d.set_item("mean_pressure_pa", self.mean_pressure())?;
-        d.set_item("load_n", self.load())?;
-        d.set_item("area_fraction", self.area_fraction())?;
-        d.set_item("plastic_fraction", self.plastic_fraction())?;
-        d.set_item("contact_nodes", self.contact_nodes())?;
-        d.set_item("plastic_nodes", self.plastic_nodes())?;
-        d.set_item("approach_m", self.approach())?;
-        d.set_item("mean_gap_m", self.mean_gap())?;
-        d.set_item("max_pressure_pa", self.max_pressure())?;
-        d.set_item("iterations", self.iterations())?;
-        d.set_item("converged", self.converged())?;
-        d.set_item("termination", self.termination())?;
-        d.set_item("error", self.error())?;
-        d.set_item("residual", self.residual())?;
-        d.set_item("load_error", self.load_error())?;
-        d.set_item("edge_contact_nodes", self.edge_contact_nodes())?;
-        d.set_item("seconds", self.seconds())?;
-        Ok(d)
+    /// The scalars of the solution with their units in their names: a case of
+    /// `asperity solve --json` and a row of a batch's results (mean_pressure_pa, load_n,
+    /// area_fraction, plastic_fraction, contact_nodes, plastic_nodes, approach_m, mean_gap_m,
+    /// iterations, converged, seconds, max_pressure_pa, error, residual, edge_contact_nodes,
+    /// termination, load_error, iteration_seconds, convolutions, convolution_seconds,
+    /// residuals).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        report(py, &CaseSummary::new(&self.inner, self.grid))
     }
 
     fn __repr__(&self) -> String {

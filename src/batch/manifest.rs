@@ -25,9 +25,11 @@ use md5::{Digest, Md5};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 
+use crate::elastic::Boundary;
 use crate::io::Overrides;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::prepare::SurfaceSpec;
+use crate::settings;
 use crate::solver::{Restart, SolverOptions};
 use crate::surface::{HolePolicy, Level};
 use crate::units::{Dimension, length_unit_factor, parse_quantity};
@@ -331,29 +333,13 @@ impl Plan {
         })?;
         let pmax = material.pmax;
 
-        let mut options = SolverOptions::default();
-        if let Some(t) = raw.solver.tol {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(invalid(format!("[solver] tol must be positive, got {t}")));
-            }
-            if t >= 0.1 {
-                return Err(invalid(format!(
-                    "[solver] tol = {t}: a relative change of 10 % or more per iteration stops before the contact \
-                     is found; the default is 1e-8"
-                )));
-            }
-            options.tol = t;
-        }
-        if let Some(n) = raw.solver.max_iter {
-            if n == 0 {
-                return Err(invalid("[solver] max_iter must be at least 1".into()));
-            }
-            options.max_iter = n;
-        }
-        if let Some(r) = &raw.solver.restart {
-            options.restart = Restart::parse(r)
-                .ok_or_else(|| invalid(format!("[solver] restart must be \"never\" or \"entry\", got \"{r}\"")))?;
-        }
+        let restart = match &raw.solver.restart {
+            Some(r) => Some(r.parse::<Restart>().map_err(|e| invalid(format!("[solver] restart: {e}")))?),
+            None => None,
+        };
+        let options = settings::solver_options(raw.solver.tol, raw.solver.max_iter, restart)
+            .map_err(|e| invalid(e.named(format!("[solver] {}", e.setting.name()))))?;
+        let boundary = if raw.solver.periodic.unwrap_or(false) { Boundary::Periodic } else { Boundary::NonPeriodic };
 
         let range = |from: f64, to: f64, count: usize| -> Result<Vec<f64>, ManifestError> {
             if count > MAX_LOADS {
@@ -381,15 +367,7 @@ impl Plan {
         if pressures.len() > MAX_LOADS {
             return Err(invalid(format!("[loads] lists {} pressures: at most {MAX_LOADS}", pressures.len())));
         }
-        if let Some(&p) = pressures.iter().find(|p| !(p.is_finite() && **p > 0.0)) {
-            return Err(invalid(format!("[loads] pressure must be positive, got {p} Pa")));
-        }
-        if let Some(&p) = pressures.iter().find(|&&p| pmax.is_some_and(|c| p > c)) {
-            return Err(invalid(format!(
-                "[loads] pressure {p} Pa exceeds p_max {} Pa: the load cannot be carried even in full contact",
-                pmax.unwrap_or_default()
-            )));
-        }
+        settings::check_pressures(&pressures, pmax).map_err(|e| invalid(e.named("[loads] pressure")))?;
         pressures.sort_by(f64::total_cmp);
         pressures.dedup();
 
@@ -409,14 +387,11 @@ impl Plan {
             let at = |m: String| invalid(format!("[[surface]] at line {line}: {m}"));
             let level = match &s.level {
                 Some(l) => l.parse::<Level>().map_err(at)?,
-                None if raw.solver.periodic.unwrap_or(false) => Level::Mean,
-                None => Level::Plane,
+                None => settings::default_level(boundary),
             };
-            let holes = match s.holes.as_deref() {
-                None | Some("fill") => HolePolicy::Fill,
-                Some("low") => HolePolicy::Low,
-                Some("error") => HolePolicy::Error,
-                Some(h) => return Err(at(format!("unknown holes '{h}' (fill, low or error)"))),
+            let holes = match &s.holes {
+                Some(h) => h.parse::<HolePolicy>().map_err(at)?,
+                None => HolePolicy::Fill,
             };
             let height_unit = match &s.height_unit {
                 Some(u) => Some(length_unit_factor(u).ok_or_else(|| at(format!("'{u}' is not a length unit")))?),
@@ -694,7 +669,7 @@ mod tests {
         let e = plan(d.path(), &format!("[solver]\nrestart = \"sometimes\"\n{BASE}[[surface]]\npath = \"a.txt\"\n"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("restart must be \"never\" or \"entry\""), "{e}");
+        assert!(e.contains("[solver] restart: unknown restart 'sometimes' (never or entry)"), "{e}");
     }
 
     #[test]

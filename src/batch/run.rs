@@ -3,7 +3,6 @@
 //! on a rayon pool, as many at once as the memory budget allows.
 
 use std::sync::{Condvar, Mutex};
-use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -14,6 +13,7 @@ use crate::elastic::Boundary;
 use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
+use crate::summary::CaseSummary;
 use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
@@ -298,14 +298,12 @@ fn run_task(
                 };
                 TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
             })?;
-        let (lx, ly) = grid.size();
         for (k, (&pressure, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             if !todo[k] {
                 // A load done before: the next starts afresh, as it did then.
                 contact.forget();
                 continue;
             }
-            let started = Instant::now();
             let solution = contact
                 .solve_observed(pressure, &mut |it, _| {
                     observer.iteration(&surface.name, pressure, it);
@@ -324,21 +322,7 @@ fn run_task(
                 modulus_pa: plan.material.modulus,
                 pmax_pa: plan.material.pmax,
                 periodic: plan.periodic,
-                mean_pressure_pa: pressure,
-                load_n: pressure * lx * ly,
-                area_fraction: solution.area_fraction(),
-                plastic_fraction: solution.plastic_fraction(),
-                contact_nodes: solution.contact_nodes,
-                plastic_nodes: solution.plastic_nodes,
-                approach_m: solution.approach,
-                mean_gap_m: solution.mean_gap(),
-                iterations: solution.iterations,
-                converged: solution.converged,
-                seconds: started.elapsed().as_secs_f64(),
-                max_pressure_pa: solution.max_pressure(),
-                error: solution.error,
-                residual: solution.residuals.max(),
-                edge_contact_nodes: solution.edge_contact_nodes,
+                case: CaseSummary::new(&solution, grid),
                 levelling: surface.spec.level.name().to_string(),
                 holes: surface.spec.holes.name().to_string(),
                 undefined_points: prepared.undefined_points,
@@ -350,7 +334,7 @@ fn run_task(
                 let label = CaseLabel {
                     surface: surface.name.clone(),
                     mean_pressure: pressure,
-                    load: row.load_n,
+                    load: row.case.load_n,
                     pmax: plan.material.pmax,
                 };
                 let written = crate::files::create_folder_within(&results, &maps_of(k))
@@ -368,7 +352,7 @@ fn run_task(
             {
                 let mut s = summary.lock().expect("lock");
                 s.solved += 1;
-                if !row.converged {
+                if !row.case.converged {
                     s.not_converged += 1;
                 }
             }

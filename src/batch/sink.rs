@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::csv::{self, text};
+use crate::summary::CaseSummary;
+
 /// Errors of the results folder.
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
@@ -56,8 +59,14 @@ pub enum SinkError {
     },
 }
 
-/// One case of a batch: its inputs and its answer.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// One case of a batch: its inputs and its answer ([`CaseSummary`], the
+/// scalars `asperity solve --json` reports of a case).
+///
+/// `results.jsonl` holds these rows as JSON objects (the summary's fields at
+/// the top level), and `results.csv` the same fields as columns derived from
+/// the serde form (`batch::csv`): a field added here or to the summary is a
+/// column of the same name.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ResultRow {
     /// Surface name (as in the manifest).
     pub surface: String,
@@ -67,7 +76,7 @@ pub struct ResultRow {
     pub nx: usize,
     /// Grid.
     pub ny: usize,
-    /// Pixel size `[dx, dy]` (m).
+    /// Pixel size `[dx, dy]` (m); columns `pixel_size_m`, `pixel_size_y_m`.
     pub pixel_size_m: [f64; 2],
     /// Contact modulus (Pa).
     pub modulus_pa: f64,
@@ -75,36 +84,9 @@ pub struct ResultRow {
     pub pmax_pa: Option<f64>,
     /// Periodic half-space.
     pub periodic: bool,
-    /// Mean nominal pressure (Pa).
-    pub mean_pressure_pa: f64,
-    /// Load `W = p Lx Ly` (N).
-    pub load_n: f64,
-    /// `|A| / |D|`.
-    pub area_fraction: f64,
-    /// `|P| / |A|`.
-    pub plastic_fraction: f64,
-    /// Nodes in contact.
-    pub contact_nodes: usize,
-    /// Nodes at the cap.
-    pub plastic_nodes: usize,
-    /// Rigid approach (m).
-    pub approach_m: f64,
-    /// Mean gap (m).
-    pub mean_gap_m: f64,
-    /// Iterations.
-    pub iterations: usize,
-    /// Converged within the iteration limit.
-    pub converged: bool,
-    /// Wall time of the solve (s).
-    pub seconds: f64,
-    /// Largest pressure (Pa).
-    pub max_pressure_pa: f64,
-    /// Last relative error (paper eq. 17).
-    pub error: f64,
-    /// Largest complementarity residual (relative to the height range).
-    pub residual: f64,
-    /// Contact nodes on the border of a non-periodic scan.
-    pub edge_contact_nodes: usize,
+    /// The answer.
+    #[serde(flatten)]
+    pub case: CaseSummary,
     /// Levelling applied.
     pub levelling: String,
     /// Hole policy.
@@ -119,80 +101,38 @@ pub struct ResultRow {
     pub channel: String,
 }
 
-const CSV_HEADER: &str = "surface,second,nx,ny,pixel_size_m,pixel_size_y_m,modulus_pa,pmax_pa,periodic,\
-mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,approach_m,mean_gap_m,\
-iterations,converged,seconds,max_pressure_pa,error,residual,edge_contact_nodes,levelling,holes,undefined_points,key,channel";
-
-const CURVE_HEADER: &str = "mean_pressure_pa,load_n,area_fraction,plastic_fraction,contact_nodes,plastic_nodes,\
-approach_m,mean_gap_m,iterations,converged,modulus_pa,pmax_pa,periodic,levelling,holes,channel";
-
-/// A float as JSON writes it: shortest round-trip digits; empty when not finite.
-fn num(v: f64) -> String {
-    if v.is_finite() { serde_json::to_string(&v).expect("finite float") } else { String::new() }
-}
-
-/// A CSV field, quoted when it holds a comma, a quote or a line break.
-fn text(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
-}
+/// The columns of a curve file beyond the case summary's: the parameters
+/// that make the rows of a surface one curve ([`ResultRow::curve_signature`]).
+const CURVE_PARAMETERS: [&str; 6] = ["modulus_pa", "pmax_pa", "periodic", "levelling", "holes", "channel"];
 
 impl ResultRow {
-    /// The row in `results.csv`.
-    pub fn csv_line(&self) -> String {
-        [
-            text(&self.surface),
-            self.second.as_deref().map(text).unwrap_or_default(),
-            self.nx.to_string(),
-            self.ny.to_string(),
-            num(self.pixel_size_m[0]),
-            num(self.pixel_size_m[1]),
-            num(self.modulus_pa),
-            self.pmax_pa.map(num).unwrap_or_default(),
-            self.periodic.to_string(),
-            num(self.mean_pressure_pa),
-            num(self.load_n),
-            num(self.area_fraction),
-            num(self.plastic_fraction),
-            self.contact_nodes.to_string(),
-            self.plastic_nodes.to_string(),
-            num(self.approach_m),
-            num(self.mean_gap_m),
-            self.iterations.to_string(),
-            self.converged.to_string(),
-            num(self.seconds),
-            num(self.max_pressure_pa),
-            num(self.error),
-            num(self.residual),
-            self.edge_contact_nodes.to_string(),
-            text(&self.levelling),
-            text(&self.holes),
-            self.undefined_points.to_string(),
-            self.key.clone(),
-            text(&self.channel),
-        ]
-        .join(",")
+    /// The header of `results.csv`, derived from the row's fields.
+    pub fn csv_header() -> String {
+        csv::header(&ResultRow::default())
     }
 
+    /// The row in `results.csv`.
+    pub fn csv_line(&self) -> String {
+        csv::line(self)
+    }
+
+    /// The header of a curve file: the case summary's columns, then the
+    /// curve's parameters.
+    fn curve_header() -> String {
+        let mut names: Vec<String> = csv::columns(&CaseSummary::default()).into_iter().map(|(n, _)| n).collect();
+        names.extend(CURVE_PARAMETERS.iter().map(|s| s.to_string()));
+        names.join(",")
+    }
+
+    /// The row in a curve file, in the columns of [`Self::curve_header`].
     fn curve_line(&self) -> String {
-        [
-            num(self.mean_pressure_pa),
-            num(self.load_n),
-            num(self.area_fraction),
-            num(self.plastic_fraction),
-            self.contact_nodes.to_string(),
-            self.plastic_nodes.to_string(),
-            num(self.approach_m),
-            num(self.mean_gap_m),
-            self.iterations.to_string(),
-            self.converged.to_string(),
-            num(self.modulus_pa),
-            self.pmax_pa.map(num).unwrap_or_default(),
-            self.periodic.to_string(),
-            text(&self.levelling),
-            text(&self.holes),
-            text(&self.channel),
-        ]
-        .join(",")
+        let mut fields: Vec<String> = csv::columns(&self.case).into_iter().map(|(_, f)| f).collect();
+        let columns = csv::columns(self);
+        for name in CURVE_PARAMETERS {
+            let field = columns.iter().find(|(n, _)| n == name).expect("a curve parameter is a row column");
+            fields.push(field.1.clone());
+        }
+        fields.join(",")
     }
 
     /// What makes the rows of one surface one curve: the material, the
@@ -424,14 +364,14 @@ fn sort(rows: &mut [ResultRow]) {
     rows.sort_by(|a, b| {
         a.surface
             .cmp(&b.surface)
-            .then(a.mean_pressure_pa.total_cmp(&b.mean_pressure_pa))
+            .then(a.case.mean_pressure_pa.total_cmp(&b.case.mean_pressure_pa))
             .then_with(|| a.key.cmp(&b.key))
     });
 }
 
 fn csv_text(rows: &[ResultRow]) -> String {
     let mut s = String::with_capacity(256 * (rows.len() + 1));
-    s.push_str(CSV_HEADER);
+    s.push_str(&ResultRow::csv_header());
     s.push('\n');
     for r in rows {
         s.push_str(&r.csv_line());
@@ -484,7 +424,11 @@ fn write_all(
         } else {
             (surface.to_string(), curve_file_name(surface))
         };
-        let mut text = format!("# load-area curve of {surface}: {}\n{CURVE_HEADER}\n", members[0].curve_parameters());
+        let mut text = format!(
+            "# load-area curve of {surface}: {}\n{}\n",
+            members[0].curve_parameters(),
+            ResultRow::curve_header()
+        );
         for r in members {
             text.push_str(&r.curve_line());
             text.push('\n');
@@ -493,10 +437,10 @@ fn write_all(
         written.insert(file);
         points.extend(members.iter().map(|r| crate::export::CurvePoint {
             surface: label.clone(),
-            mean_pressure: r.mean_pressure_pa,
-            area_fraction: r.area_fraction,
-            plastic_fraction: r.plastic_fraction,
-            converged: r.converged,
+            mean_pressure: r.case.mean_pressure_pa,
+            area_fraction: r.case.area_fraction,
+            plastic_fraction: r.case.plastic_fraction,
+            converged: r.case.converged,
         }));
     }
     remove_stale(&curves, &written, |path| {
@@ -581,21 +525,33 @@ mod tests {
             modulus_pa: 1e11,
             pmax_pa: None,
             periodic: false,
-            mean_pressure_pa: p,
-            load_n: p * 1.6e-11,
-            area_fraction: 0.25,
-            plastic_fraction: 0.0,
-            contact_nodes: 4,
-            plastic_nodes: 0,
-            approach_m: 1e-7,
-            mean_gap_m: 2e-7,
-            iterations: 10,
-            converged: true,
-            seconds: 0.01,
-            max_pressure_pa: 3e9,
-            error: 1e-9,
-            residual: 1e-9,
-            edge_contact_nodes: 0,
+            case: CaseSummary {
+                mean_pressure_pa: p,
+                load_n: p * 1.6e-11,
+                area_fraction: 0.25,
+                plastic_fraction: 0.0,
+                contact_nodes: 4,
+                plastic_nodes: 0,
+                approach_m: 1e-7,
+                mean_gap_m: 2e-7,
+                iterations: 10,
+                converged: true,
+                seconds: 0.01,
+                max_pressure_pa: 3e9,
+                error: 1e-9,
+                residual: 1e-9,
+                edge_contact_nodes: 0,
+                termination: Some(crate::solver::Termination::Converged),
+                load_error: 1e-12,
+                iteration_seconds: 0.009,
+                convolutions: Some(11),
+                convolution_seconds: 0.008,
+                residuals: crate::summary::Residuals {
+                    gap_on_contact: 1e-9,
+                    penetration_outside: 0.0,
+                    opening_on_capped: 0.0,
+                },
+            },
             levelling: "plane".into(),
             holes: "fill".into(),
             undefined_points: 0,
@@ -605,13 +561,76 @@ mod tests {
     }
 
     #[test]
-    fn rows_written_before_channels_were_reported_still_read() {
+    fn rows_written_by_earlier_versions_still_read() {
+        // Before channels, termination, timings and the three residuals were kept.
         let mut json = serde_json::to_value(row("a", 1.0)).unwrap();
-        json.as_object_mut().unwrap().remove("channel");
+        for later in [
+            "channel",
+            "termination",
+            "load_error",
+            "iteration_seconds",
+            "convolutions",
+            "convolution_seconds",
+            "residuals",
+        ] {
+            json.as_object_mut().unwrap().remove(later).expect(later);
+        }
         let old: ResultRow = serde_json::from_value(json).unwrap();
         assert_eq!(old.channel, "");
-        assert!(CSV_HEADER.ends_with(",key,channel"));
-        assert_eq!(row("a", 1.0).csv_line().split(',').count(), CSV_HEADER.split(',').count());
+        assert_eq!(old.case.termination, None, "not recorded then");
+        assert!(old.case.load_error.is_nan());
+        let header = ResultRow::csv_header();
+        assert!(header.ends_with(",key,channel"), "{header}");
+        assert_eq!(old.csv_line().split(',').count(), header.split(',').count());
+        assert!(old.csv_line().contains(",plane,fill,0,a-1,"), "not recorded is empty: {}", old.csv_line());
+    }
+
+    #[test]
+    fn the_csv_header_keeps_the_columns_scripts_read() {
+        let header = ResultRow::csv_header();
+        let names: Vec<&str> = header.split(',').collect();
+        for name in [
+            "surface",
+            "second",
+            "nx",
+            "ny",
+            "pixel_size_m",
+            "pixel_size_y_m",
+            "modulus_pa",
+            "pmax_pa",
+            "periodic",
+            "mean_pressure_pa",
+            "load_n",
+            "area_fraction",
+            "plastic_fraction",
+            "contact_nodes",
+            "plastic_nodes",
+            "approach_m",
+            "mean_gap_m",
+            "iterations",
+            "converged",
+            "seconds",
+            "max_pressure_pa",
+            "error",
+            "residual",
+            "edge_contact_nodes",
+            "levelling",
+            "holes",
+            "undefined_points",
+            "key",
+            "channel",
+            "termination",
+            "residuals_gap_on_contact",
+        ] {
+            assert_eq!(names.iter().filter(|n| **n == name).count(), 1, "{name} in {header}");
+        }
+        let line = row("a", 1.0).csv_line();
+        assert_eq!(line.split(',').count(), names.len());
+        let field = |name: &str| line.split(',').nth(names.iter().position(|n| *n == name).unwrap()).unwrap();
+        assert_eq!(field("pixel_size_y_m"), "1e-6");
+        assert_eq!(field("termination"), "converged");
+        assert_eq!(field("pmax_pa"), "", "elastic: no p_max");
+        assert_eq!(field("convolutions"), "11");
     }
 
     /// The keys of the test rows of these cases.
@@ -691,7 +710,7 @@ mod tests {
         let before = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
         assert_eq!(before.lines().count(), 4);
         let rows = sink.finish(&keys(&[("b", 2.0), ("a", 3.0), ("a", 1.0)])).unwrap();
-        let order: Vec<(String, f64)> = rows.iter().map(|r| (r.surface.clone(), r.mean_pressure_pa)).collect();
+        let order: Vec<(String, f64)> = rows.iter().map(|r| (r.surface.clone(), r.case.mean_pressure_pa)).collect();
         assert_eq!(order, vec![("a".into(), 1.0), ("a".into(), 3.0), ("b".into(), 2.0)]);
         let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
         assert!(csv.lines().nth(1).unwrap().starts_with("a,,4,4,"), "{csv}");
@@ -770,10 +789,10 @@ mod tests {
     fn rows_round_trip_exactly_through_results_jsonl() {
         // Values whose shortest decimal form a best-effort parser rounds wrong.
         let mut r = row("a", 1e9);
-        r.load_n = 1e9 * 2e-5 * 2e-5;
-        r.approach_m = 1.1089222658566388e-7;
-        r.error = 3.0433318288996816e-9;
-        r.plastic_fraction = 0.9046483909415971;
+        r.case.load_n = 1e9 * 2e-5 * 2e-5;
+        r.case.approach_m = 1.1089222658566388e-7;
+        r.case.error = 3.0433318288996816e-9;
+        r.case.plastic_fraction = 0.9046483909415971;
         let dir = tempfile::tempdir().unwrap();
         let mut sink = ResultsDir::open(dir.path()).unwrap();
         sink.append(r.clone()).unwrap();

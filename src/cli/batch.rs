@@ -74,14 +74,12 @@ impl Observer for Progress {
     }
     fn case_done(&self, row: &ResultRow, _skipped: bool) {
         self.bar.inc(1);
-        if !row.converged {
+        if let Some(why) = row.case.shortfall() {
             self.bar.suspend(|| {
                 eprintln!(
-                    "asperity: warning: {} at {} did not converge in {} iterations (error {:.2e})",
+                    "asperity: warning: {} at {}: the solve {why}",
                     row.surface,
-                    format_pressure(row.mean_pressure_pa),
-                    row.iterations,
-                    row.error
+                    format_pressure(row.case.mean_pressure_pa)
                 )
             });
         }
@@ -174,11 +172,11 @@ fn print_rows(rows: &[ResultRow]) {
         println!(
             "{:<28} {:>14} {:>13.6} {:>16.6} {:>6} {:>5}",
             r.surface,
-            format_pressure(r.mean_pressure_pa),
-            r.area_fraction,
-            r.plastic_fraction,
-            r.iterations,
-            if r.converged { "yes" } else { "NO" }
+            format_pressure(r.case.mean_pressure_pa),
+            r.case.area_fraction,
+            r.case.plastic_fraction,
+            r.case.iterations,
+            if r.case.converged { "yes" } else { "NO" }
         );
     }
     if rows.len() > MAX_ROWS {

@@ -10,7 +10,9 @@ use serde::Serialize;
 use asperity::contact::Contact;
 use asperity::elastic::Boundary;
 use asperity::material::{Material, MaterialError, Stiffness, Yield};
+use asperity::settings::{self, Setting};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
+use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{format_length, format_pressure};
 
@@ -67,7 +69,7 @@ pub struct SolveArgs {
     #[arg(long, value_name = "MODE")]
     pub level: Option<Level>,
     /// Undefined points: fill (Laplace interpolation), low (never touch) or error.
-    #[arg(long, value_name = "POLICY", default_value = "fill", value_parser = holes)]
+    #[arg(long, value_name = "POLICY", default_value = "fill")]
     pub holes: HolePolicy,
     /// Accuracy goal on the relative pressure change per iteration (paper eq. 17).
     #[arg(long, value_name = "X", default_value = "1e-8")]
@@ -77,7 +79,7 @@ pub struct SolveArgs {
     pub max_iter: usize,
     /// When the conjugate direction restarts: never (default) or entry (whenever a node enters
     /// the contact or leaves the cap, the paper's re-entry flag).
-    #[arg(long, value_name = "WHEN", default_value = "never", value_parser = restart)]
+    #[arg(long, value_name = "WHEN", default_value = "never")]
     pub restart: Restart,
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
@@ -93,15 +95,6 @@ pub struct SolveArgs {
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
     if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { pressure(text) }
-}
-
-pub(super) fn holes(text: &str) -> Result<HolePolicy, String> {
-    match text {
-        "fill" => Ok(HolePolicy::Fill),
-        "low" => Ok(HolePolicy::Low),
-        "error" => Ok(HolePolicy::Error),
-        _ => Err(format!("unknown hole policy '{text}' (fill, low or error)")),
-    }
 }
 
 /// The JSON document of `asperity solve --json`.
@@ -130,12 +123,7 @@ struct Report {
     max_iter: usize,
     restart: &'static str,
     setup_seconds: f64,
-    cases: Vec<CaseReport>,
-}
-
-/// clap value parser for `--restart`.
-fn restart(text: &str) -> Result<Restart, String> {
-    Restart::parse(text).ok_or_else(|| format!("unknown restart '{text}' (never or entry)"))
+    cases: Vec<CaseSummary>,
 }
 
 /// The two bodies' elastic constants, when given instead of E*.
@@ -145,44 +133,6 @@ struct Materials {
     nu1: f64,
     e2_pa: Option<f64>,
     nu2: f64,
-}
-
-#[derive(Serialize)]
-struct CaseReport {
-    mean_pressure_pa: f64,
-    load_n: f64,
-    area_fraction: f64,
-    plastic_fraction: f64,
-    contact_nodes: usize,
-    plastic_nodes: usize,
-    approach_m: f64,
-    mean_gap_m: f64,
-    max_pressure_pa: f64,
-    iterations: usize,
-    converged: bool,
-    error: f64,
-    seconds: f64,
-    iteration_seconds: f64,
-    convolutions: usize,
-    convolution_seconds: f64,
-    edge_contact_nodes: usize,
-    load_error: f64,
-    residuals: Residuals,
-}
-
-/// Complementarity residuals relative to the height range.
-#[derive(Serialize)]
-struct Residuals {
-    gap_on_contact: f64,
-    penetration_outside: f64,
-    opening_on_capped: f64,
-}
-
-fn check_positive(flag: &str, value: f64, unit: &str) -> Result<()> {
-    if !(value.is_finite() && value > 0.0) {
-        bail!("{flag} must be positive, got {value} {unit}");
-    }
-    Ok(())
 }
 
 /// The material the flags give, checked once by the library; its errors
@@ -222,30 +172,17 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         }
         Stiffness::Modulus(_) => None,
     };
-    for &p in &args.pressures {
-        check_positive("--pressure", p, "Pa")?;
-        if let Some(c) = pmax.filter(|&c| p > c) {
-            bail!(
-                "--pressure {} exceeds p_max {}: the load cannot be carried even in full contact",
-                format_pressure(p),
-                format_pressure(c)
-            );
-        }
-    }
-    if !(args.tol.is_finite() && args.tol > 0.0) {
-        bail!("--tol must be positive, got {}", args.tol);
-    }
-    if args.tol >= 0.1 {
-        bail!(
-            "--tol {}: a relative change of 10 % or more per iteration stops before the contact is found; \
-             the default is 1e-8",
-            args.tol
-        );
-    }
-    if args.max_iter == 0 {
-        bail!("--max-iter must be at least 1");
-    }
-    let level = args.level.unwrap_or(if args.periodic { Level::Mean } else { Level::Plane });
+    settings::check_pressures(&args.pressures, pmax).map_err(|e| anyhow::anyhow!(e.named("--pressure")))?;
+    let options = settings::solver_options(Some(args.tol), Some(args.max_iter), Some(args.restart)).map_err(|e| {
+        let flag = match e.setting {
+            Setting::Tol => "--tol",
+            Setting::MaxIter => "--max-iter",
+            Setting::Pressure => "--pressure",
+        };
+        anyhow::anyhow!(e.named(flag))
+    })?;
+    let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
+    let level = args.level.unwrap_or(settings::default_level(boundary));
 
     // Reading, levelling and hole filling count in the set-up time.
     let started = Instant::now();
@@ -264,13 +201,11 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     })?;
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
-    let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     if !args.force {
         asperity::memory::check_solve(grid, boundary).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    let options = SolverOptions { tol: args.tol, max_iter: args.max_iter, restart: args.restart };
     let mut contact = Contact::new(&prepared.surface)
         .stiffness(material.stiffness)
         .yielding(material.yield_)
@@ -282,45 +217,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let setup_seconds = started.elapsed().as_secs_f64();
 
     // Increasing loads, each warm-started from the previous solution, reported in the order given.
-    let results: Vec<(ContactSolution, f64)> = contact
-        .curve(&args.pressures)
-        .with_context(|| format!("{}: solving", args.surface.display()))?
-        .into_iter()
-        .map(|s| {
-            let seconds = s.timings.total_seconds;
-            (s, seconds)
-        })
-        .collect();
-
-    let (lx, ly) = grid.size();
-    let cases: Vec<CaseReport> = results
-        .iter()
-        .map(|(s, seconds)| CaseReport {
-            mean_pressure_pa: s.mean_pressure,
-            load_n: s.mean_pressure * lx * ly,
-            area_fraction: s.area_fraction(),
-            plastic_fraction: s.plastic_fraction(),
-            contact_nodes: s.contact_nodes,
-            plastic_nodes: s.plastic_nodes,
-            approach_m: s.approach,
-            mean_gap_m: s.mean_gap(),
-            max_pressure_pa: s.max_pressure(),
-            iterations: s.iterations,
-            converged: s.converged,
-            error: s.error,
-            seconds: *seconds,
-            iteration_seconds: s.timings.iteration_seconds,
-            convolutions: s.timings.convolutions,
-            convolution_seconds: s.timings.convolution_seconds,
-            edge_contact_nodes: s.edge_contact_nodes,
-            load_error: s.load_error,
-            residuals: Residuals {
-                gap_on_contact: s.residuals.gap_on_contact,
-                penetration_outside: s.residuals.penetration_outside,
-                opening_on_capped: s.residuals.opening_on_capped,
-            },
-        })
-        .collect();
+    let results: Vec<ContactSolution> =
+        contact.curve(&args.pressures).with_context(|| format!("{}: solving", args.surface.display()))?;
+    let cases: Vec<CaseSummary> = results.iter().map(|s| CaseSummary::new(s, grid)).collect();
     for c in &cases {
         if c.edge_contact_nodes > 0 {
             eprintln!(
@@ -330,12 +229,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
                 c.edge_contact_nodes
             );
         }
-        if !c.converged {
+        if let Some(why) = c.shortfall() {
             eprintln!(
-                "asperity: warning: at {} the solve did not converge in {} iterations (error {:.2e}, tolerance {:.1e})",
+                "asperity: warning: at {} the solve {why} (tolerance {:.1e})",
                 format_pressure(c.mean_pressure_pa),
-                c.iterations,
-                c.error,
                 args.tol
             );
         }
@@ -346,13 +243,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .file_name()
             .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
         let folders = load_folders(&args.pressures);
-        for ((s, _), folder) in results.iter().zip(&folders) {
-            let label = CaseLabel {
-                surface: name.clone(),
-                mean_pressure: s.mean_pressure,
-                load: s.mean_pressure * lx * ly,
-                pmax,
-            };
+        for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
+            let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
             write_case_maps(&dir.join(folder), s, grid, &label)?;
         }
     }
@@ -366,7 +258,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         nx: grid.nx,
         ny: grid.ny,
         pixel_size_m: [grid.dx, grid.dy],
-        size_m: [lx, ly],
+        size_m: grid.size().into(),
         pixel_size_source: prepared.pixel_source.to_string(),
         height_scale_source: prepared.height_source.to_string(),
         undefined_points,

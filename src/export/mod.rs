@@ -254,7 +254,8 @@ mod tests {
     fn load_folders_of_loads_that_round_alike_are_distinct() {
         assert_eq!(load_folders(&[1e7, 1e8]), ["10MPa", "100MPa"]);
         assert_eq!(load_folders(&[1e7, 10.0001e6, 1e7]), ["10MPa", "10.0001MPa", "10MPa"]);
-        let close = [31622776.601683792, 31622776.601683794];
+        // Two neighbouring floats: 10^7.5 Pa and the next one up.
+        let close = [10f64.powf(7.5), 10f64.powf(7.5).next_up()];
         let names = load_folders(&close);
         assert_ne!(names[0], names[1], "{names:?}");
     }

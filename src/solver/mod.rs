@@ -70,6 +70,9 @@ pub enum SolverError {
         /// Its value.
         value: f64,
     },
+    /// The iteration limit is zero.
+    #[error("the iteration limit must be at least 1")]
+    NoIterations,
     /// The mean pressure exceeds the yield pressure: even full contact, with
     /// every node at `p_max`, cannot carry the load.
     #[error(
@@ -122,6 +125,21 @@ impl Default for SolverOptions {
     }
 }
 
+impl SolverOptions {
+    /// Refuses what no solve can run with: a tolerance that is not a
+    /// positive number, an iteration limit of 0. (How loose a tolerance is
+    /// sensible is the caller's business: [`crate::settings`].)
+    pub fn check(&self) -> Result<(), SolverError> {
+        if !(self.tol.is_finite() && self.tol > 0.0) {
+            return Err(SolverError::NonPositive { name: "tolerance", value: self.tol });
+        }
+        if self.max_iter == 0 {
+            return Err(SolverError::NoIterations);
+        }
+        Ok(())
+    }
+}
+
 /// When the conjugate direction `d` of eq. (10) is reset to the gap
 /// deviation (`beta = 0`, steepest descent on `A - P`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -144,13 +162,17 @@ impl Restart {
             Restart::OnEntry => "entry",
         }
     }
+}
+
+impl std::str::FromStr for Restart {
+    type Err = String;
 
     /// Parses `never` or `entry`.
-    pub fn parse(text: &str) -> Option<Restart> {
+    fn from_str(text: &str) -> Result<Restart, String> {
         match text {
-            "never" => Some(Restart::Never),
-            "entry" => Some(Restart::OnEntry),
-            _ => None,
+            "never" => Ok(Restart::Never),
+            "entry" => Ok(Restart::OnEntry),
+            _ => Err(format!("unknown restart '{text}' (never or entry)")),
         }
     }
 }
@@ -447,9 +469,7 @@ impl Solver {
                 });
             }
         }
-        if !(options.tol.is_finite() && options.tol > 0.0) {
-            return Err(SolverError::NonPositive { name: "tolerance", value: options.tol });
-        }
+        options.check()?;
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
         // Target sum of nodal pressures: W / Delta.

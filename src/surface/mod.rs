@@ -104,6 +104,20 @@ impl HolePolicy {
     }
 }
 
+impl std::str::FromStr for HolePolicy {
+    type Err = String;
+
+    /// Parses `fill`, `low` or `error`.
+    fn from_str(text: &str) -> Result<HolePolicy, String> {
+        match text {
+            "fill" => Ok(HolePolicy::Fill),
+            "low" => Ok(HolePolicy::Low),
+            "error" => Ok(HolePolicy::Error),
+            _ => Err(format!("unknown hole policy '{text}' (fill, low or error)")),
+        }
+    }
+}
+
 impl Surface {
     /// Builds a surface from heights (m; NaN marks undefined points) and
     /// pixel sizes (m); refuses grids smaller than 2 x 2, infinite heights,

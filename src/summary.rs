@@ -1,0 +1,208 @@
+//! What is reported of one solved case: [`CaseSummary`], the scalars of a
+//! [`ContactSolution`] with their units in their names.
+//!
+//! One struct serves every writer: the table and the `cases` of
+//! `asperity solve --json`, the rows of a batch's `results.jsonl` and
+//! `results.csv` (whose header is derived from its serde form, see
+//! [`crate::batch`]), and `Solution.to_dict()` in Python. A field added here
+//! appears in all of them.
+//!
+//! ```
+//! use asperity::summary::CaseSummary;
+//! use asperity::{contact::Contact, surface::Surface};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let heights = ndarray::Array2::from_shape_fn((32, 32), |(y, x)| {
+//!     1e-7 * ((x as f64 * 0.7).sin() + (y as f64 * 0.4).cos())
+//! });
+//! let surface = Surface::new(heights, 1e-6, 1e-6)?;
+//! let mut contact = Contact::new(&surface).modulus(1e11).periodic(true).build()?;
+//! let solution = contact.solve(1e7)?;
+//! let case = CaseSummary::new(&solution, surface.grid());
+//! assert_eq!(case.area_fraction, solution.area_fraction());
+//! assert!((case.load_n - 1e7 * 32e-6 * 32e-6).abs() < 1e-12);
+//! println!("{}", serde_json::to_string_pretty(&case)?);
+//! # Ok(())
+//! # }
+//! ```
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::elastic::Grid;
+use crate::solver::{ContactSolution, Termination};
+
+/// The scalars of one solved case.
+///
+/// Quantities that a record may lack (rows written by earlier versions of
+/// asperity, before they were kept) read back as NaN or `None` and are
+/// written as `null` in JSON and an empty field in CSV, never as a made-up
+/// number.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CaseSummary {
+    /// Mean nominal pressure `W / (Lx Ly)` (Pa).
+    pub mean_pressure_pa: f64,
+    /// Load `W = p Lx Ly` (N).
+    pub load_n: f64,
+    /// Real contact area fraction `|A| / |D|`.
+    pub area_fraction: f64,
+    /// Plastic fraction `|P| / |A|`.
+    pub plastic_fraction: f64,
+    /// Nodes in contact (`p > 0`).
+    pub contact_nodes: usize,
+    /// Nodes at the cap (`p = p_max`).
+    pub plastic_nodes: usize,
+    /// Rigid approach `w` (m).
+    pub approach_m: f64,
+    /// Mean gap over the surface, contact counting as 0 (m).
+    pub mean_gap_m: f64,
+    /// Iterations done.
+    pub iterations: usize,
+    /// The relative error reached the tolerance and the load is carried.
+    pub converged: bool,
+    /// Wall time of the solve (s).
+    pub seconds: f64,
+    /// Largest nodal pressure (Pa).
+    pub max_pressure_pa: f64,
+    /// Last relative error (paper eq. 17).
+    #[serde(deserialize_with = "number_or_nan")]
+    pub error: f64,
+    /// Largest complementarity residual, relative to the height range.
+    #[serde(deserialize_with = "number_or_nan")]
+    pub residual: f64,
+    /// Contact nodes on the border of a non-periodic scan (a non-zero count
+    /// means the scan is too small for the load).
+    pub edge_contact_nodes: usize,
+    /// Why the iterations stopped: `converged`, `iteration_limit`,
+    /// `load_not_met` or `interrupted`.
+    #[serde(default)]
+    pub termination: Option<Termination>,
+    /// Relative load error `Delta sum(p) / W - 1`.
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub load_error: f64,
+    /// Wall time of the iterations alone (s).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub iteration_seconds: f64,
+    /// Convolutions `K p`, `K d` done by the iterations.
+    #[serde(default)]
+    pub convolutions: Option<usize>,
+    /// Wall time inside those convolutions (s).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub convolution_seconds: f64,
+    /// The three complementarity residuals.
+    #[serde(default = "Residuals::not_recorded")]
+    pub residuals: Residuals,
+}
+
+/// Complementarity residuals of a solution, relative to the height range
+/// (dimensionless; all zero for an exact solution).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Residuals {
+    /// Largest `|g|` on the free contact nodes (`0 < p < p_max`).
+    #[serde(deserialize_with = "number_or_nan")]
+    pub gap_on_contact: f64,
+    /// Largest penetration `-g` out of contact (`p = 0`).
+    #[serde(deserialize_with = "number_or_nan")]
+    pub penetration_outside: f64,
+    /// Largest opening `g > 0` on capped nodes (`p = p_max`).
+    #[serde(deserialize_with = "number_or_nan")]
+    pub opening_on_capped: f64,
+}
+
+impl Default for Residuals {
+    fn default() -> Self {
+        Residuals::not_recorded()
+    }
+}
+
+impl Residuals {
+    fn not_recorded() -> Self {
+        Residuals { gap_on_contact: f64::NAN, penetration_outside: f64::NAN, opening_on_capped: f64::NAN }
+    }
+}
+
+fn not_recorded() -> f64 {
+    f64::NAN
+}
+
+/// A number, or NaN where the record holds `null` (JSON has no NaN: serde
+/// writes a non-finite float as `null`).
+fn number_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+impl CaseSummary {
+    /// The summary of `solution`, solved on `grid` (whose area turns the
+    /// mean pressure into the load).
+    pub fn new(solution: &ContactSolution, grid: Grid) -> Self {
+        let (lx, ly) = grid.size();
+        let r = &solution.residuals;
+        CaseSummary {
+            mean_pressure_pa: solution.mean_pressure,
+            load_n: solution.mean_pressure * lx * ly,
+            area_fraction: solution.area_fraction(),
+            plastic_fraction: solution.plastic_fraction(),
+            contact_nodes: solution.contact_nodes,
+            plastic_nodes: solution.plastic_nodes,
+            approach_m: solution.approach,
+            mean_gap_m: solution.mean_gap(),
+            iterations: solution.iterations,
+            converged: solution.converged,
+            seconds: solution.timings.total_seconds,
+            max_pressure_pa: solution.max_pressure(),
+            error: solution.error,
+            residual: r.max(),
+            edge_contact_nodes: solution.edge_contact_nodes,
+            termination: Some(solution.termination),
+            load_error: solution.load_error,
+            iteration_seconds: solution.timings.iteration_seconds,
+            convolutions: Some(solution.timings.convolutions),
+            convolution_seconds: solution.timings.convolution_seconds,
+            residuals: Residuals {
+                gap_on_contact: r.gap_on_contact,
+                penetration_outside: r.penetration_outside,
+                opening_on_capped: r.opening_on_capped,
+            },
+        }
+    }
+
+    /// Why the case did not converge, as words to follow "the solve"
+    /// (`None` when it converged): the iteration limit with the error
+    /// reached, the load not carried, or the caller's interruption.
+    pub fn shortfall(&self) -> Option<String> {
+        let n = self.iterations;
+        match self.termination {
+            Some(Termination::Converged) => None,
+            Some(Termination::LoadNotMet) => Some(format!(
+                "reached the tolerance in {n} iterations but carries the load only to a relative error of {:.1e}",
+                self.load_error
+            )),
+            Some(Termination::Interrupted) => Some(format!("was interrupted after {n} iterations")),
+            Some(Termination::IterationLimit) | None if !self.converged => {
+                Some(format!("did not converge in {n} iterations (error {:.2e})", self.error))
+            }
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_without_the_later_fields_reads_them_as_not_recorded() {
+        let old = r#"{"mean_pressure_pa":1e6,"load_n":1e-4,"area_fraction":0.1,"plastic_fraction":0.0,
+            "contact_nodes":10,"plastic_nodes":0,"approach_m":1e-7,"mean_gap_m":2e-7,"iterations":12,
+            "converged":true,"seconds":0.1,"max_pressure_pa":3e8,"error":null,"residual":1e-10,
+            "edge_contact_nodes":0}"#;
+        let case: CaseSummary = serde_json::from_str(old).unwrap();
+        assert_eq!(case.termination, None);
+        assert_eq!(case.convolutions, None);
+        assert!(case.error.is_nan() && case.load_error.is_nan() && case.residuals.gap_on_contact.is_nan());
+        // Written back, what was not recorded stays null.
+        let text = serde_json::to_string(&case).unwrap();
+        assert!(text.contains(r#""termination":null"#) && text.contains(r#""load_error":null"#), "{text}");
+        let again: CaseSummary = serde_json::from_str(&text).unwrap();
+        assert_eq!(again.contact_nodes, 10);
+        assert!(again.load_error.is_nan());
+    }
+}
