@@ -56,7 +56,10 @@ def test_a_solution_gives_maps_of_the_grid_shape_and_dtypes():
     assert r.load == pytest.approx(1e8 * 64e-6 * 48e-6, rel=1e-12)
     assert r.max_pressure <= 3e9 * (1 + 1e-9)
     assert r.error_history.shape == (r.iterations,) and r.error_history[-1] == r.error
-    assert set(r.to_dict()) >= {"mean_pressure_pa", "load_n", "area_fraction", "plastic_fraction", "iterations"}
+    d = r.to_dict()
+    assert set(d) >= {"mean_pressure_pa", "load_n", "area_fraction", "plastic_fraction", "iterations", "residuals"}
+    assert (d["area_fraction"], d["termination"], d["load_n"]) == (r.area_fraction, r.termination, r.load)
+    assert d["residuals"]["gap_on_contact"] == r.residuals["gap_on_contact"]
 
 
 def test_holes_are_filled_kept_out_or_refused():

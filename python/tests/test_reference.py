@@ -58,3 +58,38 @@ def test_reference_rows_match_certified_solutions(shared, name, key):
         if key == "free" and row.get("cm_free", {}).get("converged") is False and r.iterations >= 3000:
             failures.append(f"{case}: {r.iterations} iterations")
     assert not failures, "\n".join(failures)
+
+
+@pytest.mark.parametrize("key", ["periodic", "free"])
+def test_reference_curve_through_contact_curve_gives_the_certified_fractions(shared, key):
+    """The path a notebook takes: read, one Contact per material, curve() over its loads
+    (warm-started, reported in the order given), the pressure a numpy array whose mean is the
+    load."""
+    name = "rough-256-h08-s1"
+    refs, rows = rows_of(shared, name)
+    nx, ny = rows[0]["nx"], rows[0]["ny"]
+    lx, ly = rows[0]["size_m"]
+    s = asperity.read(shared / "reference" / f"{name}.tiff", pixel_size=lx / nx, height_unit="m")
+    failures = []
+    for pmax in sorted({r["pmax_pa"] for r in rows}, key=lambda v: (v is not None, v or 0.0)):
+        group = [r for r in rows if r["pmax_pa"] == pmax]
+        # Given in decreasing order: reported in that order all the same.
+        group.sort(key=lambda r: -r["mean_pressure_pa"])
+        c = asperity.Contact(s, modulus=refs["estar_pa"], pmax=pmax, periodic=key == "periodic", level="none")
+        curve = c.curve([r["mean_pressure_pa"] for r in group])
+        assert len(curve) == len(group)
+        for row, r in zip(group, curve):
+            expected = row["expected"][key]
+            p = row["mean_pressure_pa"]
+            case = f"{name} {key} p={p:e} pmax={pmax}"
+            assert r.mean_pressure == p, case
+            if abs(r.pressure.mean() - p) > 1e-9 * p:
+                failures.append(f"{case}: mean pressure {r.pressure.mean()} is not the load")
+            area, plastic = expected["area_fraction"], expected.get("plastic_fraction") or 0.0
+            if not r.converged:
+                failures.append(f"{case}: {r.termination}")
+            if abs(r.area_fraction - area) > 0.005 * area + 2.0 / (nx * ny):
+                failures.append(f"{case}: area fraction {r.area_fraction} vs {area}")
+            if abs(r.plastic_fraction - plastic) > 0.002:
+                failures.append(f"{case}: plastic fraction {r.plastic_fraction} vs {plastic}")
+    assert not failures, "\n".join(failures)
