@@ -130,6 +130,10 @@ fn number_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
 }
 
 impl CaseSummary {
+    /// The fields that are wall-clock times (s): they differ between any two
+    /// runs of the same case, every other field is reproduced exactly.
+    pub const WALL_TIMES: [&'static str; 3] = ["seconds", "iteration_seconds", "convolution_seconds"];
+
     /// The summary of `solution`, solved on `grid` (whose area turns the
     /// mean pressure into the load).
     pub fn new(solution: &ContactSolution, grid: Grid) -> Self {

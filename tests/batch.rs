@@ -140,16 +140,17 @@ fn a_batch_killed_with_sigkill_resumes_without_losing_or_repeating_a_row() {
     assert_eq!(order, sorted);
 }
 
-/// `results.csv` without the `seconds` column (wall time differs between any
-/// two runs).
+/// `results.csv` without the wall-time columns (they differ between any two
+/// runs).
 fn without_seconds(csv: &str) -> String {
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "seconds").unwrap();
+    let timed: Vec<usize> = asperity::summary::CaseSummary::WALL_TIMES
+        .iter()
+        .map(|name| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}")))
+        .collect();
     csv.lines()
         .map(|l| {
-            let mut f: Vec<&str> = l.split(',').collect();
-            f.remove(col);
-            f.join(",")
+            l.split(',').enumerate().filter(|(i, _)| !timed.contains(i)).map(|(_, f)| f).collect::<Vec<_>>().join(",")
         })
         .collect::<Vec<_>>()
         .join("\n")

@@ -116,23 +116,30 @@ impl ResultRow {
         csv::line(self)
     }
 
-    /// The header of a curve file: the case summary's columns, then the
-    /// curve's parameters.
-    fn curve_header() -> String {
-        let mut names: Vec<String> = csv::columns(&CaseSummary::default()).into_iter().map(|(n, _)| n).collect();
-        names.extend(CURVE_PARAMETERS.iter().map(|s| s.to_string()));
-        names.join(",")
+    /// The columns of a curve file, names and fields: the case summary's
+    /// but its wall times (so that a curve is the same bytes however the
+    /// batch was run, sharded or not), then the curve's parameters.
+    fn curve_columns(&self) -> Vec<(String, String)> {
+        let mut columns: Vec<(String, String)> = csv::columns(&self.case)
+            .into_iter()
+            .filter(|(name, _)| !CaseSummary::WALL_TIMES.contains(&name.as_str()))
+            .collect();
+        let row = csv::columns(self);
+        for name in CURVE_PARAMETERS {
+            let column = row.iter().find(|(n, _)| n == name).expect("a curve parameter is a row column");
+            columns.push(column.clone());
+        }
+        columns
     }
 
-    /// The row in a curve file, in the columns of [`Self::curve_header`].
+    /// The header of a curve file.
+    fn curve_header() -> String {
+        ResultRow::default().curve_columns().into_iter().map(|(n, _)| n).collect::<Vec<_>>().join(",")
+    }
+
+    /// The row in a curve file.
     fn curve_line(&self) -> String {
-        let mut fields: Vec<String> = csv::columns(&self.case).into_iter().map(|(_, f)| f).collect();
-        let columns = csv::columns(self);
-        for name in CURVE_PARAMETERS {
-            let field = columns.iter().find(|(n, _)| n == name).expect("a curve parameter is a row column");
-            fields.push(field.1.clone());
-        }
-        fields.join(",")
+        self.curve_columns().into_iter().map(|(_, f)| f).collect::<Vec<_>>().join(",")
     }
 
     /// What makes the rows of one surface one curve: the material, the
@@ -631,6 +638,9 @@ mod tests {
         assert_eq!(field("termination"), "converged");
         assert_eq!(field("pmax_pa"), "", "elastic: no p_max");
         assert_eq!(field("convolutions"), "11");
+        let curve = ResultRow::curve_header();
+        assert!(curve.starts_with("mean_pressure_pa,load_n,area_fraction,plastic_fraction,"), "{curve}");
+        assert!(!curve.contains("seconds") && curve.ends_with(",modulus_pa,pmax_pa,periodic,levelling,holes,channel"));
     }
 
     /// The keys of the test rows of these cases.
