@@ -11,30 +11,38 @@
 //!
 //! The main path, from a file to a load-area curve and its maps:
 //!
-//! ```no_run
+//! ```
 //! use asperity::contact::Contact;
 //! use asperity::export::{CaseLabel, load_folder, write_case_maps};
 //! use asperity::io::{Overrides, ReadOptions};
 //! use asperity::prepare::{LoadedAny, load_any};
+//! use asperity::summary::CaseSummary;
 //! use asperity::surface::Level;
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! # let folder = tempfile::tempdir()?;
+//! # let path = folder.path().join("scan.gsf");
+//! # let heights = ndarray::Array2::from_shape_fn((64, 64), |(y, x)| {
+//! #     2e-7 * (x as f64 * 0.3).sin() * (y as f64 * 0.2).cos() + 1e-9 * x as f64
+//! # });
+//! # asperity::io::write_gsf(std::fs::File::create(&path)?, &heights, 1e-6, 1e-6)?;
+//! # let maps = folder.path().join("maps");
 //! // Read the default channel of heights, plane-levelled; the file states
 //! // its pixel size and height unit.
-//! let path = std::path::Path::new("scan.sur");
-//! let LoadedAny::Map(map) = load_any(path, &Overrides::default(), &ReadOptions::default(), Level::Plane)? else {
+//! let LoadedAny::Map(map) = load_any(&path, &Overrides::default(), &ReadOptions::default(), Level::Plane)? else {
 //!     panic!("a profile");
 //! };
 //! // E* = 100 GPa, p_max = 3 GPa, non-periodic (DC-FFT).
 //! let mut contact = Contact::new(&map.surface).modulus(100e9).pmax(3e9).build()?;
 //! for s in contact.curve(&[10e6, 100e6, 1e9])? {
-//!     println!("{} Pa: area {:.4}, plastic {:.4}", s.mean_pressure, s.area_fraction(), s.plastic_fraction());
+//!     let case = CaseSummary::new(&s, map.surface.grid());
+//!     println!("{} Pa: area {:.4}, plastic {:.4}", case.mean_pressure_pa, case.area_fraction, case.plastic_fraction);
+//!     assert!(case.converged && case.area_fraction > 0.0);
 //!     // pressure.png, contact.png, gap.png, pressure.tiff, gap.tiff in maps/<load>/
-//!     let (lx, ly) = map.surface.size();
-//!     let label = CaseLabel { surface: "scan.sur".into(), mean_pressure: s.mean_pressure, load: s.mean_pressure * lx * ly, pmax: Some(3e9) };
-//!     let dir = std::path::Path::new("maps").join(load_folder(s.mean_pressure));
-//!     write_case_maps(&dir, &s, map.surface.grid(), &label)?;
+//!     let label = CaseLabel { surface: "scan".into(), mean_pressure: s.mean_pressure, load: case.load_n, pmax: Some(3e9) };
+//!     write_case_maps(&maps.join(load_folder(s.mean_pressure)), &s, map.surface.grid(), &label)?;
 //! }
+//! # assert!(maps.join("10MPa/pressure.png").is_file() && maps.join("1GPa/gap.tiff").is_file());
 //! # Ok(())
 //! # }
 //! ```

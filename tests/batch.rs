@@ -399,9 +399,14 @@ fn names_and_loads_that_round_alike_get_folders_of_their_own() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
+    let (stdout, _) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
     let folders: Vec<PathBuf> = std::fs::read_dir(out.join("maps")).unwrap().map(|e| e.unwrap().path()).collect();
     assert_eq!(folders.len(), 2, "{folders:?}");
+    // The summary says where the files of the renamed surface went.
+    let stem = asperity::batch::surface_folder("a b");
+    assert!(stem.starts_with("a_b~") && out.join("maps").join(&stem).is_dir(), "{stem}");
+    assert!(stdout.contains(&format!("files of surface 'a b' are named '{stem}'")), "{stdout}");
+    assert!(!stdout.contains("files of surface 'a_b'"), "{stdout}");
     for f in &folders {
         let loads: Vec<String> =
             std::fs::read_dir(f).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect();

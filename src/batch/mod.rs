@@ -11,7 +11,7 @@ mod sink;
 
 pub use manifest::{ManifestError, Plan, PlannedSurface};
 pub use run::{Observer, RunError, RunOptions, RunSummary, Shard, Silent, run};
-pub use sink::{ResultRow, ResultsDir, SinkError, curve_file_name, merge, write_atomically};
+pub use sink::{ResultRow, ResultsDir, SinkError, curve_file_name, merge, surface_folder, write_atomically};
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;

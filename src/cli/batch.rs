@@ -7,7 +7,9 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use asperity::batch::{Observer, Plan, ResultRow, RunOptions, Shard, default_results_folder, merge, run_manifest};
+use asperity::batch::{
+    Observer, Plan, ResultRow, RunOptions, Shard, default_results_folder, merge, run_manifest, surface_folder,
+};
 use asperity::units::format_pressure;
 
 use super::Outcome;
@@ -145,6 +147,13 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     }
     if summary.maps_failed > 0 {
         println!("{} cases solved without their maps (drawn on the next run)", summary.maps_failed);
+    }
+    // Names that are not safe file names get a distinct stem: say where their files are.
+    for s in plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).map(|(_, s)| s) {
+        let stem = surface_folder(&s.name);
+        if stem != s.name {
+            println!("files of surface '{}' are named '{stem}' (maps/, curves/, plots/)", s.name);
+        }
     }
     println!("results: {} (results.csv, results.jsonl, curves/)", out.display());
     Ok(if summary.failed_surfaces > 0 || summary.maps_failed > 0 {
