@@ -431,8 +431,10 @@ fn a_pattern_never_picks_up_the_batchs_own_maps() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("pressures (Pa) of a contact solution") && err.contains("not heights"), "{err}");
     let gap = dir.path().join("batch-results/maps/s0.tiff/10MPa/gap.tiff");
-    let out = run(&["stats", gap.to_str().unwrap()]);
+    let out = run(&["solve", gap.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("gaps (m) of a contact solution"));
+    // `stats` reads a gap map as the length field it is.
+    ok(&run(&["stats", gap.to_str().unwrap()]));
 }
 
 #[test]

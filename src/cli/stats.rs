@@ -52,6 +52,9 @@ struct Report<T: Serialize> {
 
 pub fn run(args: StatsArgs) -> Result<Outcome> {
     let loaded = match load(&args.surface, &args.input, args.level)? {
+        // A gap map is a length field too: its statistics (Sq of the gap,
+        // its spectrum) are what flow and sealing studies read.
+        LoadedAny::Map(map) if map.quantity == Quantity::Gap => map,
         LoadedAny::Map(map) => map.heights(&args.surface)?,
         LoadedAny::Profile(profile) => return run_profile(&args, profile),
     };
