@@ -2,7 +2,7 @@
 //! composite of two bodies, statistics and spectra. Nothing here reads files.
 
 mod fourier;
-mod holes;
+pub mod holes;
 mod level;
 pub mod profile;
 pub mod psd;
