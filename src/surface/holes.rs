@@ -116,56 +116,53 @@ struct Setup {
 fn setup(h: &[f64], ny: usize, nx: usize, settings: &Settings) -> Result<Setup, SurfaceError> {
     let w = nx + 2;
     let band = (settings.band_points / w).max(1);
-    // The mean of the defined points, by rows.
-    let mut row_sums = vec![(0.0, 0usize); ny];
+    // The mean of the defined points and their range, by rows.
+    let mut row_sums = vec![(0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY); ny];
     h.par_chunks(nx * band).zip(row_sums.par_chunks_mut(band)).for_each(|(h, sums)| {
         for (row, sum) in h.chunks(nx).zip(sums) {
-            *sum = row.iter().filter(|v| !v.is_nan()).fold((0.0, 0), |(s, n), &v| (s + v, n + 1));
+            for &v in row.iter().filter(|v| !v.is_nan()) {
+                *sum = (sum.0 + v, sum.1 + 1, sum.2.min(v), sum.3.max(v));
+            }
         }
     });
-    let (sum, defined) = row_sums.iter().fold((0.0, 0), |(s, n), &(rs, rn)| (s + rs, n + rn));
+    let (sum, defined, low, high) =
+        row_sums.iter().fold((0.0, 0, f64::INFINITY, f64::NEG_INFINITY), |(s, n, lo, hi), &(rs, rn, rlo, rhi)| {
+            (s + rs, n + rn, lo.min(rlo), hi.max(rhi))
+        });
     let mean = sum / defined as f64;
+    // The largest |h - m|, by which the field is scaled (no square under- or
+    // overflows).
+    let scale = (high - mean).max(mean - low).max(0.0);
+    let inv_scale = if scale > 0.0 { 1.0 / scale } else { 0.0 };
 
-    // The finest level's diagonal and the field: the defined heights less
-    // the mean, scaled by their largest size (no square under- or overflows),
-    // the undefined points at 0 (the mean).
+    // The finest level's undefined points and the field: the defined heights
+    // less the mean over the scale, the undefined points at 0 (the mean).
     let mut finest = Level::empty(ny, nx, band);
+    finest.mask = vec![false; ny * w];
     let mut field = vec![0.0; ny * w];
-    let mut row_max = vec![0.0f64; ny];
+    let mut row_norms = vec![0.0; ny];
     finest
-        .diag
+        .mask
         .par_chunks_mut(w * band)
         .zip(field.par_chunks_mut(w * band))
-        .zip(row_max.par_chunks_mut(band))
+        .zip(row_norms.par_chunks_mut(band))
         .enumerate()
-        .for_each(|(b, ((diag, field), maxima))| {
-            for (l, ((diag, field), max)) in diag.chunks_mut(w).zip(field.chunks_mut(w)).zip(maxima).enumerate() {
+        .for_each(|(b, ((mask, field), norms))| {
+            for (l, ((mask, field), norm)) in mask.chunks_mut(w).zip(field.chunks_mut(w)).zip(norms).enumerate() {
                 let i = b * band + l;
                 for (j, &v) in h[i * nx..(i + 1) * nx].iter().enumerate() {
                     if v.is_nan() {
-                        diag[j + 1] = degree(i, j, ny, nx);
+                        mask[j + 1] = true;
                     } else {
-                        field[j + 1] = v - mean;
-                        *max = max.max((v - mean).abs());
+                        let x = (v - mean) * inv_scale;
+                        field[j + 1] = x;
+                        *norm += x * x;
                     }
                 }
             }
         });
-    let scale = row_max.iter().fold(0.0f64, |a, &b| a.max(b));
-    let mut row_norms = vec![0.0; ny];
-    if scale > 0.0 {
-        field.par_chunks_mut(w * band).zip(row_norms.par_chunks_mut(band)).for_each(|(field, norms)| {
-            for (field, norm) in field.chunks_mut(w).zip(norms) {
-                for v in field.iter_mut() {
-                    *v /= scale;
-                    *norm += *v * *v;
-                }
-            }
-        });
-    }
     let data_norm = row_norms.iter().sum::<f64>().sqrt();
     finest.finish();
-    finest.standard = finest.diag.iter().map(|&d| d > 0.0).collect();
 
     let mut levels = vec![finest];
     loop {
@@ -271,7 +268,7 @@ struct Level {
     /// `runs[row_start[i]..row_start[i + 1]]`.
     runs: Vec<(usize, usize)>,
     row_start: Vec<usize>,
-    /// Diagonal of the operator, 0 at the defined points.
+    /// Diagonal of the operator on a coarse level, 0 at the defined points.
     diag: Vec<f64>,
     /// Its inverse on the coarse levels (the finest level's kernels take
     /// the diagonal from the grid: the number of neighbours inside it).
@@ -279,8 +276,10 @@ struct Level {
     /// The couplings of a coarse level; `None` on the finest level, where
     /// neighbouring unknowns are coupled by 1 (five points).
     nine: Option<Nine>,
-    /// The points whose Galerkin row is the level's interior one (all
-    /// undefined around), for making the next level.
+    /// The finest level's undefined points.
+    mask: Vec<bool>,
+    /// On a coarse level, the points whose Galerkin row is the level's
+    /// interior one (all undefined around), for making the next level.
     standard: Vec<bool>,
     /// A row of zeros.
     zeros: Vec<f64>,
@@ -288,9 +287,6 @@ struct Level {
     dots: Vec<f64>,
     /// Per band, copies of the rows above and below it.
     halo: Vec<f64>,
-    /// Residual after the pre-smoothing (coarse levels; the finest level's
-    /// is restricted as it is computed).
-    res: Vec<f64>,
     /// Right-hand side and correction on the coarse levels (the finest
     /// level's are the conjugate gradient's vectors).
     f: Vec<f64>,
@@ -441,14 +437,14 @@ impl Level {
             holes: 0,
             runs: Vec::new(),
             row_start: Vec::new(),
-            diag: vec![0.0; ny * w],
+            diag: Vec::new(),
             inv_diag: Vec::new(),
             nine: None,
+            mask: Vec::new(),
             standard: Vec::new(),
             zeros: vec![0.0; w],
             dots: vec![0.0; ny],
             halo: vec![0.0; ny.div_ceil(band) * 2 * w],
-            res: Vec::new(),
             f: Vec::new(),
             u: Vec::new(),
             tmp: Vec::new(),
@@ -461,16 +457,14 @@ impl Level {
     /// Counts the unknowns, finds their runs and, on a coarse level, inverts
     /// the diagonal, once the diagonal is known.
     fn finish(&mut self) {
-        let w = self.w;
         self.row_start = Vec::with_capacity(self.ny + 1);
         for i in 0..self.ny {
             self.row_start.push(self.runs.len());
-            let d = &self.diag[i * w + 1..i * w + 1 + self.nx];
             let mut j = 0;
             while j < self.nx {
-                if d[j] > 0.0 {
+                if self.is_hole(i, j) {
                     let start = j;
-                    while j < self.nx && d[j] > 0.0 {
+                    while j < self.nx && self.is_hole(i, j) {
                         j += 1;
                     }
                     self.runs.push((start, j));
@@ -491,8 +485,32 @@ impl Level {
         &self.runs[self.row_start[i]..self.row_start[i + 1]]
     }
 
+    #[inline(always)]
     fn is_hole(&self, i: usize, j: usize) -> bool {
-        self.diag[i * self.w + j + 1] > 0.0
+        match self.nine {
+            None => self.mask[i * self.w + j + 1],
+            Some(_) => self.diag[i * self.w + j + 1] > 0.0,
+        }
+    }
+
+    /// The diagonal of the operator at `(i, j)` (0 at a defined point).
+    fn diag_at(&self, i: usize, j: usize) -> f64 {
+        match self.nine {
+            None if self.mask[i * self.w + j + 1] => degree(i, j, self.ny, self.nx),
+            None => 0.0,
+            Some(_) => self.diag[i * self.w + j + 1],
+        }
+    }
+
+    /// Whether the Galerkin row of `(i, j)` is the level's interior one:
+    /// every undefined point of the finest level, the coarse points that
+    /// [`Level::coarsen`] marked.
+    #[inline(always)]
+    fn is_standard(&self, i: usize, j: usize) -> bool {
+        match self.nine {
+            None => self.mask[i * self.w + j + 1],
+            Some(_) => self.standard[i * self.w + j + 1],
+        }
     }
 
     /// Coupling `c` of undefined `(i, j)` to `(i + di, j + dj)` (0 outside
@@ -531,19 +549,11 @@ impl Level {
         let (rows, cols) = (Lines::new(self.ny), Lines::new(self.nx));
         let mut c = Level::empty(nyc, nxc, band);
         let wc = c.w;
+        c.diag = vec![0.0; nyc * wc];
         let mut nine =
             Nine { e: vec![0.0; nyc * wc], s: vec![0.0; nyc * wc], se: vec![0.0; nyc * wc], sw: vec![0.0; nyc * wc] };
         c.standard = vec![false; nyc * wc];
-        // Summed standard points: (i, j) holds those of rows < i, columns < j.
-        let (ny, nx, w) = (self.ny, self.nx, self.w);
-        let mut sat = vec![0u32; (ny + 1) * (nx + 1)];
-        for i in 0..ny {
-            let mut run = 0;
-            for j in 0..nx {
-                run += self.standard[i * w + j + 1] as u32;
-                sat[(i + 1) * (nx + 1) + j + 1] = sat[i * (nx + 1) + j + 1] + run;
-            }
-        }
+        let (ny, nx) = (self.ny, self.nx);
         // A coarse point whose fine 7 x 7 neighbourhood is standard and
         // inside the grid has the same Galerkin row as any other such point:
         // computed once.
@@ -559,16 +569,22 @@ impl Level {
             .enumerate()
             .for_each(|(a, (((((d, e), s), se), sw), standard))| {
                 let ci = rows.position(a);
+                // Per fine column: how many standard columns of rows ci-3..=ci+3
+                // end there.
+                let mut streak = vec![0usize; nx];
+                if ci >= 4 && ci + 4 < ny {
+                    let mut count = 0;
+                    for (j, streak) in streak.iter_mut().enumerate() {
+                        count = if (ci - 3..=ci + 3).all(|i| this.is_standard(i, j)) { count + 1 } else { 0 };
+                        *streak = count;
+                    }
+                }
                 for b in 0..nxc {
                     let cj = cols.position(b);
                     if !this.is_hole(ci, cj) {
                         continue;
                     }
-                    let fast = ci >= 4 && ci + 4 < ny && cj >= 4 && cj + 4 < nx && {
-                        let at = |i: usize, j: usize| sat[i * (nx + 1) + j] as i64;
-                        let (i0, i1, j0, j1) = (ci - 3, ci + 4, cj - 3, cj + 4);
-                        at(i1, j1) - at(i0, j1) - at(i1, j0) + at(i0, j0) == 49
-                    };
+                    let fast = cj >= 4 && cj + 4 < nx && streak[cj + 3] >= 7;
                     let [dd, ee, ss, sse, ssw] = if fast {
                         *interior.get_or_init(|| this.galerkin(a, b, &rows, &cols))
                     } else {
@@ -586,7 +602,6 @@ impl Level {
         c.finish();
         self.rows = Some(rows);
         self.cols = Some(cols);
-        c.res = vec![0.0; nyc * wc];
         c.f = vec![0.0; nyc * wc];
         c.u = vec![0.0; nyc * wc];
         c
@@ -632,7 +647,7 @@ impl Level {
                             continue;
                         }
                         s += if di == 0 && dj == 0 {
-                            self.diag[i as usize * self.w + j as usize + 1] * ph
+                            self.diag_at(i as usize, j as usize) * ph
                         } else {
                             -self.coupling(i as usize, j as usize, di, dj) * ph
                         };
@@ -826,9 +841,10 @@ impl Level {
         }
     }
 
-    /// The finest level after a forward sweep: the residual `f - A u`, zero at
-    /// the black points (updated last), restricted along the rows into `tmp`
-    /// (`ny` rows of the coarse width `wc`).
+    /// After a forward sweep: the residual `f - A u`, restricted along the
+    /// rows into `tmp` (`ny` rows of the coarse width `wc`). The points of
+    /// the colour updated last (black; `(1, 1)` on a coarse level) have a
+    /// zero residual and are skipped.
     fn residual_along_rows(&mut self, f: &[f64], u: &[f64], wc: usize) {
         let mut tmp = std::mem::take(&mut self.tmp);
         let (ny, nx, w, band) = (self.ny, self.nx, self.w, self.band);
@@ -837,46 +853,6 @@ impl Level {
             for (l, t) in tb.chunks_mut(wc).enumerate() {
                 let i = b * band + l;
                 t.fill(0.0);
-                let row = &u[i * w..(i + 1) * w];
-                let north = if i > 0 { &u[(i - 1) * w..i * w] } else { &self.zeros };
-                let south = if i + 1 < ny { &u[(i + 1) * w..(i + 2) * w] } else { &self.zeros };
-                let f = &f[i * w..(i + 1) * w];
-                let inner = inner_degree(i, ny);
-                let residual = |j: usize, d: f64| {
-                    let k = j + 1;
-                    f[k] - d * row[k] + row[k - 1] + row[k + 1] + north[k] + south[k]
-                };
-                let mut add = |j: usize, r: f64| {
-                    let (near, far, wn, wf) = cols.parents[j];
-                    t[near + 1] += wn * r;
-                    if wf != 0.0 {
-                        t[far + 1] += wf * r;
-                    }
-                };
-                for &(s, e) in self.runs_of(i) {
-                    let (lo, hi, edges) = split_run(s, e, nx);
-                    for j in edges.into_iter().flatten().filter(|j| (i + j).is_multiple_of(2)) {
-                        add(j, residual(j, degree(i, j, ny, nx)));
-                    }
-                    let mut j = lo + (lo + i) % 2;
-                    while j < hi {
-                        add(j, residual(j, inner));
-                        j += 2;
-                    }
-                }
-            }
-        });
-        self.tmp = tmp;
-    }
-
-    /// `res = f - A u` on the unknowns of a coarse level (zero elsewhere).
-    fn residual(&mut self, f: &[f64], u: &[f64]) {
-        let mut res = std::mem::take(&mut self.res);
-        let (ny, w, band) = (self.ny, self.w, self.band);
-        let nine = self.nine.as_ref().expect("a coarse level");
-        res.par_chunks_mut(band * w).enumerate().for_each(|(b, rb)| {
-            for (l, r) in rb.chunks_mut(w).enumerate() {
-                let i = b * band + l;
                 let runs = self.runs_of(i);
                 if runs.is_empty() {
                     continue;
@@ -885,43 +861,51 @@ impl Level {
                 let north = if i > 0 { &u[(i - 1) * w..i * w] } else { &self.zeros };
                 let south = if i + 1 < ny { &u[(i + 1) * w..(i + 2) * w] } else { &self.zeros };
                 let f = &f[i * w..(i + 1) * w];
-                let c = NineRows::new(nine, &self.zeros, i, w);
-                let d = &self.diag[i * w..(i + 1) * w];
-                for &(s, e) in runs {
-                    for k in s + 1..=e {
-                        r[k] = f[k] - d[k] * row[k] + c.neighbours(k, row, north, south);
+                let mut add = |j: usize, r: f64| {
+                    let (near, far, wn, wf) = cols.parents[j];
+                    t[near + 1] += wn * r;
+                    if wf != 0.0 {
+                        t[far + 1] += wf * r;
+                    }
+                };
+                match &self.nine {
+                    None => {
+                        let inner = inner_degree(i, ny);
+                        let residual = |j: usize, d: f64| {
+                            let k = j + 1;
+                            f[k] - d * row[k] + row[k - 1] + row[k + 1] + north[k] + south[k]
+                        };
+                        for &(s, e) in runs {
+                            let (lo, hi, edges) = split_run(s, e, nx);
+                            for j in edges.into_iter().flatten().filter(|j| (i + j).is_multiple_of(2)) {
+                                add(j, residual(j, degree(i, j, ny, nx)));
+                            }
+                            let mut j = lo + (lo + i) % 2;
+                            while j < hi {
+                                add(j, residual(j, inner));
+                                j += 2;
+                            }
+                        }
+                    }
+                    Some(nine) => {
+                        let c = NineRows::new(nine, &self.zeros, i, w);
+                        let d = &self.diag[i * w..(i + 1) * w];
+                        // On odd rows only the even columns.
+                        let step = 1 + i % 2;
+                        for &(s, e) in runs {
+                            let mut j = if step == 2 { s + s % 2 } else { s };
+                            while j < e {
+                                let k = j + 1;
+                                add(j, f[k] - d[k] * row[k] + c.neighbours(k, row, north, south));
+                                j += step;
+                            }
+                        }
                     }
                 }
             }
         });
-        self.res = res;
+        self.tmp = tmp;
     }
-}
-
-/// `tmp = fine.res` restricted along the rows (`nyf` rows of the coarse
-/// width).
-fn restrict_rows(fine: &mut Level, wc: usize) {
-    let (nyf, wf, band) = (fine.ny, fine.w, fine.band);
-    let mut tmp = std::mem::take(&mut fine.tmp);
-    let (res, cols) = (&fine.res, fine.cols.as_ref().expect("cols"));
-    tmp[..nyf * wc].par_chunks_mut(band * wc).enumerate().for_each(|(b, tb)| {
-        for (l, t) in tb.chunks_mut(wc).enumerate() {
-            let i = b * band + l;
-            if fine.runs_of(i).is_empty() {
-                t.fill(0.0);
-                continue;
-            }
-            let r = &res[i * wf..(i + 1) * wf];
-            for (t, kids) in t[1..wc - 1].iter_mut().zip(&cols.children) {
-                let mut s = 0.0;
-                for &(j, wgt) in kids {
-                    s += wgt * r[j + 1];
-                }
-                *t = s;
-            }
-        }
-    });
-    fine.tmp = tmp;
 }
 
 /// `fc = P^T r` on the coarse unknowns, `P` the bilinear prolongation onto
@@ -986,15 +970,12 @@ fn vcycle(levels: &mut [Level], f: &[f64], u: &mut [f64], dots: bool) {
     }
     let coarse = &mut coarser[0];
     let wc = coarse.w;
-    if level.nine.is_none() {
-        level.sweep(f, u, false, true, false);
-        level.residual_along_rows(f, u, wc);
-    } else {
+    let five = level.nine.is_none();
+    if !five {
         u.fill(0.0);
-        level.sweep(f, u, false, false, false);
-        level.residual(f, u);
-        restrict_rows(level, wc);
     }
+    level.sweep(f, u, false, five, false);
+    level.residual_along_rows(f, u, wc);
     let mut fc = std::mem::take(&mut coarse.f);
     let mut uc = std::mem::take(&mut coarse.u);
     restrict_columns(level, coarse, &mut fc);
@@ -1036,7 +1017,7 @@ impl Direct {
                 if p == usize::MAX {
                     continue;
                 }
-                a[p * n + p] = level.diag[i * w + j + 1];
+                a[p * n + p] = level.diag_at(i, j);
                 for (di, dj) in [(0, 1), (1, 0), (1, 1), (1, -1)] {
                     let c = level.coupling(i, j, di, dj);
                     if c != 0.0 {
