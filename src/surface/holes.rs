@@ -33,8 +33,11 @@
 //!
 //! The iterations stop when the residual of the equations above, recomputed
 //! from the solution, satisfies `|b - A x| <= TOLERANCE |h_D - m|` (2-norms;
-//! `h_D` the defined heights, `m` their mean; about 10 to 20 iterations),
-//! and fail with an error after [`MAX_ITERATIONS`]. The work is spread over
+//! `h_D` the defined heights, `m` their mean; about 10 to 20 iterations), or,
+//! where rounding the answer to `f64` would alone leave a larger residual
+//! (a few defined points among millions of undefined ones), `|b - A x| <=
+//! FLOOR |x - m|` over the undefined points; they fail with an error after
+//! [`MAX_ITERATIONS`]. The work is spread over
 //! rayon's threads by bands of rows; sums are taken row by row and the rows'
 //! sums added in order, so the answer does not depend on the number of
 //! threads. The arrays of all levels are made once per fill.
@@ -47,8 +50,14 @@ use rayon::prelude::*;
 use super::SurfaceError;
 
 /// Relative residual at which the fill stops: `|b - A x| <= TOLERANCE |h_D - m|`
-/// (module documentation).
+/// (module documentation; or [`FLOOR`] where rounding makes that out of reach).
 pub const TOLERANCE: f64 = 1e-13;
+
+/// The residual that rounding the solution to `f64` alone leaves is about
+/// `1.3 EPSILON |x - m|`; the iterations stop at `FLOOR |x - m|` where that
+/// is above `TOLERANCE |h_D - m|` (a few defined points among millions of
+/// undefined ones), which no iteration could reach.
+pub const FLOOR: f64 = 16.0 * f64::EPSILON;
 
 /// Most preconditioned conjugate gradient iterations before the fill gives up
 /// with [`SurfaceError::Fill`] (10 to 20 are needed on the holes tried).
@@ -64,7 +73,8 @@ pub struct FillReport {
     /// Multigrid levels, the finest included (0 without holes).
     pub levels: usize,
     /// `|b - A x| / |h_D - m|` of the answer (0 when the defined heights are
-    /// all equal).
+    /// all equal): at most [`TOLERANCE`], unless the [`FLOOR`] stopped the
+    /// iterations.
     pub relative_residual: f64,
 }
 
@@ -91,11 +101,13 @@ struct Settings {
     band_points: usize,
     /// Iteration cap.
     max_iterations: usize,
+    /// Relative residual sought.
+    tolerance: f64,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { direct_max: 400, band_points: 1 << 17, max_iterations: MAX_ITERATIONS }
+        Settings { direct_max: 400, band_points: 1 << 17, max_iterations: MAX_ITERATIONS, tolerance: TOLERANCE }
     }
 }
 
@@ -200,7 +212,8 @@ fn fill(heights: &Array2<f64>, settings: &Settings) -> Result<(Array2<f64>, Fill
     let h = h.as_slice().expect("standard layout");
     let Setup { levels, field, mean, scale, data_norm } = setup(h, ny, nx, settings)?;
     let mut solver = Pcg::new(levels, field);
-    let (iterations, residual) = solver.solve(TOLERANCE * data_norm, settings.max_iterations)?;
+    let (iterations, residual) =
+        solver.solve(settings.tolerance * data_norm, settings.tolerance, settings.max_iterations)?;
     let relative_residual = if data_norm > 0.0 { residual / data_norm } else { 0.0 };
 
     let mut out = h.to_vec();
@@ -1083,13 +1096,23 @@ struct Pcg {
     q: Vec<f64>,
     /// Per row partial sums.
     rows: Vec<f64>,
+    x_rows: Vec<f64>,
 }
 
 impl Pcg {
     fn new(levels: Vec<Level>, field: Vec<f64>) -> Pcg {
         let n = field.len();
         let ny = levels[0].ny;
-        Pcg { levels, field, r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n], rows: vec![0.0; ny] }
+        Pcg {
+            levels,
+            field,
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+            rows: vec![0.0; ny],
+            x_rows: vec![0.0; ny],
+        }
     }
 
     /// Sum of the row sums, in order.
@@ -1098,40 +1121,47 @@ impl Pcg {
     }
 
     /// `r = b - A x` from the field, in differences (`sum (v_q - v_p)` over
-    /// the neighbours inside the grid); returns `|r|^2`.
-    fn recompute_residual(&mut self) -> f64 {
+    /// the neighbours inside the grid); returns `|r|^2` and `|x|^2`.
+    fn recompute_residual(&mut self) -> (f64, f64) {
         let level = &self.levels[0];
         let (ny, nx, w, band) = (level.ny, level.nx, level.w, level.band);
         let v = &self.field;
-        self.r.par_chunks_mut(band * w).zip(self.rows.par_chunks_mut(band)).enumerate().for_each(|(b, (rb, sums))| {
-            for (l, (r, sum)) in rb.chunks_mut(w).zip(sums).enumerate() {
-                let i = b * band + l;
-                let mut acc = 0.0;
-                for &(s, e) in level.runs_of(i) {
-                    for j in s..e {
-                        let k = i * w + j + 1;
-                        let c = v[k];
-                        let mut value = 0.0;
-                        if j > 0 {
-                            value += v[k - 1] - c;
+        self.r
+            .par_chunks_mut(band * w)
+            .zip(self.rows.par_chunks_mut(band))
+            .zip(self.x_rows.par_chunks_mut(band))
+            .enumerate()
+            .for_each(|(b, ((rb, sums), x_sums))| {
+                for (l, ((r, sum), x_sum)) in rb.chunks_mut(w).zip(sums).zip(x_sums).enumerate() {
+                    let i = b * band + l;
+                    let (mut acc, mut xx) = (0.0, 0.0);
+                    for &(s, e) in level.runs_of(i) {
+                        for j in s..e {
+                            let k = i * w + j + 1;
+                            let c = v[k];
+                            let mut value = 0.0;
+                            if j > 0 {
+                                value += v[k - 1] - c;
+                            }
+                            if j + 1 < nx {
+                                value += v[k + 1] - c;
+                            }
+                            if i > 0 {
+                                value += v[k - w] - c;
+                            }
+                            if i + 1 < ny {
+                                value += v[k + w] - c;
+                            }
+                            r[j + 1] = value;
+                            acc += value * value;
+                            xx += c * c;
                         }
-                        if j + 1 < nx {
-                            value += v[k + 1] - c;
-                        }
-                        if i > 0 {
-                            value += v[k - w] - c;
-                        }
-                        if i + 1 < ny {
-                            value += v[k + w] - c;
-                        }
-                        r[j + 1] = value;
-                        acc += value * value;
                     }
+                    *sum = acc;
+                    *x_sum = xx;
                 }
-                *sum = acc;
-            }
-        });
-        self.total()
+            });
+        (self.total(), self.x_rows.iter().sum())
     }
 
     /// `z = B r`; returns `r . z`.
@@ -1221,12 +1251,12 @@ impl Pcg {
         });
     }
 
-    /// Iterates until `|r| <= goal` (the residual recomputed from the field);
-    /// returns the iterations and `|r|`.
-    fn solve(&mut self, goal: f64, max_iterations: usize) -> Result<(usize, f64), SurfaceError> {
-        let goal2 = goal * goal;
+    /// Iterates until `|r| <= max(goal, FLOOR |x|)` (the residual
+    /// recomputed from the field); returns the iterations and `|r|`.
+    fn solve(&mut self, goal: f64, tolerance: f64, max_iterations: usize) -> Result<(usize, f64), SurfaceError> {
         let mut iterations = 0;
-        let mut rr = self.recompute_residual();
+        let (mut rr, xx) = self.recompute_residual();
+        let mut goal2 = goal.max(FLOOR * xx.sqrt()).powi(2);
         // Restarts only if the recurrence's residual drifts from the true one.
         loop {
             if !rr.is_finite() {
@@ -1240,8 +1270,9 @@ impl Pcg {
             loop {
                 if iterations == max_iterations {
                     return Err(SurfaceError::Fill(format!(
-                        "no convergence after {iterations} iterations (relative residual {:.1e} against {TOLERANCE:.0e})",
-                        rr.sqrt() / goal * TOLERANCE
+                        "no convergence after {iterations} iterations (relative residual {:.1e} against {:.0e})",
+                        rr.sqrt() / goal * tolerance,
+                        tolerance
                     )));
                 }
                 iterations += 1;
@@ -1258,7 +1289,9 @@ impl Pcg {
                 rz = rz_new;
                 self.direction(beta);
             }
-            rr = self.recompute_residual();
+            let (r2, xx) = self.recompute_residual();
+            rr = r2;
+            goal2 = goal.max(FLOOR * xx.sqrt()).powi(2);
         }
         Ok((iterations, rr.sqrt()))
     }
@@ -1481,7 +1514,8 @@ mod tests {
     }
 
     /// Deep hierarchies: coarsened down to a single point or unknown.
-    const DEEP: Settings = Settings { direct_max: 1, band_points: 1 << 17, max_iterations: MAX_ITERATIONS };
+    const DEEP: Settings =
+        Settings { direct_max: 1, band_points: 1 << 17, max_iterations: MAX_ITERATIONS, tolerance: TOLERANCE };
 
     #[test]
     fn the_fill_equals_a_direct_solve_of_the_same_equations_on_every_hole_shape() {
@@ -1600,6 +1634,16 @@ mod tests {
         }
         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         assert_eq!(pool.install(|| laplace_fill(&h).unwrap()), one);
+    }
+
+    #[test]
+    fn a_tolerance_rounding_cannot_reach_stops_at_the_floor() {
+        // 1e-19 is below the residual of the answer rounded to f64.
+        let h = shapes()[4].1.clone();
+        let settings = Settings { tolerance: 1e-19, ..Settings::default() };
+        let (f, report) = fill(&h, &settings).unwrap();
+        assert!(report.iterations < 40 && report.relative_residual < 1e-14, "{report:?}");
+        assert!(difference(&f, &direct_fill(&h)) <= 1e-12);
     }
 
     #[test]
