@@ -27,6 +27,7 @@ use ndarray::Array2;
 use crate::elastic::Boundary;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::solver::{ContactSolution, InitialPressure, Restart, Solver, SolverError, SolverOptions};
+use crate::summary::{CaseSummary, SurfaceContext};
 use crate::surface::{HolePolicy, Surface, SurfaceError};
 
 /// Why a contact could not be set up or solved.
@@ -152,7 +153,8 @@ impl<'s> ContactBuilder<'s> {
             material.modulus,
             self.boundary,
         )?;
-        Ok(Contact { solver, material, options: self.options, warm_start: self.warm_start, previous: None })
+        let context = SurfaceContext::new(self.surface, material.modulus, self.holes);
+        Ok(Contact { solver, material, options: self.options, warm_start: self.warm_start, previous: None, context })
     }
 }
 
@@ -166,6 +168,8 @@ pub struct Contact {
     warm_start: bool,
     /// The pressure of the last solve, the next one's start.
     previous: Option<Array2<f64>>,
+    /// The surface's Sq, Sdq and filled points, for the summaries.
+    context: SurfaceContext,
 }
 
 impl Contact {
@@ -193,6 +197,18 @@ impl Contact {
     /// The solver options.
     pub fn options(&self) -> &SolverOptions {
         &self.options
+    }
+
+    /// What the summaries read the solutions against: the surface's Sq and
+    /// Sdq, E* and the points whose heights were filled.
+    pub fn context(&self) -> &SurfaceContext {
+        &self.context
+    }
+
+    /// The summary of `solution`, a solution of this contact, in its context
+    /// (`CaseSummary::in_context`).
+    pub fn summary(&self, solution: &ContactSolution) -> CaseSummary {
+        CaseSummary::in_context(solution, &self.context)
     }
 
     /// The underlying solver (its grid and boundary).

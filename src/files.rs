@@ -223,6 +223,7 @@ mod tests {
         std::fs::write(blocked.join("x"), "in the way").unwrap();
         assert!(write_atomically(&blocked, b"data").is_err());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-        assert!(temporaries().is_empty());
+        // Other tests may be writing at the same time: only this folder's count.
+        assert!(!temporaries().iter().any(|t| t.starts_with(dir.path())));
     }
 }

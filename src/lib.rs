@@ -49,8 +49,13 @@
 
 #![deny(missing_docs)]
 
+/// The version of asperity (`Cargo.toml`), written into every result it
+/// reports: the solve JSON, the batch rows and curves, the summaries.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
 pub mod batch;
 pub mod contact;
+pub mod csv;
 pub mod elastic;
 pub mod export;
 pub mod files;

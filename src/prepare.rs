@@ -145,6 +145,15 @@ impl Loaded {
         }
         Err(not_heights(path, self.channel, self.quantity, self.unit, &self.channel_list))
     }
+
+    /// This map, if the unit of its heights was stated (by the file or the
+    /// user) rather than assumed.
+    pub fn with_stated_unit(self, path: &Path) -> Result<Loaded, PrepareError> {
+        if self.height_source == Source::Assumed {
+            return Err(PrepareError::Scale { path: path.to_path_buf(), source: ScaleError::NoHeightUnit });
+        }
+        Ok(self)
+    }
 }
 
 /// The error for a channel of `quantity` read where heights are needed.
@@ -297,14 +306,16 @@ const PROFILE_SOLVE: &str = "solving the contact of a profile (plane-strain line
 pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
     let read = ReadOptions { page: spec.page, channel: spec.channel.clone() };
     let first = load_levelled(&spec.path, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?
-        .heights(&spec.path)?;
+        .heights(&spec.path)?
+        .with_stated_unit(&spec.path)?;
     let channel = first.channel.clone();
     let mut warnings = first.warnings;
     let mut surface = first.surface;
     let mut second_format = None;
     if let Some(second) = &spec.second {
-        let other =
-            load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?.heights(second)?;
+        let other = load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?
+            .heights(second)?
+            .with_stated_unit(second)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
         surface = surface.composite(&other.surface).map_err(|source| PrepareError::Surface {

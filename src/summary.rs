@@ -27,8 +27,11 @@
 
 use serde::{Deserialize, Deserializer, Serialize};
 
+use ndarray::{Array2, Zip};
+
 use crate::elastic::Grid;
 use crate::solver::{ContactSolution, Termination};
+use crate::surface::{HolePolicy, Surface};
 
 /// The scalars of one solved case.
 ///
@@ -90,6 +93,62 @@ pub struct CaseSummary {
     /// The three complementarity residuals.
     #[serde(default = "Residuals::not_recorded")]
     pub residuals: Residuals,
+    /// Real contact area `|A| / |D| Lx Ly` (m^2).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub contact_area_m2: f64,
+    /// Root-mean-square height Sq of the surface solved (m): the levelled
+    /// (composite) surface over its defined points, as `asperity stats` gives it.
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub sq_m: f64,
+    /// Root-mean-square gradient Sdq of the same points (dimensionless).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub sdq: f64,
+    /// Reduced pressure `p / (E* Sdq)`: at small loads the area fraction of
+    /// an elastic contact is about `kappa` times it.
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub reduced_pressure: f64,
+    /// `kappa = (|A| / |D|) / (p / (E* Sdq))`; near 2 at small elastic loads
+    /// (docs/reading-results.md).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub kappa: f64,
+    /// Contact nodes on points whose heights were filled (holes of the scan
+    /// interpolated by `holes = fill`; 0 without holes or with `low`).
+    #[serde(default)]
+    pub contact_on_filled_nodes: Option<usize>,
+}
+
+/// What a case's numbers are read against: the surface solved, its
+/// material and which of its points were filled. [`crate::contact::Contact`]
+/// keeps one for its surface.
+#[derive(Clone, Debug)]
+pub struct SurfaceContext {
+    /// The grid.
+    pub grid: Grid,
+    /// Sq of the defined points of the surface (m).
+    pub sq_m: f64,
+    /// Sdq of the defined points of the surface.
+    pub sdq: f64,
+    /// Composite contact modulus E* (Pa).
+    pub contact_modulus_pa: f64,
+    /// The points whose heights were filled; `None` when none were.
+    pub filled: Option<Array2<bool>>,
+}
+
+impl SurfaceContext {
+    /// The context of a contact of `surface` (m, undefined points NaN) with
+    /// modulus E* (Pa), its holes handled by `holes`.
+    pub fn new(surface: &Surface, contact_modulus_pa: f64, holes: HolePolicy) -> Self {
+        let stats = surface.stats();
+        let filled =
+            (holes == HolePolicy::Fill && surface.undefined_points() > 0).then(|| surface.heights().mapv(f64::is_nan));
+        SurfaceContext {
+            grid: surface.grid(),
+            sq_m: stats.moments.sq,
+            sdq: stats.slopes.sdq,
+            contact_modulus_pa,
+            filled,
+        }
+    }
 }
 
 /// Complementarity residuals of a solution, relative to the height range
@@ -165,7 +224,49 @@ impl CaseSummary {
                 penetration_outside: r.penetration_outside,
                 opening_on_capped: r.opening_on_capped,
             },
+            contact_area_m2: solution.area_fraction() * lx * ly,
+            sq_m: f64::NAN,
+            sdq: f64::NAN,
+            reduced_pressure: f64::NAN,
+            kappa: f64::NAN,
+            contact_on_filled_nodes: None,
         }
+    }
+
+    /// The summary of `solution` with the surface's context: its Sq and Sdq,
+    /// the reduced pressure `p / (E* Sdq)`, `kappa` and the contact nodes on
+    /// filled points.
+    pub fn in_context(solution: &ContactSolution, context: &SurfaceContext) -> Self {
+        let reduced_pressure = solution.mean_pressure / (context.contact_modulus_pa * context.sdq);
+        let contact_on_filled_nodes = match &context.filled {
+            Some(filled) => {
+                Zip::from(&solution.pressure).and(filled).fold(0, |n, &p, &f| n + usize::from(f && p > 0.0))
+            }
+            None => 0,
+        };
+        CaseSummary {
+            sq_m: context.sq_m,
+            sdq: context.sdq,
+            reduced_pressure,
+            kappa: solution.area_fraction() / reduced_pressure,
+            contact_on_filled_nodes: Some(contact_on_filled_nodes),
+            ..CaseSummary::new(solution, context.grid)
+        }
+    }
+
+    /// A warning when more than 1 % of the contact nodes sit on filled
+    /// points (heights the scan did not measure), else `None`.
+    pub fn filled_contact_warning(&self) -> Option<String> {
+        let on_filled = self.contact_on_filled_nodes?;
+        let share = on_filled as f64 / self.contact_nodes.max(1) as f64;
+        (share > 0.01).then(|| {
+            format!(
+                "{on_filled} of the {} contact nodes ({:.1} %) sit on filled holes, heights the scan did not \
+                 measure; the contact there is the interpolation's",
+                self.contact_nodes,
+                100.0 * share
+            )
+        })
     }
 
     /// Why the case did not converge, as words to follow "the solve"
@@ -191,6 +292,49 @@ impl CaseSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contact::Contact;
+
+    #[test]
+    fn a_case_in_context_reports_the_surface_its_kappa_and_the_contact_on_filled_points() {
+        // A bump whose top was not measured: the contact covers filled points.
+        let n = 32;
+        let mut heights = Array2::from_shape_fn((n, n), |(y, x)| {
+            let (dx, dy) = (x as f64 - 15.5, y as f64 - 15.5);
+            -1e-9 * (dx * dx + dy * dy)
+        });
+        for y in 14..18 {
+            for x in 14..18 {
+                heights[[y, x]] = f64::NAN;
+            }
+        }
+        let surface = Surface::new(heights, 1e-6, 1e-6).unwrap();
+        let mut contact = Contact::new(&surface).modulus(1e11).build().unwrap();
+        let solution = contact.solve(3e7).unwrap();
+        assert!(solution.area_fraction() < 0.5, "{}", solution.area_fraction());
+        let case = contact.summary(&solution);
+        let stats = surface.stats();
+        assert_eq!((case.sq_m, case.sdq), (stats.moments.sq, stats.slopes.sdq));
+        assert_eq!(case.reduced_pressure, 3e7 / (1e11 * stats.slopes.sdq));
+        assert_eq!(case.kappa, case.area_fraction / case.reduced_pressure);
+        assert_eq!(case.contact_area_m2, case.area_fraction * 32e-6 * 32e-6);
+        let on_filled = solution
+            .pressure
+            .indexed_iter()
+            .filter(|&((y, x), &p)| p > 0.0 && (14..18).contains(&y) && (14..18).contains(&x))
+            .count();
+        assert!(on_filled > 0);
+        assert_eq!(case.contact_on_filled_nodes, Some(on_filled));
+        assert!(case.filled_contact_warning().unwrap().contains("sit on filled holes"));
+        // Kept out of contact instead (`low`), no contact is on a filled point.
+        let mut low = Contact::new(&surface).modulus(1e11).holes(HolePolicy::Low).build().unwrap();
+        let kept_out = low.solve(3e7).unwrap();
+        let case = low.summary(&kept_out);
+        assert_eq!(case.contact_on_filled_nodes, Some(0));
+        assert_eq!(case.filled_contact_warning(), None);
+        // Without a context the surface's numbers are not made up.
+        let bare = CaseSummary::new(&solution, surface.grid());
+        assert!(bare.kappa.is_nan() && bare.sq_m.is_nan() && bare.contact_on_filled_nodes.is_none());
+    }
 
     #[test]
     fn a_record_without_the_later_fields_reads_them_as_not_recorded() {

@@ -1,7 +1,12 @@
 //! Quantities with units at the edges: `0.39um`, `100GPa`, `10 MPa`, `1e-6`.
 //!
 //! Everything inside asperity is SI (m, Pa); these parsers turn what a user
-//! types into SI numbers. A bare number is taken as SI.
+//! types into SI numbers. A bare number is taken as SI by [`parse_quantity`];
+//! [`parse_plausible`], which the command line and the manifests use, takes a
+//! bare number as SI only where it is plausible for what it stands for
+//! ([`Meaning`]), so that `--modulus 100` is an error, not 100 Pa. The library
+//! and Python take numbers as given (many users work in dimensionless units
+//! there).
 
 use std::fmt;
 
@@ -44,6 +49,105 @@ pub enum UnitError {
         /// The units accepted.
         known: &'static str,
     },
+    /// A bare number that, read as SI, is implausible for what it stands for.
+    #[error(
+        "{value} {si} is not a plausible {meaning}; write {text}{suggested}, or {text}{si} if you mean it",
+        value = text.trim(),
+        si = dimension.si_unit(),
+        text = text.trim()
+    )]
+    Implausible {
+        /// The whole input.
+        text: String,
+        /// What the number stands for: `contact modulus`, `pixel size`.
+        meaning: &'static str,
+        /// Its dimension.
+        dimension: Dimension,
+        /// The unit the number most likely has.
+        suggested: &'static str,
+    },
+}
+
+impl Dimension {
+    /// The SI unit's symbol: `m` or `Pa`.
+    pub fn si_unit(self) -> &'static str {
+        match self {
+            Dimension::Length => "m",
+            Dimension::Pressure => "Pa",
+        }
+    }
+}
+
+/// What a number given by a user stands for, and the range in which a bare
+/// number (no unit) is plausible as SI: moduli and pressures from 1 kPa to
+/// 10 TPa, pixel sizes and height scales from 1 pm to 10 mm, scan sizes and
+/// other lengths from 1 pm to 1 m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Meaning {
+    /// How messages name it.
+    pub name: &'static str,
+    /// Its dimension.
+    pub dimension: Dimension,
+    /// Smallest plausible SI value of a bare number.
+    pub smallest: f64,
+    /// Largest plausible SI value of a bare number.
+    pub largest: f64,
+    /// The unit suggested for an implausible bare number.
+    pub suggested: &'static str,
+}
+
+impl Meaning {
+    const fn pressure(name: &'static str, suggested: &'static str) -> Meaning {
+        Meaning { name, dimension: Dimension::Pressure, smallest: 1e3, largest: 1e13, suggested }
+    }
+    const fn length(name: &'static str, largest: f64, suggested: &'static str) -> Meaning {
+        Meaning { name, dimension: Dimension::Length, smallest: 1e-12, largest, suggested }
+    }
+    /// The composite contact modulus E*.
+    pub const CONTACT_MODULUS: Meaning = Meaning::pressure("contact modulus", "GPa");
+    /// A body's Young's modulus.
+    pub const YOUNGS_MODULUS: Meaning = Meaning::pressure("Young's modulus", "GPa");
+    /// A mean nominal pressure (a load).
+    pub const PRESSURE: Meaning = Meaning::pressure("mean pressure", "MPa");
+    /// The yield pressure p_max.
+    pub const YIELD_PRESSURE: Meaning = Meaning::pressure("yield pressure", "GPa");
+    /// A yield strength.
+    pub const YIELD_STRENGTH: Meaning = Meaning::pressure("yield strength", "MPa");
+    /// The pixel size of a scan.
+    pub const PIXEL_SIZE: Meaning = Meaning::length("pixel size", 1e-2, "um");
+    /// Metres per stored height value.
+    pub const HEIGHT_SCALE: Meaning = Meaning::length("height scale", 1e-2, "nm");
+    /// A side of a scan.
+    pub const SCAN_SIZE: Meaning = Meaning::length("scan size", 1.0, "um");
+    /// Any other length of a surface (a radius, a wavelength, a height).
+    pub const LENGTH: Meaning = Meaning::length("length", 1.0, "um");
+}
+
+/// Parses `text` as [`parse_quantity`] does, but refuses a bare positive
+/// number outside the plausible range of `meaning` (a number with a unit is
+/// taken as written; zero and negative numbers are left to the caller's
+/// checks of sign).
+///
+/// ```
+/// use asperity::units::{parse_plausible, Meaning};
+/// assert_eq!(parse_plausible("100GPa", Meaning::CONTACT_MODULUS).unwrap(), 100e9);
+/// assert_eq!(parse_plausible("1e11", Meaning::CONTACT_MODULUS).unwrap(), 1e11);
+/// assert_eq!(parse_plausible("100Pa", Meaning::CONTACT_MODULUS).unwrap(), 100.0);
+/// let e = parse_plausible("100", Meaning::CONTACT_MODULUS).unwrap_err();
+/// assert_eq!(e.to_string(), "100 Pa is not a plausible contact modulus; write 100GPa, or 100Pa if you mean it");
+/// ```
+pub fn parse_plausible(text: &str, meaning: Meaning) -> Result<f64, UnitError> {
+    let value = parse_quantity(text, meaning.dimension)?;
+    let bare = text.trim().len() == number_prefix_len(text.trim());
+    if bare && value > 0.0 && !(meaning.smallest..=meaning.largest).contains(&value) {
+        return Err(UnitError::Implausible {
+            text: text.to_string(),
+            meaning: meaning.name,
+            dimension: meaning.dimension,
+            suggested: meaning.suggested,
+        });
+    }
+    Ok(value)
 }
 
 /// Units as decimal exponents of their SI factor, so that `0.39um` parses to
@@ -172,6 +276,42 @@ fn format_si(value: f64, unit: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bare_numbers_are_si_only_where_plausible() {
+        let ok = |s, m| parse_plausible(s, m).unwrap();
+        assert_eq!(ok("1e11", Meaning::CONTACT_MODULUS), 1e11);
+        assert_eq!(ok("1e3", Meaning::PRESSURE), 1e3);
+        assert_eq!(ok("1e13", Meaning::YIELD_PRESSURE), 1e13);
+        assert_eq!(ok("39e-9", Meaning::PIXEL_SIZE), 39e-9);
+        assert_eq!(ok("1e-12", Meaning::HEIGHT_SCALE), 1e-12);
+        // A unit is taken as written, however odd the value.
+        assert_eq!(ok("10Pa", Meaning::PRESSURE), 10.0);
+        assert_eq!(ok("39m", Meaning::PIXEL_SIZE), 39.0);
+        // Sign and zero are the callers' to check.
+        assert_eq!(ok("0", Meaning::PRESSURE), 0.0);
+        assert_eq!(ok("-10", Meaning::PRESSURE), -10.0);
+        let message = |s, m| parse_plausible(s, m).unwrap_err().to_string();
+        assert_eq!(
+            message("10", Meaning::PRESSURE),
+            "10 Pa is not a plausible mean pressure; write 10MPa, or 10Pa if you mean it"
+        );
+        assert_eq!(
+            message("39", Meaning::PIXEL_SIZE),
+            "39 m is not a plausible pixel size; write 39um, or 39m if you mean it"
+        );
+        assert_eq!(
+            message("999", Meaning::LENGTH),
+            "999 m is not a plausible length; write 999um, or 999m if you mean it"
+        );
+        assert!(message("1e14", Meaning::YOUNGS_MODULUS).contains("not a plausible Young's modulus"));
+        assert!(message("1e-13", Meaning::HEIGHT_SCALE).contains("write 1e-13nm"));
+        // Other errors are those of the plain parser.
+        assert_eq!(
+            parse_plausible("10MPA", Meaning::PRESSURE).unwrap_err(),
+            parse_quantity("10MPA", Dimension::Pressure).unwrap_err()
+        );
+    }
 
     #[test]
     fn lengths_with_and_without_units() {

@@ -423,7 +423,7 @@ fn a_pattern_never_picks_up_the_batchs_own_maps() {
     // The default results folder sits beside the manifest.
     for _ in 0..3 {
         let (stdout, _) = batch(&["batch", m.to_str().unwrap(), "--quiet"], 0);
-        assert!(stdout.contains("1 cases in this run"), "{stdout}");
+        assert!(stdout.contains("1 case in this run"), "{stdout}");
     }
     // Read as heights, a map asperity wrote is refused with the reason.
     let pressure = dir.path().join("batch-results/maps/s0.tiff/10MPa/pressure.tiff");

@@ -729,7 +729,8 @@ impl Contact {
         let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
         let solution =
             interruptible(py, pool, |check| inner.solve_observed(p, &mut |_, _| check()))?.map_err(contact_error)?;
-        Ok(Solution { inner: solution, grid: self.grid })
+        let summary = self.inner.summary(&solution);
+        Ok(Solution { inner: solution, grid: self.grid, summary })
     }
 
     /// curve(mean_pressures=None, *, loads=None) -> list[Solution]
@@ -755,8 +756,8 @@ impl Contact {
         let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
         let solutions = interruptible(py, pool, |check| inner.curve_observed(&pressures, &mut |_, _, _| check()))?
             .map_err(contact_error)?;
-        let grid = self.grid;
-        Ok(solutions.into_iter().map(|inner| Solution { inner, grid }).collect())
+        let (grid, contact) = (self.grid, &self.inner);
+        Ok(solutions.into_iter().map(|inner| Solution { summary: contact.summary(&inner), inner, grid }).collect())
     }
 
     /// forget() -> None
@@ -872,6 +873,8 @@ impl Contact {
 struct Solution {
     inner: ContactSolution,
     grid: Grid,
+    /// The case summary in the surface's context (Sq, Sdq, kappa, ...).
+    summary: CaseSummary,
 }
 
 #[pymethods]
@@ -1051,9 +1054,10 @@ impl Solution {
     /// area_fraction, plastic_fraction, contact_nodes, plastic_nodes, approach_m, mean_gap_m,
     /// iterations, converged, seconds, max_pressure_pa, error, residual, edge_contact_nodes,
     /// termination, load_error, iteration_seconds, convolutions, convolution_seconds,
-    /// residuals).
+    /// residuals, contact_area_m2, sq_m, sdq, reduced_pressure, kappa,
+    /// contact_on_filled_nodes).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        report(py, &CaseSummary::new(&self.inner, self.grid))
+        report(py, &self.summary)
     }
 
     fn __repr__(&self) -> String {

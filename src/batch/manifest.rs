@@ -32,7 +32,7 @@ use crate::prepare::SurfaceSpec;
 use crate::settings;
 use crate::solver::{Restart, SolverOptions};
 use crate::surface::{HolePolicy, Level};
-use crate::units::{Dimension, length_unit_factor, parse_quantity};
+use crate::units::{Dimension, Meaning, UnitError, length_unit_factor, parse_plausible};
 
 /// Errors in reading a manifest.
 #[derive(Debug, thiserror::Error)]
@@ -55,41 +55,82 @@ pub enum ManifestError {
     },
 }
 
-/// A quantity in the manifest: a number (SI) or a string with a unit.
+/// A quantity in the manifest: a string with a unit (`"100GPa"`), or a bare
+/// number taken as SI where it is plausible for what the key stands for
+/// (`MEANINGS[M]`): `modulus = 100` is an error, as `--modulus 100` is.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Quantity<const D: u8>(f64);
+struct Quantity<const M: usize>(f64);
 
-const LENGTH: u8 = 0;
-const PRESSURE: u8 = 1;
+/// What each kind of quantity key stands for (the index is `Quantity`'s `M`).
+const MEANINGS: [Meaning; 7] = [
+    Meaning::CONTACT_MODULUS,
+    Meaning::YOUNGS_MODULUS,
+    Meaning::PRESSURE,
+    Meaning::YIELD_PRESSURE,
+    Meaning::YIELD_STRENGTH,
+    Meaning::PIXEL_SIZE,
+    Meaning::HEIGHT_SCALE,
+];
+const SCAN_SIDE: usize = 7;
 
-impl<'de, const D: u8> Deserialize<'de> for Quantity<D> {
-    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
-        struct V<const D: u8>;
-        impl<const D: u8> Visitor<'_> for V<D> {
-            type Value = Quantity<D>;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str(if D == LENGTH { "a length such as \"0.39um\"" } else { "a pressure such as \"3GPa\"" })
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
-                Ok(Quantity(v))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
-                Ok(Quantity(v as f64))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
-                Ok(Quantity(v as f64))
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-                let dim = if D == LENGTH { Dimension::Length } else { Dimension::Pressure };
-                parse_quantity(v, dim).map(Quantity).map_err(E::custom)
-            }
-        }
-        d.deserialize_any(V::<D>)
+impl<const M: usize> Quantity<M> {
+    fn meaning() -> Meaning {
+        MEANINGS.get(M).copied().unwrap_or(Meaning::SCAN_SIZE)
     }
 }
 
-type Length = Quantity<LENGTH>;
-type Pressure = Quantity<PRESSURE>;
+impl<'de, const M: usize> Deserialize<'de> for Quantity<M> {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V<const M: usize>;
+        impl<const M: usize> V<M> {
+            /// A TOML number: the same check as the command line's, worded
+            /// for TOML (the unit goes inside a string).
+            fn number<E: de::Error>(v: f64) -> Result<Quantity<M>, E> {
+                let text = v.to_string();
+                match parse_plausible(&text, Quantity::<M>::meaning()) {
+                    Ok(v) => Ok(Quantity(v)),
+                    Err(UnitError::Implausible { meaning, dimension, suggested, .. }) => {
+                        let si = dimension.si_unit();
+                        Err(E::custom(format!(
+                            "{text} {si} is not a plausible {meaning}; write \"{text}{suggested}\", or \"{text}{si}\" if you mean it"
+                        )))
+                    }
+                    Err(e) => Err(E::custom(e)),
+                }
+            }
+        }
+        impl<const M: usize> Visitor<'_> for V<M> {
+            type Value = Quantity<M>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                let meaning = Quantity::<M>::meaning();
+                let example = if meaning.dimension == Dimension::Length { "\"0.39um\"" } else { "\"3GPa\"" };
+                write!(f, "a {} such as {example}", meaning.name)
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                V::<M>::number(v)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                V::<M>::number(v as f64)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                V::<M>::number(v as f64)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                parse_plausible(v, Quantity::<M>::meaning()).map(Quantity).map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V::<M>)
+    }
+}
+
+type ContactModulus = Quantity<0>;
+type YoungsModulus = Quantity<1>;
+type Pressure = Quantity<2>;
+type YieldPressure = Quantity<3>;
+type YieldStrength = Quantity<4>;
+type PixelSize = Quantity<5>;
+type HeightScale = Quantity<6>;
+type ScanSide = Quantity<SCAN_SIDE>;
 
 /// A channel in the manifest: its name (`"ZSensor"`) or its index (`2`).
 #[derive(Clone, Debug, PartialEq)]
@@ -135,13 +176,13 @@ struct RawManifest {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawMaterial {
-    modulus: Option<Pressure>,
-    e1: Option<Pressure>,
+    modulus: Option<ContactModulus>,
+    e1: Option<YoungsModulus>,
     nu1: Option<f64>,
-    e2: Option<Pressure>,
+    e2: Option<YoungsModulus>,
     nu2: Option<f64>,
-    pmax: Option<Pressure>,
-    yield_strength: Option<Pressure>,
+    pmax: Option<YieldPressure>,
+    yield_strength: Option<YieldStrength>,
 }
 
 #[derive(Deserialize, Debug, Default)]
@@ -162,11 +203,38 @@ struct RawRange {
     count: usize,
 }
 
-#[derive(Deserialize, Debug)]
-#[serde(untagged)]
+/// `pressures = ["10MPa", ...]` or `pressures = { from = ..., to = ..., count = ... }`.
+#[derive(Debug)]
 enum RawPressures {
     List(Vec<Pressure>),
     Range(RawRange),
+}
+
+// Written by hand rather than `#[serde(untagged)]`, whose error for a bad
+// element ("did not match any variant") hides the element's own message.
+impl<'de> Deserialize<'de> for RawPressures {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawPressures;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "a list of pressures such as [\"10MPa\", \"1GPa\"] or { from = ..., to = ..., count = ... }",
+                )
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut list = Vec::new();
+                while let Some(p) = seq.next_element::<Pressure>()? {
+                    list.push(p);
+                }
+                Ok(RawPressures::List(list))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+                RawRange::deserialize(de::value::MapAccessDeserializer::new(map)).map(RawPressures::Range)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -184,9 +252,9 @@ struct RawSurface {
     path: String,
     second: Option<String>,
     name: Option<String>,
-    pixel_size: Option<Length>,
-    size: Option<[Length; 2]>,
-    height_scale: Option<Length>,
+    pixel_size: Option<PixelSize>,
+    size: Option<[ScanSide; 2]>,
+    height_scale: Option<HeightScale>,
     height_unit: Option<String>,
     page: Option<usize>,
     channel: Option<ChannelName>,
@@ -637,10 +705,39 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("[loads] needs"), "{e}");
-        let e = plan(d.path(), "[material]\n[loads]\npressures = [1]\n[[surface]]\npath = \"a.txt\"\n")
+        let e = plan(d.path(), "[material]\n[loads]\npressures = [1e6]\n[[surface]]\npath = \"a.txt\"\n")
             .unwrap_err()
             .to_string();
         assert!(e.contains("[material] needs"), "{e}");
+    }
+
+    #[test]
+    fn bare_numbers_are_si_only_where_plausible_and_unit_typos_read_like_the_cli() {
+        let d = with_files(&["a.txt"]);
+        let manifest = |material: &str, loads: &str, surface: &str| {
+            format!("[material]\n{material}\n[loads]\n{loads}\n[[surface]]\npath = \"a.txt\"\n{surface}\n")
+        };
+        let error = |text: String| plan(d.path(), &text).unwrap_err().to_string();
+        let e = error(manifest("modulus = 100", "pressures = [\"10MPa\"]", ""));
+        assert!(e.contains("line 2, column 11: 100 Pa is not a plausible contact modulus; write \"100GPa\", or \"100Pa\" if you mean it"), "{e}");
+        let e = error(manifest("modulus = \"100GPa\"", "pressures = [\"10MPA\"]", ""));
+        assert!(
+            e.contains("line 4, column 14: '10MPA': unknown pressure unit 'MPA' (use Pa, kPa, MPa, GPa or TPa)"),
+            "{e}"
+        );
+        let e = error(manifest("modulus = \"100GPa\"", "pressures = { from = \"1MPa\", to = 10, count = 3 }", ""));
+        assert!(e.contains("10 Pa is not a plausible mean pressure"), "{e}");
+        let e = error(manifest("modulus = \"100GPa\"", "pressures = [\"10MPa\"]", "pixel_size = 39"));
+        assert!(e.contains("39 m is not a plausible pixel size; write \"39um\""), "{e}");
+        let e = error(manifest("e1 = 200\nnu1 = 0.3\ne2 = \"70GPa\"\nnu2 = 0.3", "pressures = [\"10MPa\"]", ""));
+        assert!(e.contains("not a plausible Young's modulus"), "{e}");
+        // Plausible bare numbers and anything with a unit are taken as written.
+        let p = plan(
+            d.path(),
+            &manifest("modulus = 1e11\npmax = \"20kPa\"", "pressures = [1e3, \"5Pa\"]", "pixel_size = 1e-6"),
+        )
+        .unwrap();
+        assert_eq!(p.pressures, vec![5.0, 1e3]);
     }
 
     #[test]

@@ -4,7 +4,6 @@
 //! The batch orchestrates; the physics is the solver's, the reading is
 //! `prepare`'s, and the results folder is `sink`'s.
 
-mod csv;
 mod manifest;
 mod run;
 mod sink;

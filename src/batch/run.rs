@@ -13,7 +13,6 @@ use crate::elastic::Boundary;
 use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
-use crate::summary::CaseSummary;
 use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
@@ -208,6 +207,9 @@ fn manifest_hint(e: &crate::prepare::PrepareError) -> Option<&'static str> {
     use crate::prepare::PrepareError;
     match e {
         PrepareError::Scale { source: ScaleError::NoPixelSize(_), .. } => Some("pixel_size or size in its [[surface]]"),
+        PrepareError::Scale { source: ScaleError::NoHeightUnit, .. } => {
+            Some("height_unit or height_scale in its [[surface]]")
+        }
         PrepareError::Scale { source: ScaleError::IntegerNeedsScale, .. } => {
             Some("height_scale or height_unit in its [[surface]]")
         }
@@ -322,12 +324,13 @@ fn run_task(
                 modulus_pa: plan.material.modulus,
                 pmax_pa: plan.material.pmax,
                 periodic: plan.periodic,
-                case: CaseSummary::new(&solution, grid),
+                case: contact.summary(&solution),
                 levelling: surface.spec.level.name().to_string(),
                 holes: surface.spec.holes.name().to_string(),
                 undefined_points: prepared.undefined_points,
                 key: key.clone(),
                 channel: prepared.channel.clone(),
+                version: crate::VERSION.to_string(),
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
@@ -347,6 +350,9 @@ fn run_task(
                     ));
                     summary.lock().expect("lock").maps_failed += 1;
                 }
+            }
+            if let Some(w) = row.case.filled_contact_warning() {
+                observer.warning(&format!("{} at {}: {w}", surface.name, crate::units::format_pressure(pressure)));
             }
             sink.lock().expect("sink lock").append(row.clone()).map_err(TaskError::Sink)?;
             {

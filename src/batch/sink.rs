@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::csv::{self, text};
+use crate::csv::{self, text};
 use crate::summary::CaseSummary;
 
 /// Errors of the results folder.
@@ -99,6 +99,10 @@ pub struct ResultRow {
     /// before channels were reported).
     #[serde(default)]
     pub channel: String,
+    /// The version of asperity that solved the case (empty in rows written
+    /// before versions were recorded).
+    #[serde(default)]
+    pub version: String,
 }
 
 /// The columns of a curve file beyond the case summary's: the parameters
@@ -129,6 +133,7 @@ impl ResultRow {
             let column = row.iter().find(|(n, _)| n == name).expect("a curve parameter is a row column");
             columns.push(column.clone());
         }
+        columns.push(("version".to_string(), self.version.clone()));
         columns
     }
 
@@ -558,12 +563,19 @@ mod tests {
                     penetration_outside: 0.0,
                     opening_on_capped: 0.0,
                 },
+                contact_area_m2: 0.25 * 1.6e-11,
+                sq_m: 1e-7,
+                sdq: 0.1,
+                reduced_pressure: p / 1e10,
+                kappa: 0.25 / (p / 1e10),
+                contact_on_filled_nodes: Some(0),
             },
             levelling: "plane".into(),
             holes: "fill".into(),
             undefined_points: 0,
             key: format!("{surface}-{p}"),
             channel: "Height".into(),
+            version: crate::VERSION.into(),
         }
     }
 
@@ -579,15 +591,23 @@ mod tests {
             "convolutions",
             "convolution_seconds",
             "residuals",
+            "contact_area_m2",
+            "sq_m",
+            "sdq",
+            "reduced_pressure",
+            "kappa",
+            "contact_on_filled_nodes",
+            "version",
         ] {
             json.as_object_mut().unwrap().remove(later).expect(later);
         }
         let old: ResultRow = serde_json::from_value(json).unwrap();
         assert_eq!(old.channel, "");
         assert_eq!(old.case.termination, None, "not recorded then");
-        assert!(old.case.load_error.is_nan());
+        assert!(old.case.load_error.is_nan() && old.case.kappa.is_nan());
+        assert_eq!((old.case.contact_on_filled_nodes, old.version.as_str()), (None, ""));
         let header = ResultRow::csv_header();
-        assert!(header.ends_with(",key,channel"), "{header}");
+        assert!(header.ends_with(",key,channel,version"), "{header}");
         assert_eq!(old.csv_line().split(',').count(), header.split(',').count());
         assert!(old.csv_line().contains(",plane,fill,0,a-1,"), "not recorded is empty: {}", old.csv_line());
     }
@@ -628,6 +648,13 @@ mod tests {
             "channel",
             "termination",
             "residuals_gap_on_contact",
+            "contact_area_m2",
+            "sq_m",
+            "sdq",
+            "reduced_pressure",
+            "kappa",
+            "contact_on_filled_nodes",
+            "version",
         ] {
             assert_eq!(names.iter().filter(|n| **n == name).count(), 1, "{name} in {header}");
         }
@@ -640,7 +667,10 @@ mod tests {
         assert_eq!(field("convolutions"), "11");
         let curve = ResultRow::curve_header();
         assert!(curve.starts_with("mean_pressure_pa,load_n,area_fraction,plastic_fraction,"), "{curve}");
-        assert!(!curve.contains("seconds") && curve.ends_with(",modulus_pa,pmax_pa,periodic,levelling,holes,channel"));
+        assert!(
+            !curve.contains("seconds")
+                && curve.ends_with(",modulus_pa,pmax_pa,periodic,levelling,holes,channel,version")
+        );
     }
 
     /// The keys of the test rows of these cases.

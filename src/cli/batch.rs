@@ -12,7 +12,7 @@ use asperity::batch::{
 };
 use asperity::units::format_pressure;
 
-use super::Outcome;
+use super::{Outcome, count};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
@@ -130,14 +130,15 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         );
     }
     println!(
-        "\n{} cases in this run{}: {} solved, {} already done, {} not converged, {} lost with {} failed surfaces",
-        summary.cases,
+        "\n{} in this run{} (asperity {}): {} solved, {} already done, {} not converged, {} lost with {}",
+        count(summary.cases, "case", "cases"),
         if shard.count > 1 { format!(" (shard {}/{})", shard.index, shard.count) } else { String::new() },
+        asperity::VERSION,
         summary.solved,
         summary.skipped,
         summary.not_converged,
         summary.failed,
-        summary.failed_surfaces
+        count(summary.failed_surfaces, "failed surface", "failed surfaces")
     );
     for (surface, reason) in &summary.failures {
         println!("failed: {surface}: {reason}");
@@ -146,7 +147,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         println!("(the failed surfaces are listed in {})", out.join("failed.csv").display());
     }
     if summary.maps_failed > 0 {
-        println!("{} cases solved without their maps (drawn on the next run)", summary.maps_failed);
+        println!("{} solved without their maps (drawn on the next run)", count(summary.maps_failed, "case", "cases"));
     }
     // Names that are not safe file names get a distinct stem: say where their files are.
     for s in plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).map(|(_, s)| s) {
@@ -167,7 +168,12 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
 
 pub fn run_merge(args: MergeArgs) -> Result<Outcome> {
     let rows = merge(&args.dirs, &args.out)?;
-    println!("{} cases from {} folders merged into {}", rows.len(), args.dirs.len(), args.out.display());
+    println!(
+        "{} from {} merged into {}",
+        count(rows.len(), "case", "cases"),
+        count(args.dirs.len(), "folder", "folders"),
+        args.out.display()
+    );
     Ok(Outcome::Success)
 }
 

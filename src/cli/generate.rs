@@ -13,7 +13,9 @@ use asperity::surface::Surface;
 use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 use asperity::units::format_length;
 
-use super::{Outcome, length};
+use asperity::units::Meaning;
+
+use super::{Outcome, plausible};
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
@@ -25,7 +27,7 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "N|NXxNY", default_value = "256", value_parser = grid)]
     pub grid: (usize, usize),
     /// Pixel size.
-    #[arg(long, value_name = "LEN", value_parser = length, default_value = "1um")]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::PIXEL_SIZE), default_value = "1um")]
     pub pixel_size: f64,
     /// Hurst exponent H of the self-affine spectrum C(q) ~ q^(-2(1+H)).
     #[arg(long, value_name = "H", default_value_t = 0.8)]
@@ -34,13 +36,13 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "X", conflicts_with = "rms_height")]
     pub rms_slope: Option<f64>,
     /// Root-mean-square height.
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::LENGTH))]
     pub rms_height: Option<f64>,
     /// Roll-off wavelength: the spectrum is flat at longer wavelengths [default: half the width].
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::LENGTH))]
     pub rolloff: Option<f64>,
     /// Shortest wavelength [default: 4 pixels].
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::LENGTH))]
     pub cutoff: Option<f64>,
     /// Seed of the random phases.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -50,13 +52,13 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "SHAPE", default_value = "self-affine")]
     pub shape: String,
     /// Sphere radius; the cone's tip radius; the punch's edge rounding radius.
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::LENGTH))]
     pub radius: Option<f64>,
     /// Surface slope of the cone (tan of the angle between its surface and the plane).
     #[arg(long, value_name = "X")]
     pub slope: Option<f64>,
     /// Radius of the punch's flat end.
-    #[arg(long, value_name = "LEN", value_parser = length)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::LENGTH))]
     pub flat_radius: Option<f64>,
 }
 

@@ -27,6 +27,7 @@ pub struct InfoArgs {
 /// The JSON document of `asperity info --json`.
 #[derive(Serialize)]
 struct Report {
+    version: &'static str,
     file: String,
     format: String,
     format_name: String,
@@ -95,6 +96,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
         });
     }
     let report = Report {
+        version: asperity::VERSION,
         file: args.file.display().to_string(),
         format: scan.format.to_string(),
         format_name: scan.format.name().to_string(),

@@ -8,20 +8,20 @@ use clap::Args;
 use asperity::io::{Overrides, ReadOptions};
 use asperity::prepare::{LoadedAny, load_any};
 use asperity::surface::Level;
-use asperity::units::length_unit_factor;
+use asperity::units::{Meaning, length_unit_factor};
 
-use super::length;
+use super::plausible;
 
 #[derive(Args, Debug, Clone, Default)]
 pub struct InputArgs {
     /// Pixel size (square pixels), e.g. 0.39um; overrides the file's.
-    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::PIXEL_SIZE), allow_hyphen_values = true)]
     pub pixel_size: Option<f64>,
     /// Physical size of the scan, width x height, e.g. 100umx80um; overrides the file's.
     #[arg(long, value_name = "WxH", value_parser = size)]
     pub size: Option<(f64, f64)>,
     /// Height per stored value, e.g. 0.1nm for integer data in tenths of nanometres.
-    #[arg(long, value_name = "LEN", value_parser = length, allow_hyphen_values = true)]
+    #[arg(long, value_name = "LEN", value_parser = plausible(Meaning::HEIGHT_SCALE), allow_hyphen_values = true)]
     pub height_scale: Option<f64>,
     /// Unit of the stored heights: m, mm, um, nm, A (instead of --height-scale).
     #[arg(long, value_name = "UNIT", value_parser = unit)]
@@ -39,7 +39,8 @@ pub struct InputArgs {
 fn size(text: &str) -> Result<(f64, f64), String> {
     let (w, h) =
         text.split_once(['x', 'X', '×']).ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT (e.g. 100umx80um)"))?;
-    Ok((length(w)?, length(h)?))
+    let side = plausible(Meaning::SCAN_SIZE);
+    Ok((side(w)?, side(h)?))
 }
 
 fn unit(text: &str) -> Result<f64, String> {

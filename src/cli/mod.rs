@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use asperity::units::{Dimension, parse_quantity};
+use asperity::units::{Meaning, parse_plausible};
 
 /// Exit code of a run in which some case did not converge.
 pub const EXIT_NOT_CONVERGED: u8 = 3;
@@ -137,6 +137,7 @@ fn flag_hint(e: &anyhow::Error) -> Option<String> {
             return match s {
                 ScaleError::NoPixelSize(_) => Some("--pixel-size or --size".into()),
                 ScaleError::IntegerNeedsScale => Some("--height-scale or --height-unit".into()),
+                ScaleError::NoHeightUnit => Some("--height-unit or --height-scale".into()),
                 ScaleError::Conflict(a, b, _) => Some(format!("{} and {}", flag(a), flag(b))),
                 ScaleError::NotPositive(s, _) => Some(flag(s).into()),
                 _ => None,
@@ -152,14 +153,16 @@ fn flag_hint(e: &anyhow::Error) -> Option<String> {
     None
 }
 
-/// clap value parser for lengths (`0.39um`, `1e-6`), in metres.
-fn length(text: &str) -> Result<f64, String> {
-    parse_quantity(text, Dimension::Length).map_err(|e| e.to_string())
+/// `n` and the word for it: `1 case`, `2 cases`.
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
-/// clap value parser for pressures and moduli (`100GPa`, `10MPa`), in Pa.
-fn pressure(text: &str) -> Result<f64, String> {
-    parse_quantity(text, Dimension::Pressure).map_err(|e| e.to_string())
+/// clap value parser for a quantity that stands for `meaning` (`0.39um`,
+/// `100GPa`), in SI units; a bare number only where it is plausible as SI
+/// (`--modulus 100` is refused with both readings).
+fn plausible(meaning: Meaning) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text| parse_plausible(text, meaning).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -1,10 +1,11 @@
 //! `asperity solve`: one surface (or the composite of two), one or more loads.
 
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 use asperity::contact::Contact;
@@ -14,13 +15,13 @@ use asperity::settings::{self, Setting};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
 use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
-use asperity::units::{format_length, format_pressure};
+use asperity::units::{Meaning, format_length, format_pressure};
 
 use asperity::export::{CaseLabel, load_folders, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
-use super::{Outcome, pressure};
+use super::{Outcome, count, plausible};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
@@ -34,11 +35,11 @@ pub struct SolveArgs {
     #[arg(long, value_name = "FILE")]
     pub second: Option<PathBuf>,
     /// Composite contact modulus E*, 1/E* = (1-nu1^2)/E1 + (1-nu2^2)/E2, e.g. 100GPa.
-    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true,
+    #[arg(long, value_name = "PA", value_parser = plausible(Meaning::CONTACT_MODULUS), allow_hyphen_values = true,
           required_unless_present_any = ["e1", "e2"])]
     pub modulus: Option<f64>,
     /// Young's modulus of body 1 (with --nu1, --e2, --nu2, instead of --modulus).
-    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true,
+    #[arg(long, value_name = "PA", value_parser = plausible(Meaning::YOUNGS_MODULUS), allow_hyphen_values = true,
           requires_all = ["nu1", "e2", "nu2"], conflicts_with = "modulus")]
     pub e1: Option<f64>,
     /// Poisson's ratio of body 1.
@@ -52,14 +53,16 @@ pub struct SolveArgs {
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
     pub nu2: Option<f64>,
     /// Yield pressure p_max (about 3x the yield strength of the softer body); elastic without it.
-    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true)]
+    #[arg(long, value_name = "PA", value_parser = plausible(Meaning::YIELD_PRESSURE), allow_hyphen_values = true)]
     pub pmax: Option<f64>,
     /// Yield strength S of the softer body: p_max = 3 S (instead of --pmax).
-    #[arg(long, value_name = "PA", value_parser = pressure, allow_hyphen_values = true, conflicts_with = "pmax")]
+    #[arg(long, value_name = "PA", value_parser = plausible(Meaning::YIELD_STRENGTH), allow_hyphen_values = true,
+          conflicts_with = "pmax")]
     pub yield_strength: Option<f64>,
     /// Mean nominal pressure W / (Lx Ly); repeat for several loads (solved in increasing
     /// order with warm start, reported in the order given).
-    #[arg(long = "pressure", value_name = "PA", value_parser = pressure, required = true, allow_hyphen_values = true)]
+    #[arg(long = "pressure", value_name = "PA", value_parser = plausible(Meaning::PRESSURE), required = true,
+          allow_hyphen_values = true)]
     pub pressures: Vec<f64>,
     /// Periodic surface (Fourier kernel 2/(E*|q|)); default: non-periodic (DC-FFT).
     #[arg(long)]
@@ -84,6 +87,10 @@ pub struct SolveArgs {
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Print the cases as CSV on stdout instead of a table: a header, then one row per load
+    /// (the columns of a batch's results.csv).
+    #[arg(long, conflicts_with = "json")]
+    pub csv: bool,
     /// Solve even when the estimated memory exceeds what the machine has.
     #[arg(long)]
     pub force: bool,
@@ -94,12 +101,14 @@ pub struct SolveArgs {
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
-    if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { pressure(text) }
+    if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { plausible(Meaning::YOUNGS_MODULUS)(text) }
 }
 
 /// The JSON document of `asperity solve --json`.
 #[derive(Serialize)]
 struct Report {
+    /// The version of asperity that solved it.
+    version: &'static str,
     surface: String,
     format: String,
     channel: String,
@@ -217,17 +226,39 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let setup_seconds = started.elapsed().as_secs_f64();
 
     // Increasing loads, each warm-started from the previous solution, reported in the order given.
-    let results: Vec<ContactSolution> =
-        contact.curve(&args.pressures).with_context(|| format!("{}: solving", args.surface.display()))?;
-    let cases: Vec<CaseSummary> = results.iter().map(|s| CaseSummary::new(s, grid)).collect();
+    // A spinner on a terminal (indicatif draws nothing when stderr is not one).
+    let spinner = ProgressBar::with_draw_target(Some(args.pressures.len() as u64), ProgressDrawTarget::stderr());
+    spinner.set_style(
+        ProgressStyle::with_template("{spinner} load {pos}/{len} {msg} ({elapsed})").expect("valid template"),
+    );
+    spinner.enable_steady_tick(Duration::from_millis(200));
+    let mut current = None;
+    let results: Vec<ContactSolution> = contact
+        .curve_observed(&args.pressures, &mut |k, iteration, error| {
+            if current != Some(k) {
+                current = Some(k);
+                spinner.inc(1);
+            }
+            spinner.set_message(format!(
+                "at {}: iteration {iteration}, error {error:.1e}",
+                format_pressure(args.pressures[k])
+            ));
+            std::ops::ControlFlow::Continue(())
+        })
+        .with_context(|| format!("{}: solving", args.surface.display()))?;
+    spinner.finish_and_clear();
+    let cases: Vec<CaseSummary> = results.iter().map(|s| contact.summary(s)).collect();
     for c in &cases {
         if c.edge_contact_nodes > 0 {
             eprintln!(
-                "asperity: warning: at {} the contact reaches the edge of the scan ({} nodes); the \
+                "asperity: warning: at {} the contact reaches the edge of the scan ({}); the \
                  non-periodic half-space is unloaded beyond the scan: use a larger scan, or --periodic",
                 format_pressure(c.mean_pressure_pa),
-                c.edge_contact_nodes
+                count(c.edge_contact_nodes, "node", "nodes")
             );
+        }
+        if let Some(w) = c.filled_contact_warning() {
+            eprintln!("asperity: warning: at {}: {w}", format_pressure(c.mean_pressure_pa));
         }
         if let Some(why) = c.shortfall() {
             eprintln!(
@@ -250,6 +281,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     }
     let all_converged = cases.iter().all(|c| c.converged);
     let report = Report {
+        version: asperity::VERSION,
         surface: args.surface.display().to_string(),
         format: prepared.format.to_string(),
         channel: prepared.channel.clone(),
@@ -277,10 +309,58 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
+    } else if args.csv {
+        print_csv(&report);
     } else {
         print_table(&report);
     }
     Ok(if all_converged { Outcome::Success } else { Outcome::NotConverged })
+}
+
+/// A row of `solve --csv`: the case with what identifies it, named as the
+/// columns of a batch's `results.csv`.
+#[derive(Serialize)]
+struct CsvRow<'a> {
+    version: &'static str,
+    surface: &'a str,
+    channel: &'a str,
+    nx: usize,
+    ny: usize,
+    pixel_size_m: [f64; 2],
+    modulus_pa: f64,
+    pmax_pa: Option<f64>,
+    periodic: bool,
+    levelling: &'a str,
+    holes: &'a str,
+    #[serde(flatten)]
+    case: &'a CaseSummary,
+}
+
+fn print_csv(r: &Report) {
+    let rows: Vec<CsvRow> = r
+        .cases
+        .iter()
+        .map(|case| CsvRow {
+            version: r.version,
+            surface: &r.surface,
+            channel: &r.channel,
+            nx: r.nx,
+            ny: r.ny,
+            pixel_size_m: r.pixel_size_m,
+            modulus_pa: r.modulus_pa,
+            pmax_pa: r.pmax_pa,
+            periodic: r.periodic,
+            levelling: &r.levelling,
+            holes: &r.holes,
+            case,
+        })
+        .collect();
+    if let Some(first) = rows.first() {
+        println!("{}", asperity::csv::header(first));
+    }
+    for row in &rows {
+        println!("{}", asperity::csv::line(row));
+    }
 }
 
 fn print_table(r: &Report) {
@@ -296,6 +376,9 @@ fn print_table(r: &Report) {
         format_length(r.pixel_size_m[1])
     );
     println!("          levelling {}, {} undefined points (holes: {})", r.levelling, r.undefined_points, r.holes);
+    if let Some(c) = r.cases.first() {
+        println!("          Sq {}, Sdq {:.4} (levelled, defined points)", format_length(c.sq_m), c.sdq);
+    }
     println!(
         "material  E* = {}, p_max = {}; {} half-space",
         format_pressure(r.modulus_pa),

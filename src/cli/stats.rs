@@ -40,6 +40,7 @@ pub struct StatsArgs {
 /// library's report of the map (`SurfaceReport`) or profile (`ProfileReport`).
 #[derive(Serialize)]
 struct Report<T: Serialize> {
+    version: &'static str,
     surface: String,
     format: String,
     channel: String,
@@ -60,6 +61,7 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
     };
     let surface = &loaded.surface;
     let report = Report {
+        version: asperity::VERSION,
         surface: args.surface.display().to_string(),
         format: loaded.format.to_string(),
         channel: loaded.channel.clone(),
@@ -91,6 +93,7 @@ fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
     // "plane" levels a profile by its least-squares line.
     let levelling = if args.level == Level::Plane { "line".to_string() } else { args.level.to_string() };
     let report = Report {
+        version: asperity::VERSION,
         surface: args.surface.display().to_string(),
         format: loaded.format.to_string(),
         channel: loaded.channel.clone(),

@@ -98,6 +98,11 @@ pub enum ScaleError {
     /// Integer values without a height scale.
     #[error("integer heights need a height scale, and the file states none: give the height scale (metres per count)")]
     IntegerNeedsScale,
+    /// Floating-point heights whose unit neither the file nor the user gives
+    /// (statistics take them as metres with a warning; a contact needs the
+    /// unit, since it scales every length the solve reports).
+    #[error("the file does not state the unit of its heights: give the height unit or the height scale")]
+    NoHeightUnit,
     /// Two settings that set the same thing.
     #[error("the {0} and the {1} both set the {2}: give one")]
     Conflict(Setting, Setting, &'static str),

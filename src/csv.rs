@@ -1,6 +1,7 @@
 //! CSV columns derived from a row's serde form, so that a field added to a
 //! row (or to the [`crate::summary::CaseSummary`] it holds) becomes a column
-//! of the same name, with no header kept by hand.
+//! of the same name, with no header kept by hand: the batch's `results.csv`
+//! and curves, and `asperity solve --csv`.
 //!
 //! The rules, from the JSON the row serialises to:
 //! - a field is a column of its name, in the order of the struct;
@@ -17,7 +18,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 /// The `(column, field)` pairs of `row`, in order.
-pub(crate) fn columns(row: &impl Serialize) -> Vec<(String, String)> {
+pub fn columns(row: &impl Serialize) -> Vec<(String, String)> {
     let value = serde_json::to_value(row).expect("rows serialise to JSON");
     let mut out = Vec::new();
     match &value {
@@ -32,12 +33,12 @@ pub(crate) fn columns(row: &impl Serialize) -> Vec<(String, String)> {
 }
 
 /// The header line (without its line break) of rows shaped like `row`.
-pub(crate) fn header(row: &impl Serialize) -> String {
+pub fn header(row: &impl Serialize) -> String {
     columns(row).into_iter().map(|(name, _)| name).collect::<Vec<_>>().join(",")
 }
 
 /// The fields of `row` as one CSV line (without its line break).
-pub(crate) fn line(row: &impl Serialize) -> String {
+pub fn line(row: &impl Serialize) -> String {
     columns(row).into_iter().map(|(_, field)| field).collect::<Vec<_>>().join(",")
 }
 
@@ -81,7 +82,7 @@ fn field(value: &Value) -> String {
 }
 
 /// A CSV text field, quoted when it holds a comma, a quote or a line break.
-pub(crate) fn text(s: &str) -> String {
+pub fn text(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
