@@ -1,4 +1,4 @@
-"""Fixtures of the asperity tests: the shared reference data and synthetic surfaces."""
+"""Fixtures of the asperity tests: the reference data, the shared samples and synthetic surfaces."""
 
 import os
 from pathlib import Path
@@ -16,15 +16,22 @@ def shared_dir():
 
 
 @pytest.fixture(scope="session")
-def shared():
-    """The shared data folder; the test is skipped, with where it was looked for, when it is
-    missing (and fails under CI=true, as the Rust tests do)."""
-    folder = shared_dir()
-    if (folder / "reference" / "reference.json").is_file():
+def reference():
+    """The certified reference solutions the repository keeps (`tests/data/reference`, copied
+    from `../shared/reference`)."""
+    return REPO / "tests" / "data" / "reference"
+
+
+@pytest.fixture(scope="session")
+def samples():
+    """The third-party scans (`../shared/samples`); the test is skipped, with where they were
+    looked for, when they are missing (and fails under CI=true)."""
+    folder = shared_dir() / "samples"
+    if (folder / "MANIFEST.json").is_file():
         return folder
     if os.environ.get("CI") == "true":
-        pytest.fail(f"shared data missing at {folder} (required under CI=true)")
-    pytest.skip(f"shared data not found at {folder} (set ASPERITY_SHARED)")
+        pytest.fail(f"shared samples missing at {folder} (required under CI=true)")
+    pytest.skip(f"needs the shared samples, not found at {folder} (set ASPERITY_SHARED)")
 
 
 def self_affine(n, hurst=0.8, seed=1, rms_slope=0.1, dx=1e-6, ny=None):

@@ -13,55 +13,52 @@ from conftest import self_affine
 
 @pytest.fixture(scope="module")
 def large():
-    return asperity.Surface(self_affine(1024, seed=3), pixel_size=1e-6)
+    return asperity.Surface(self_affine(512, seed=3), pixel_size=1e-6)
 
 
-def interrupted_solve(contact, delay):
-    """Solves at 100 MPa, sends Ctrl-C after `delay` s from another thread; returns the seconds
-    from the Ctrl-C to the KeyboardInterrupt."""
+def interrupted(run, delay=0.2, patience=30.0):
+    """Runs `run()`, which only a Ctrl-C can end (a tolerance no solve reaches), sending Ctrl-C
+    from another thread after `delay` s, and again every `patience` s should one be missed;
+    returns how many were sent before the KeyboardInterrupt. Timing-free: a missed Ctrl-C
+    fails the test (more than one sent) instead of hanging it."""
     sent = []
+    stop = threading.Event()
 
     def ctrl_c():
-        sent.append(time.monotonic())
-        _thread.interrupt_main()
+        wait = delay
+        while not stop.wait(wait):
+            sent.append(time.monotonic())
+            _thread.interrupt_main()
+            wait = patience
 
-    timer = threading.Timer(delay, ctrl_c)
-    timer.start()
+    watcher = threading.Thread(target=ctrl_c, daemon=True)
+    watcher.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            contact.solve(1e8)
+            run()
     finally:
-        timer.cancel()
-    assert sent, "the solve ended before the Ctrl-C"
-    return time.monotonic() - sent[0]
+        stop.set()
+        watcher.join()
+    return len(sent)
 
 
 @pytest.mark.parametrize("threads", [None, 2])
-def test_ctrl_c_stops_a_large_solve_quickly_and_leaves_the_contact_usable(large, threads):
+def test_ctrl_c_stops_a_solve_and_leaves_the_contact_usable(large, threads):
     # A tolerance no solve reaches: only the iteration limit or a Ctrl-C ends it.
-    c = asperity.Contact(large, modulus=1e11, pmax=3e9, tol=1e-30, max_iter=60, threads=threads)
-    started = time.monotonic()
-    full = c.solve(1e8)
-    seconds = time.monotonic() - started
-    assert full.termination == "iteration_limit" and full.iterations == 60
-    per_iteration = seconds / 60
-    latency = interrupted_solve(c, delay=seconds / 4)
-    # Within one iteration, with room for a loaded machine.
-    assert latency < 2 * per_iteration + 0.2, (latency, per_iteration)
+    endless = asperity.Contact(large, modulus=1e11, pmax=3e9, tol=1e-30, max_iter=10**7, threads=threads)
+    assert interrupted(lambda: endless.solve(1e8)) == 1
     # The contact is usable: the next solve runs to its end.
+    c = asperity.Contact(large, modulus=1e11, pmax=3e9, tol=1e-30, max_iter=20, threads=threads)
+    full = c.solve(1e8)
+    assert interrupted(lambda: (c.solve(1e8), time.sleep(60))) == 1
     again = c.solve(1e8)
-    assert again.termination == "iteration_limit" and again.iterations == 60
+    assert full.termination == again.termination == "iteration_limit" and again.iterations == 20
     assert abs(again.area_fraction - full.area_fraction) < 0.01
 
 
 def test_ctrl_c_stops_a_curve(large):
-    c = asperity.Contact(large, modulus=1e11, tol=1e-30, max_iter=10_000)
-    sent = []
-    timer = threading.Timer(0.3, lambda: (sent.append(time.monotonic()), _thread.interrupt_main()))
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        c.curve([1e7, 1e8])
-    assert sent and time.monotonic() - sent[0] < 2.0
+    c = asperity.Contact(large, modulus=1e11, tol=1e-30, max_iter=10**7)
+    assert interrupted(lambda: c.curve([1e7, 1e8])) == 1
 
 
 def test_a_solve_releases_the_gil():

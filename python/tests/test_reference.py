@@ -1,4 +1,4 @@
-"""The shared reference rows (certified solutions of the discrete problem), solved through
+"""The reference rows of tests/data/reference (certified solutions of the discrete problem), solved through
 Python with the tolerances of the repository's tests/reference.rs: area fraction within 0.5 %
 relative + 2 nodes, plastic fraction within 0.002, complementarity residuals below 1e-6 of the
 height range, the cap respected and the load carried to 1e-10."""
@@ -10,8 +10,8 @@ import pytest
 import asperity
 
 
-def rows_of(shared, name):
-    refs = json.loads((shared / "reference" / "reference.json").read_text())
+def rows_of(reference, name):
+    refs = json.loads((reference / "reference.json").read_text())
     rows = [r for r in refs["results"] if r["surface"] == name]
     assert rows, f"no rows for {name}"
     return refs, rows
@@ -19,12 +19,12 @@ def rows_of(shared, name):
 
 @pytest.mark.parametrize("name", ["rough-256-h08-s1", "rough-512-h08-s2"])
 @pytest.mark.parametrize("key", ["periodic", "free"])
-def test_reference_rows_match_certified_solutions(shared, name, key):
-    refs, rows = rows_of(shared, name)
+def test_reference_rows_match_certified_solutions(reference, name, key):
+    refs, rows = rows_of(reference, name)
     nx, ny = rows[0]["nx"], rows[0]["ny"]
     lx, ly = rows[0]["size_m"]
     # The heights as stored (float32 metres), no levelling, as the reference solved them.
-    s = asperity.read(shared / "reference" / f"{name}.tiff", pixel_size=lx / nx, height_unit="m")
+    s = asperity.read(reference / f"{name}.tiff", pixel_size=lx / nx, height_unit="m")
     assert s.shape == (ny, nx)
     assert s.size == pytest.approx((lx, ly), rel=1e-12)
     contacts = {}
@@ -61,15 +61,15 @@ def test_reference_rows_match_certified_solutions(shared, name, key):
 
 
 @pytest.mark.parametrize("key", ["periodic", "free"])
-def test_reference_curve_through_contact_curve_gives_the_certified_fractions(shared, key):
+def test_reference_curve_through_contact_curve_gives_the_certified_fractions(reference, key):
     """The path a notebook takes: read, one Contact per material, curve() over its loads
     (warm-started, reported in the order given), the pressure a numpy array whose mean is the
     load."""
     name = "rough-256-h08-s1"
-    refs, rows = rows_of(shared, name)
+    refs, rows = rows_of(reference, name)
     nx, ny = rows[0]["nx"], rows[0]["ny"]
     lx, ly = rows[0]["size_m"]
-    s = asperity.read(shared / "reference" / f"{name}.tiff", pixel_size=lx / nx, height_unit="m")
+    s = asperity.read(reference / f"{name}.tiff", pixel_size=lx / nx, height_unit="m")
     failures = []
     for pmax in sorted({r["pmax_pa"] for r in rows}, key=lambda v: (v is not None, v or 0.0)):
         group = [r for r in rows if r["pmax_pa"] == pmax]

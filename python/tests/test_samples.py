@@ -28,14 +28,14 @@ def manifest_entries():
 
 
 @pytest.mark.parametrize("entry", manifest_entries())
-def test_sample_reads_as_the_manifest_says(shared, entry):
+def test_sample_reads_as_the_manifest_says(samples, entry):
     st = entry["st"]
     k = UNIT[st["unit"]]
     extra = {} if st["unit"] else {"height_unit": "m", "pixel_size": st["pixel_size"][0]}
     tq, td = (0.01, 0.02) if st["n_undefined"] > 0 else (0.001, 0.005)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        s = asperity.read(shared / "samples" / entry["file"], **extra)
+        s = asperity.read(samples / entry["file"], **extra)
     d = s.stats(level="plane")
     if st["dim"] == 2:
         assert isinstance(s, asperity.Surface)
@@ -63,8 +63,8 @@ def test_sample_reads_as_the_manifest_says(shared, entry):
         assert d["rdq"] == pytest.approx(st["rms_slope_Rdq_line_detrended"], rel=td)
 
 
-def test_stats_has_the_keys_of_stats_json(shared):
-    s = asperity.read(shared / "samples" / "ST__matrix-3.txt")
+def test_stats_has_the_keys_of_stats_json(samples):
+    s = asperity.read(samples / "ST__matrix-3.txt")
     keys = ["nx", "ny", "pixel_size_m", "size_m", "undefined_points", "sa_m", "sq_m", "sp_m", "sv_m", "sz_m"]
     keys += ["ssk", "sku", "sdq", "sdr"]
     assert list(s.stats()) == keys
@@ -75,8 +75,8 @@ def test_stats_has_the_keys_of_stats_json(shared):
     assert s.pixel_size_source == "file" and s.height_scale_source == "file"
 
 
-def test_profile_stats_have_the_iso_4287_keys(shared):
-    p = asperity.read(shared / "samples" / "ST__xy-4.txt", pixel_size=1e-6, height_unit="um")
+def test_profile_stats_have_the_iso_4287_keys(samples):
+    p = asperity.read(samples / "ST__xy-4.txt", pixel_size=1e-6, height_unit="um")
     keys = ["nx", "ny", "pixel_size_m", "size_m", "undefined_points", "ra_m", "rq_m", "rp_m", "rv_m", "rz_m"]
     keys += ["rsk", "rku", "rdq"]
     assert list(p.stats()) == keys
@@ -86,8 +86,8 @@ def test_profile_stats_have_the_iso_4287_keys(shared):
         asperity.Contact(p, modulus=1e11)
 
 
-def test_channels_by_name_and_index(shared):
-    path = shared / "samples" / "ST__spot_1-1000nm.ibw"
+def test_channels_by_name_and_index(samples):
+    path = samples / "ST__spot_1-1000nm.ibw"
     first = asperity.read(path)
     assert first.channel == "HeightTrace"
     by_name = asperity.read(path, channel="HeightRetrace")
@@ -101,8 +101,8 @@ def test_channels_by_name_and_index(shared):
         asperity.read(path, channel="PhaseTrace")
 
 
-def test_a_read_surface_is_levelled_by_plane_for_the_contact(shared):
-    s = asperity.read(shared / "samples" / "ST__matrix-3.txt")
+def test_a_read_surface_is_levelled_by_plane_for_the_contact(samples):
+    s = asperity.read(samples / "ST__matrix-3.txt")
     assert asperity.Contact(s, modulus=1e11).level == "plane"
     assert asperity.Contact(s, modulus=1e11, periodic=True).level == "mean"
     assert asperity.Contact(asperity.Surface(s.heights, pixel_size=s.pixel_size), modulus=1e11).level == "none"

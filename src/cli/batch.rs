@@ -12,7 +12,7 @@ use asperity::batch::{
 };
 use asperity::units::format_pressure;
 
-use super::{Outcome, count};
+use super::{Outcome, count, usage};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
@@ -96,12 +96,12 @@ impl Observer for Progress {
 
 pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     let shard = match &args.shard {
-        Some(s) => Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("--shard: {e}"))?,
+        Some(s) => Shard::parse(s, |k| std::env::var(k).ok()).map_err(|e| usage(format!("--shard: {e}")))?,
         None => Shard::ALL,
     };
     let memory_budget = match args.memory_gib {
         Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
-        Some(g) => anyhow::bail!("--memory-gib must be positive, got {g}"),
+        Some(g) => return Err(usage(format!("--memory-gib must be positive, got {g}"))),
         None => None,
     };
     // The bar's length: the cases of this shard (the manifest is read again by the run).

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 
 use asperity::batch::write_atomically;
@@ -15,7 +15,7 @@ use asperity::units::format_length;
 
 use asperity::units::Meaning;
 
-use super::{Outcome, plausible};
+use super::{Outcome, plausible, usage};
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
@@ -80,16 +80,16 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     asperity::memory::check((nx * ny) as u64 * 64, || format!("generating a surface of {nx} x {ny} points"))?;
     let dx = args.pixel_size;
     if !(dx.is_finite() && dx > 0.0) {
-        bail!("--pixel-size must be positive, got {dx} m");
+        return Err(usage(format!("--pixel-size must be positive, got {dx} m")));
     }
     if !(args.hurst > 0.0 && args.hurst < 1.0) {
-        bail!("--hurst must lie in (0, 1), got {}", args.hurst);
+        return Err(usage(format!("--hurst must lie in (0, 1), got {}", args.hurst)));
     }
     let positive = |name: &str, v: Option<f64>| -> Result<f64> {
         match v {
             Some(x) if x.is_finite() && x > 0.0 => Ok(x),
-            Some(x) => bail!("--{name} must be positive, got {x}"),
-            None => bail!("--shape {} needs --{name}", args.shape),
+            Some(x) => Err(usage(format!("--{name} must be positive, got {x}"))),
+            None => Err(usage(format!("--shape {} needs --{name}", args.shape))),
         }
     };
     let shape: Option<Box<dyn Profile>> = match args.shape.as_str() {
@@ -103,7 +103,7 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
             flat_radius: positive("flat-radius", args.flat_radius)?,
             edge_radius: positive("radius", args.radius)?,
         })),
-        s => bail!("unknown --shape '{s}' (self-affine, sphere, cone or punch)"),
+        s => return Err(usage(format!("unknown --shape '{s}' (self-affine, sphere, cone or punch)"))),
     };
     if let Some(profile) = shape {
         let (cx, cy) = ((nx as f64 - 1.0) / 2.0, (ny as f64 - 1.0) / 2.0);
@@ -116,7 +116,22 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     let rolloff = args.rolloff.unwrap_or(width / 2.0);
     let cutoff = args.cutoff.unwrap_or(4.0 * dx);
     if !(rolloff > 0.0 && cutoff > 0.0 && cutoff <= rolloff) {
-        bail!("need 0 < --cutoff <= --rolloff, got {} and {}", format_length(cutoff), format_length(rolloff));
+        // Blame what was given: the flags, or the grid their defaults follow.
+        let given = |flag: &str, v: Option<f64>, default: &str| match v {
+            Some(_) => flag.to_string(),
+            None => format!("{flag} (default {default})"),
+        };
+        let (c, r) = (given("--cutoff", args.cutoff, "4 pixels"), given("--rolloff", args.rolloff, "half the width"));
+        let hint = if args.cutoff.is_none() && args.rolloff.is_none() {
+            format!("; --grid {nx}x{ny} is too small for a rough surface: give at least 8 points a side")
+        } else {
+            String::new()
+        };
+        return Err(usage(format!(
+            "need 0 < {c} <= {r}, got {} and {}{hint}",
+            format_length(cutoff),
+            format_length(rolloff)
+        )));
     }
     let params = SelfAffine {
         nx,
@@ -129,9 +144,9 @@ pub fn run(args: GenerateArgs) -> Result<Outcome> {
     let unit = self_affine(&params);
     let heights = match (args.rms_height, args.rms_slope) {
         (Some(h), _) if h.is_finite() && h > 0.0 => unit * h,
-        (Some(h), _) => bail!("--rms-height must be positive, got {h} m"),
+        (Some(h), _) => return Err(usage(format!("--rms-height must be positive, got {h} m"))),
         (None, Some(s)) if s.is_finite() && s > 0.0 => with_rms_slope(unit, dx, dx, s),
-        (None, Some(s)) => bail!("--rms-slope must be positive, got {s}"),
+        (None, Some(s)) => return Err(usage(format!("--rms-slope must be positive, got {s}"))),
         (None, None) => with_rms_slope(unit, dx, dx, 0.1),
     };
     let what = format!("self-affine, H {}, seed {}", args.hurst, args.seed);
@@ -157,7 +172,9 @@ fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<
                 writeln!(bytes, "{}", line.join(" "))?;
             }
         }
-        _ => bail!("{}: give a .tif, .tiff, .gsf, .nc or .txt file name", args.out.display()),
+        _ => {
+            return Err(usage(format!("{}: give a .tif, .tiff, .gsf, .nc or .txt file name (-o)", args.out.display())));
+        }
     }
     write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
     let stats = surface.stats();

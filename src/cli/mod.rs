@@ -52,6 +52,28 @@ enum Command {
     Info(info::InfoArgs),
 }
 
+/// A flag whose value is wrong, found after clap parsed it (`--pressure`
+/// above p_max, `--tol 0.5`): exit code 2, as for clap's own usage errors.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// The error of a wrong flag value.
+pub fn usage(message: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(UsageError(message.into()))
+}
+
+/// 2 for a wrong flag value (a [`UsageError`], or a scale override that is
+/// not positive or contradicts another), 1 for files and data.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    use asperity::io::ScaleError;
+    let wrong_flag = e.chain().any(|c| {
+        c.is::<UsageError>()
+            || matches!(c.downcast_ref::<ScaleError>(), Some(ScaleError::NotPositive(..) | ScaleError::Conflict(..)))
+    });
+    if wrong_flag { 2 } else { 1 }
+}
+
 /// Exit status of a command that ran to its end.
 pub enum Outcome {
     /// Everything converged.
@@ -96,7 +118,7 @@ pub fn main() -> ExitCode {
         Ok(Outcome::Failed) => ExitCode::FAILURE,
         Err(e) => {
             eprintln!("asperity: error: {}", error_message(&e));
-            ExitCode::FAILURE
+            ExitCode::from(exit_code(&e))
         }
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 
 use asperity::export::maps::{FieldStyle, field_map};
@@ -13,8 +13,8 @@ use asperity::prepare::{LoadedAny, LoadedProfile, load_any};
 use asperity::surface::Level;
 use asperity::units::{Dimension, parse_quantity};
 
-use super::Outcome;
 use super::input::{InputArgs, warn};
+use super::{Outcome, usage};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -65,7 +65,10 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
             let lo = parse(lo).with_context(|| format!("--range minimum '{lo}'"))?;
             let hi = parse(hi).with_context(|| format!("--range maximum '{hi}'"))?;
             if hi <= lo || (args.log && lo <= 0.0) {
-                bail!("--range {text}: need MIN < MAX{}", if args.log { ", and MIN > 0 with --log" } else { "" });
+                return Err(usage(format!(
+                    "--range {text}: need MIN < MAX{}",
+                    if args.log { ", and MIN > 0 with --log" } else { "" }
+                )));
             }
             Some((lo, hi))
         }
@@ -107,7 +110,10 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
 fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     warn(&loaded.warnings);
     if args.colormap.is_some() || args.log {
-        bail!("--colormap and --log draw maps; {} holds a profile, drawn as a line", args.file.display());
+        return Err(usage(format!(
+            "--colormap and --log draw maps; {} holds a profile, drawn as a line",
+            args.file.display()
+        )));
     }
     let p = &loaded.profile;
     let heights = loaded.quantity == Quantity::Length;
@@ -130,7 +136,7 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
             };
             let (lo, hi) = (parse(lo)?, parse(hi)?);
             if hi <= lo {
-                bail!("--range {text}: need MIN < MAX");
+                return Err(usage(format!("--range {text}: need MIN < MAX")));
             }
             Some((lo, hi))
         }

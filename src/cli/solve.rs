@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -21,7 +21,7 @@ use asperity::export::{CaseLabel, load_folders, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
-use super::{Outcome, count, plausible};
+use super::{Outcome, count, plausible, usage};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
@@ -80,7 +80,7 @@ pub struct SolveArgs {
     /// Largest number of iterations per load.
     #[arg(long, value_name = "N", default_value_t = SolverOptions::default().max_iter)]
     pub max_iter: usize,
-    /// When the conjugate direction restarts: never (default) or entry (whenever a node enters
+    /// When the conjugate direction restarts: never or entry (whenever a node enters
     /// the contact or leaves the cap, the paper's re-entry flag).
     #[arg(long, value_name = "WHEN", default_value = "never")]
     pub restart: Restart,
@@ -150,7 +150,7 @@ fn material(args: &SolveArgs) -> Result<Material> {
     let stiffness = match (args.modulus, args.e1, args.nu1, args.e2, args.nu2) {
         (Some(m), ..) => Stiffness::Modulus(m),
         (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Stiffness::Bodies { e1, nu1, e2, nu2 },
-        _ => bail!("give --modulus, or all of --e1 --nu1 --e2 --nu2"),
+        _ => return Err(usage("give --modulus, or all of --e1 --nu1 --e2 --nu2")),
     };
     let yielding = match (args.pmax, args.yield_strength) {
         (Some(c), _) => Yield::Pmax(c),
@@ -165,9 +165,9 @@ fn material(args: &SolveArgs) -> Result<Material> {
                 "yield strength" => "--yield-strength",
                 other => other,
             };
-            anyhow::anyhow!("{flag} must be positive, got {v} Pa")
+            usage(format!("{flag} must be positive, got {v} Pa"))
         }
-        other => anyhow::anyhow!("{other}"),
+        other => usage(other.to_string()),
     })
 }
 
@@ -181,14 +181,14 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         }
         Stiffness::Modulus(_) => None,
     };
-    settings::check_pressures(&args.pressures, pmax).map_err(|e| anyhow::anyhow!(e.named("--pressure")))?;
+    settings::check_pressures(&args.pressures, pmax).map_err(|e| usage(e.named("--pressure")))?;
     let options = settings::solver_options(Some(args.tol), Some(args.max_iter), Some(args.restart)).map_err(|e| {
         let flag = match e.setting {
             Setting::Tol => "--tol",
             Setting::MaxIter => "--max-iter",
             Setting::Pressure => "--pressure",
         };
-        anyhow::anyhow!(e.named(flag))
+        usage(e.named(flag))
     })?;
     let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     let level = args.level.unwrap_or(settings::default_level(boundary));

@@ -2,25 +2,14 @@
 //! faults, nothing the user had is lost). `docs/reliability.md` lists every
 //! case and the test that shows it.
 
+use crate::common::{asperity, ok, run};
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use md5::{Digest, Md5};
 use serde_json::Value;
-
-fn asperity() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_asperity"))
-}
-
-fn run(args: &[&str]) -> Output {
-    asperity().args(args).output().expect("run asperity")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 /// Exit code `code`, one error line (the last line of stderr) with every needle.
 fn refused(out: &Output, code: i32, needles: &[&str]) {
@@ -179,7 +168,7 @@ fn all_heights_equal_is_a_flat_punch_not_a_failure() {
     let flat = dir.path().join("flat.txt");
     std::fs::write(&flat, "1e-6 1e-6 1e-6 1e-6\n".repeat(4)).unwrap();
     for periodic in [false, true] {
-        let mut extra = vec!["--json", "--pressure", "50MPa"];
+        let mut extra = vec!["--json", "--pressure", "50MPa", "--height-unit", "m"];
         if periodic {
             extra.push("--periodic");
         }
@@ -197,31 +186,31 @@ fn zero_negative_nan_and_out_of_range_parameters_are_refused() {
     generate(&s, 16, 2);
     refused(&solve(&s, &["--pressure", "nan"]), 2, &["'nan' does not start with a number"]);
     refused(&solve(&s, &["--pressure", "1e400GPa"]), 2, &["out of range"]);
-    refused(&solve(&s, &["--pressure=0Pa"]), 1, &["--pressure must be positive, got 0 Pa"]);
-    refused(&solve(&s, &["--pressure=-1MPa"]), 1, &["--pressure must be positive, got -1000000 Pa"]);
-    refused(&solve(&s, &["--modulus=0GPa"]), 1, &["--modulus must be positive, got 0 Pa"]);
-    refused(&solve(&s, &["--pmax=-1GPa"]), 1, &["--pmax must be positive"]);
-    refused(&solve(&s, &["--yield-strength=0MPa"]), 1, &["--yield-strength", "must be positive"]);
+    refused(&solve(&s, &["--pressure=0Pa"]), 2, &["--pressure must be positive, got 0 Pa"]);
+    refused(&solve(&s, &["--pressure=-1MPa"]), 2, &["--pressure must be positive, got -1000000 Pa"]);
+    refused(&solve(&s, &["--modulus=0GPa"]), 2, &["--modulus must be positive, got 0 Pa"]);
+    refused(&solve(&s, &["--pmax=-1GPa"]), 2, &["--pmax must be positive"]);
+    refused(&solve(&s, &["--yield-strength=0MPa"]), 2, &["--yield-strength", "must be positive"]);
     refused(
         &solve(&s, &["--pixel-size=0um"]),
-        1,
+        2,
         &["s.tiff", "the pixel size must be positive, got 0 m (--pixel-size)"],
     );
     refused(
         &solve(&s, &["--pixel-size=-1um"]),
-        1,
+        2,
         &["s.tiff", "the pixel size must be positive, got -0.000001 m (--pixel-size)"],
     );
-    refused(&solve(&s, &["--tol", "nan"]), 1, &["--tol must be positive"]);
-    refused(&solve(&s, &["--tol", "0"]), 1, &["--tol must be positive, got 0"]);
-    refused(&solve(&s, &["--tol", "0.5"]), 1, &["--tol 0.5: a relative change of 10 % or more"]);
-    refused(&solve(&s, &["--max-iter", "0"]), 1, &["--max-iter must be at least 1"]);
+    refused(&solve(&s, &["--tol", "nan"]), 2, &["--tol must be positive"]);
+    refused(&solve(&s, &["--tol", "0"]), 2, &["--tol must be positive, got 0"]);
+    refused(&solve(&s, &["--tol", "0.5"]), 2, &["--tol 0.5: a relative change of 10 % or more"]);
+    refused(&solve(&s, &["--max-iter", "0"]), 2, &["--max-iter must be at least 1"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2=-5GPa", "--nu2", "0.3"];
-    refused(&solve(&s, &pair), 1, &["E2 must be positive"]);
+    refused(&solve(&s, &pair), 2, &["E2 must be positive"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.6", "--e2", "1GPa", "--nu2", "0.3"];
-    refused(&solve(&s, &pair), 1, &["nu1 must lie in [-1, 0.5], got 0.6"]);
+    refused(&solve(&s, &pair), 2, &["nu1 must lie in [-1, 0.5], got 0.6"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2", "1GPa", "--nu2", "NaN"];
-    refused(&solve(&s, &pair), 1, &["nu2 must lie in [-1, 0.5], got NaN"]);
+    refused(&solve(&s, &pair), 2, &["nu2 must lie in [-1, 0.5], got NaN"]);
 }
 
 #[test]
@@ -229,7 +218,7 @@ fn a_load_the_yield_pressure_cannot_carry_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let s = dir.path().join("s.tiff");
     generate(&s, 16, 2);
-    refused(&solve(&s, &["--pmax", "1MPa"]), 1, &["--pressure 10.000 MPa exceeds p_max 1.000 MPa"]);
+    refused(&solve(&s, &["--pmax", "1MPa"]), 2, &["--pressure 10.000 MPa exceeds p_max 1.000 MPa"]);
     // Holes excluded from contact shrink what can carry the load.
     let holes = dir.path().join("holes.txt");
     let row = |k: usize| {

@@ -1,11 +1,11 @@
-//! Every row of `../shared/reference/reference.json`: rough surfaces whose
+//! Every row of `tests/data/reference/reference.json` (copied from `../shared/reference`): rough surfaces whose
 //! discrete contact problem was solved by certified quadratic programming
 //! (complementarity residuals < 1e-9) and by ContactMechanics / Tamaas.
 //! Tolerances from the reference README: area fraction within 0.5 %
 //! relative + 2 nodes, plastic fraction within 0.002, complementarity
 //! residuals below 1e-6 of the height range.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 
@@ -14,12 +14,12 @@ use asperity::io::{ReadOptions, read_height_map};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use serde_json::Value;
 
-fn check_surface(shared: &Path, name: &str) {
+fn check_surface(data: &Path, name: &str) {
     let refs: Value =
-        serde_json::from_str(&std::fs::read_to_string(shared.join("reference/reference.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(data.join("reference/reference.json")).unwrap()).unwrap();
     let rows: Vec<&Value> = refs["results"].as_array().unwrap().iter().filter(|r| r["surface"] == name).collect();
     assert!(!rows.is_empty(), "no rows for {name}");
-    let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
+    let map = read_height_map(&data.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
     let (ny, nx) = map.values.dim();
     let size = &rows[0]["size_m"];
     let grid = Grid { nx, ny, dx: size[0].as_f64().unwrap() / nx as f64, dy: size[1].as_f64().unwrap() / ny as f64 };
@@ -62,25 +62,19 @@ fn check_surface(shared: &Path, name: &str) {
 
 #[test]
 fn reference_rows_of_256_surface_match_certified_solutions() {
-    if let Some(shared) = common::shared_dir() {
-        check_surface(&shared, "rough-256-h08-s1");
-    }
+    check_surface(&common::data_dir(), "rough-256-h08-s1");
 }
 
 #[test]
 fn reference_rows_of_512_surface_match_certified_solutions() {
-    if let Some(shared) = common::shared_dir() {
-        check_surface(&shared, "rough-512-h08-s2");
-    }
+    check_surface(&common::data_dir(), "rough-512-h08-s2");
 }
 
 #[test]
 fn rows_where_contact_mechanics_does_not_converge_converge_here() {
-    let Some(shared) = common::shared_dir() else {
-        return;
-    };
+    let data = common::data_dir();
     let refs: Value =
-        serde_json::from_str(&std::fs::read_to_string(shared.join("reference/reference.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(data.join("reference/reference.json")).unwrap()).unwrap();
     let stuck: Vec<&Value> = refs["results"]
         .as_array()
         .unwrap()
@@ -90,7 +84,7 @@ fn rows_where_contact_mechanics_does_not_converge_converge_here() {
     assert!(!stuck.is_empty(), "the reference lists rows on which ContactMechanics does not converge");
     for row in stuck {
         let name = row["surface"].as_str().unwrap();
-        let map = read_height_map(&shared.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
+        let map = read_height_map(&data.join(format!("reference/{name}.tiff")), &ReadOptions::default()).unwrap();
         let (ny, nx) = map.values.dim();
         let dx = row["size_m"][0].as_f64().unwrap() / nx as f64;
         let grid = Grid { nx, ny, dx, dy: dx };

@@ -1,7 +1,7 @@
 //! Periodic wavy surface `z = h cos(2 pi x / lambda)` (Westergaard; Johnson,
 //! Contact Mechanics, section 13.2) on the periodic kernel.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

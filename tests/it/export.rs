@@ -1,6 +1,8 @@
 //! Pictures and maps: `solve --maps`, `render`, and the batch's maps and
 //! plots.
 
+use crate::common::{ok, run};
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -10,15 +12,6 @@ use asperity::export::scale::Colormap;
 use asperity::io::{Quantity, ReadOptions, read_height_map};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 fn png(path: &Path) -> image::RgbImage {
     image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8()
@@ -124,7 +117,7 @@ fn render_draws_any_surface_or_map() {
     ok(&run(&["render", maps.join("pressure.tiff").to_str().unwrap(), "-o", o, "--range", "0:2GPa"]));
     ok(&run(&["render", maps.join("pressure.tiff").to_str().unwrap(), "-o", o, "--log", "--range", "1MPa:2GPa"]));
     let e = run(&["render", maps.join("pressure.tiff").to_str().unwrap(), "-o", o, "--range", "2GPa:1GPa"]);
-    assert_eq!(e.status.code(), Some(1));
+    assert_eq!(e.status.code(), Some(2));
     let e = run(&["render", maps.join("pressure.tiff").to_str().unwrap(), "-o", o, "--colormap", "jet"]);
     assert_eq!(e.status.code(), Some(2));
 }

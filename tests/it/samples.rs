@@ -16,7 +16,8 @@
 //! the grid is pinned in `ON_THE_GRID` (`bench/surfacetopography_sdq.py FILE`
 //! prints both; docs/formats.md has the numbers).
 
-mod common;
+use crate::common;
+use crate::common::run;
 
 use asperity::io::{Overrides, ReadOptions, read_height_map, to_profile, to_surface};
 use asperity::surface::Level;
@@ -110,9 +111,9 @@ fn check_sample(dir: &std::path::Path, entry: &Value) -> Result<(), String> {
 }
 
 #[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn every_sample_reads_with_the_grid_size_and_statistics_surfacetopography_reads() {
-    let Some(shared) = common::shared_dir() else { return };
-    let dir = shared.join("samples");
+    let dir = common::samples_dir();
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("MANIFEST.json")).unwrap()).unwrap();
     let entries: Vec<&Value> = manifest["files"].as_array().unwrap().iter().filter(|e| e["st"].is_object()).collect();
     let failures: Vec<String> = entries
@@ -124,9 +125,10 @@ fn every_sample_reads_with_the_grid_size_and_statistics_surfacetopography_reads(
 }
 
 #[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn sdq_of_the_scan_with_holes_matches_surfacetopography_on_the_grid() {
-    let Some(shared) = common::shared_dir() else { return };
-    let path = shared.join("samples/x3ptools__sample-land_6ef46c1.x3p");
+    let samples = common::samples_dir();
+    let path = samples.join("x3ptools__sample-land_6ef46c1.x3p");
     let map = read_height_map(&path, &ReadOptions::default()).unwrap();
     let scaled = to_surface(map, &Overrides::default()).unwrap();
     assert_eq!(scaled.surface.undefined_points(), 25292);
@@ -139,7 +141,7 @@ fn sdq_of_the_scan_with_holes_matches_surfacetopography_on_the_grid() {
     // 0.7858718552450098 (the same script). That is the manifest's number for this file.
     let interpolated = 0.7858718552450098;
     let manifest: Value =
-        serde_json::from_str(&std::fs::read_to_string(shared.join("samples/MANIFEST.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(samples.join("MANIFEST.json")).unwrap()).unwrap();
     let entry = manifest["files"].as_array().unwrap().iter().find(|e| e["file"] == "x3ptools__sample-land_6ef46c1.x3p");
     let listed = entry.unwrap()["st"]["rms_gradient_Sdq_plane_detrended"].as_f64().unwrap();
     assert!(
@@ -149,9 +151,9 @@ fn sdq_of_the_scan_with_holes_matches_surfacetopography_on_the_grid() {
 }
 
 #[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn park_tiff_gives_the_tag_50434_heights_not_the_preview() {
-    let Some(shared) = common::shared_dir() else { return };
-    let map = read_height_map(&shared.join("samples/ST__example_ps.tiff"), &ReadOptions::default()).unwrap();
+    let map = read_height_map(&common::samples_dir().join("ST__example_ps.tiff"), &ReadOptions::default()).unwrap();
     // The preview is 256 x 256 8-bit; the heights 512 x 512 floats.
     assert_eq!(map.values.dim(), (512, 512));
     assert_eq!(map.format.to_string(), "park-tiff");
@@ -160,14 +162,10 @@ fn park_tiff_gives_the_tag_50434_heights_not_the_preview() {
     assert!(map.values.iter().any(|v| v.fract() != 0.0));
 }
 
-fn asperity(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
-}
-
 #[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
-    let Some(shared) = common::shared_dir() else { return };
-    let dir = shared.join("samples");
+    let dir = common::samples_dir();
     // (file, channels in the file's order, the default one)
     let files: [(&str, &[&str], usize); 3] = [
         ("ST__di-1.di", &["Height", "Height", "Phase", "AmplitudeError"], 0),
@@ -203,7 +201,7 @@ fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
     for (file, names, default) in files {
         let path = dir.join(file);
         let p = path.to_str().unwrap();
-        let out = asperity(&["info", p, "--json"]);
+        let out = run(&["info", p, "--json"]);
         assert!(out.status.success(), "{file}: {}", String::from_utf8_lossy(&out.stderr));
         let info: Value = serde_json::from_slice(&out.stdout).unwrap();
         let channels = info["channels"].as_array().unwrap();
@@ -211,7 +209,7 @@ fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
         assert_eq!(listed, names, "{file}");
         assert_eq!(channels.iter().position(|c| c["default"] == true), Some(default), "{file}");
         for (index, c) in channels.iter().enumerate() {
-            let out = asperity(&["stats", p, "--channel", &index.to_string(), "--json"]);
+            let out = run(&["stats", p, "--channel", &index.to_string(), "--json"]);
             if c["quantity"] == "length" {
                 assert!(out.status.success(), "{file} channel {index}: {}", String::from_utf8_lossy(&out.stderr));
                 let stats: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -226,19 +224,19 @@ fn info_lists_every_channel_of_multi_channel_scans_and_channel_selects_each() {
     }
     // Two channels of one name need the index.
     let di = dir.join("ST__di-1.di");
-    let out = asperity(&["stats", di.to_str().unwrap(), "--channel", "Height"]);
+    let out = run(&["stats", di.to_str().unwrap(), "--channel", "Height"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("channels 0, 1 are all named 'Height'"));
     // A channel that is not heights can still be drawn.
     let png = tempfile::tempdir().unwrap();
     let target = png.path().join("phase.png");
-    let out = asperity(&["render", di.to_str().unwrap(), "--channel", "Phase", "-o", target.to_str().unwrap()]);
+    let out = run(&["render", di.to_str().unwrap(), "--channel", "Phase", "-o", target.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn every_map_of_the_samples_solves_to_convergence() {
-    let Some(shared) = common::shared_dir() else { return };
-    let dir = shared.join("samples");
+    let dir = common::samples_dir();
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("MANIFEST.json")).unwrap()).unwrap();
     let mut failures = Vec::new();
     for entry in manifest["files"].as_array().unwrap().iter().filter(|e| e["st"]["dim"] == 2) {
@@ -251,7 +249,7 @@ fn every_map_of_the_samples_solves_to_convergence() {
             args.extend_from_slice(&["--height-unit", "nm", "--pixel-size", "1um"]);
         }
         args.push("--json");
-        let out = asperity(&args);
+        let out = run(&args);
         let report: Option<Value> = serde_json::from_slice(&out.stdout).ok();
         match report {
             Some(r) if out.status.success() && r["cases"][0]["converged"] == true => {}

@@ -1,6 +1,8 @@
 //! The command-line contract of `asperity solve` and `asperity stats`: flags,
 //! JSON fields, exit codes and one-line errors for bad input.
 
+use crate::common::{ok, run};
+
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -12,10 +14,6 @@ use ndarray::Array2;
 use serde_json::Value;
 
 const PIXEL: f64 = 0.5e-6;
-
-fn asperity(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_asperity")).args(args).output().expect("run asperity")
-}
 
 /// A 48 x 40 rough surface with rms slope 0.1, heights rounded to f32.
 fn rough() -> Array2<f64> {
@@ -37,7 +35,7 @@ fn write_text(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 fn ascii_of(z: &Array2<f64>) -> String {
-    let mut s = String::from("# heights in m\n");
+    let mut s = String::from("# Value units: m\n");
     for row in z.rows() {
         let line: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
         s.push_str(&line.join(" "));
@@ -51,12 +49,12 @@ fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
 }
 
-/// `solve PATH --pixel-size 0.5um --modulus 100GPa --json EXTRA...`
+/// `solve PATH --pixel-size 0.5um --height-unit m --modulus 100GPa --json EXTRA...`
 fn solve_json(path: &Path, extra: &[&str]) -> Value {
     let p = path.to_str().unwrap();
-    let mut args = vec!["solve", p, "--pixel-size", "0.5um", "--modulus", "100GPa", "--json"];
+    let mut args = vec!["solve", p, "--pixel-size", "0.5um", "--height-unit", "m", "--modulus", "100GPa", "--json"];
     args.extend_from_slice(extra);
-    json(&asperity(&args))
+    json(&run(&args))
 }
 
 /// `solve PATH --pixel-size 1um --modulus 100GPa EXTRA... [--pressure 10MPa]`
@@ -69,12 +67,21 @@ fn solve_args<'a>(path: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     args
 }
 
-/// Runs asperity and expects exit code 1 with exactly one error line, the
-/// last line of stderr, containing every `needle`.
+/// Runs asperity and expects exit code 1 (files and data) with exactly one
+/// error line, the last line of stderr, containing every `needle`.
 fn expect_error(args: &[&str], needles: &[&str]) {
-    let out = asperity(args);
+    expect_exit(args, 1, needles);
+}
+
+/// As [`expect_error`], for a wrong flag value: exit code 2.
+fn expect_usage_error(args: &[&str], needles: &[&str]) {
+    expect_exit(args, 2, needles);
+}
+
+fn expect_exit(args: &[&str], code: i32, needles: &[&str]) {
+    let out = run(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "args {args:?}: stderr {stderr}");
+    assert_eq!(out.status.code(), Some(code), "args {args:?}: stderr {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("asperity: error:")).collect();
     assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
@@ -125,6 +132,126 @@ fn json_document_has_every_contract_field() {
     let nodes = (48 * 40) as f64;
     assert_eq!(case["area_fraction"].as_f64().unwrap(), case["contact_nodes"].as_f64().unwrap() / nodes);
     assert!(case["max_pressure_pa"].as_f64().unwrap() <= 3e9);
+    // The context of the numbers: the version, the surface solved, kappa.
+    assert_eq!(v["version"], env!("CARGO_PKG_VERSION"));
+    let af = case["area_fraction"].as_f64().unwrap();
+    let (lx, ly) = (48.0 * 0.5e-6, 40.0 * 0.5e-6);
+    assert!((case["contact_area_m2"].as_f64().unwrap() / (af * lx * ly) - 1.0).abs() < 1e-12);
+    // The levelled surface is the generated one less its plane: Sdq about its 0.1.
+    let sdq = case["sdq"].as_f64().unwrap();
+    assert!((sdq - 0.1).abs() < 0.01, "sdq {sdq}");
+    assert!(case["sq_m"].as_f64().unwrap() > 0.0);
+    let reduced = case["reduced_pressure"].as_f64().unwrap();
+    assert!((reduced / (100e6 / (100e9 * sdq)) - 1.0).abs() < 1e-12);
+    assert!((case["kappa"].as_f64().unwrap() / (af / reduced) - 1.0).abs() < 1e-12);
+    assert_eq!(case["contact_on_filled_nodes"], 0);
+}
+
+#[test]
+fn solve_csv_has_a_header_and_one_row_per_load_with_the_json_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let p = path.to_str().unwrap();
+    let loads = ["--pressure", "100MPa", "--pressure", "10MPa", "--pmax", "3GPa", "--height-unit", "m"];
+    let csv = ok(&run(&[solve_args(p, &loads), vec!["--csv"]].concat()));
+    let json: Value = serde_json::from_str(&ok(&run(&[solve_args(p, &loads), vec!["--json"]].concat()))).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3, "{csv}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    for name in ["version", "surface", "mean_pressure_pa", "area_fraction", "plastic_fraction", "kappa", "sdq"] {
+        assert!(header.contains(&name), "{name} in {}", lines[0]);
+    }
+    let column = |row: usize, name: &str| -> f64 {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        lines[row + 1].split(',').nth(k).unwrap().parse().unwrap()
+    };
+    // In the order given, the same numbers as the JSON's.
+    assert_eq!(column(0, "mean_pressure_pa"), 100e6);
+    assert_eq!(column(1, "mean_pressure_pa"), 10e6);
+    for (row, case) in json["cases"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(column(row, "area_fraction"), case["area_fraction"].as_f64().unwrap());
+        assert_eq!(column(row, "kappa"), case["kappa"].as_f64().unwrap());
+    }
+}
+
+#[test]
+fn bare_numbers_that_are_implausible_as_si_are_refused_with_both_readings() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let p = path.to_str().unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["--modulus", "100"],
+            "'--modulus <PA>': 100 Pa is not a plausible contact modulus; write 100GPa, or 100Pa if you mean it",
+        ),
+        (&["--pressure", "10"], "10 Pa is not a plausible mean pressure; write 10MPa, or 10Pa if you mean it"),
+        (&["--pixel-size", "39"], "39 m is not a plausible pixel size; write 39um, or 39m if you mean it"),
+        (&["--pmax", "3"], "3 Pa is not a plausible yield pressure; write 3GPa"),
+    ];
+    for (flags, message) in cases {
+        let mut args = vec!["solve", p, "--height-unit", "m"];
+        for f in ["--modulus", "--pressure", "--pixel-size"] {
+            if !flags.contains(&f) {
+                args.extend([
+                    f,
+                    if f == "--modulus" {
+                        "100GPa"
+                    } else if f == "--pressure" {
+                        "10MPa"
+                    } else {
+                        "1um"
+                    },
+                ]);
+            }
+        }
+        args.extend_from_slice(flags);
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(message), "{err}");
+    }
+    // Written with a unit, the same numbers are taken as written.
+    let v = solve_json(&path, &["--pressure", "10000000Pa"]);
+    assert_eq!(v["cases"][0]["mean_pressure_pa"].as_f64(), Some(1e7));
+}
+
+#[test]
+fn heights_without_a_stated_unit_are_an_error_for_solve_and_a_warning_for_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_text(dir.path(), "m.txt", "1 2 3\n4 5 6\n7 8 10\n");
+    let p = path.to_str().unwrap();
+    let out = run(&["solve", p, "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10MPa"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("m.txt: the file does not state the unit of its heights") && err.contains("--height-unit"),
+        "{err}"
+    );
+    let out = run(&["stats", p, "--pixel-size", "1um"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("heights taken as metres"));
+    // Given, the unit is used.
+    ok(&run(&["solve", p, "--pixel-size", "1um", "--height-unit", "nm", "--modulus", "100GPa", "--pressure", "10MPa"]));
+}
+
+#[test]
+fn wrong_flag_values_exit_with_2_and_blame_the_flag_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&["generate", "-o", dir.path().join("g.tiff").to_str().unwrap(), "--grid", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--grid 3x3 is too small") && err.contains("--cutoff (default 4 pixels)"), "{err}");
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let p = path.to_str().unwrap();
+    for flags in [
+        &["--pressure=-10MPa"][..],
+        &["--tol", "0.5"],
+        &["--pixel-size=0um"],
+        &["--pressure", "10GPa", "--pmax", "3GPa"],
+    ] {
+        let out = run(&[solve_args(p, &["--height-unit", "m"]), flags.to_vec()].concat());
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
 }
 
 #[test]
@@ -206,7 +333,7 @@ fn composite_of_two_surfaces_sums_heights_and_records_the_second() {
     // Grids must match.
     let small = write_tiff(dir.path(), "small.tiff", &Array2::zeros((10, 10)));
     let a_str = a.to_str().unwrap();
-    let mut args = solve_args(a_str, &["--second", small.to_str().unwrap()]);
+    let mut args = solve_args(a_str, &["--second", small.to_str().unwrap(), "--height-unit", "m"]);
     args[3] = "0.5um";
     expect_error(&args, &["do not share a grid", "48 x 40 points against 10 x 10"]);
 }
@@ -221,6 +348,8 @@ fn materials_and_yield_strength_give_modulus_and_pmax() {
         p,
         "--pixel-size",
         "0.5um",
+        "--height-unit",
+        "m",
         "--e1",
         "210GPa",
         "--nu1",
@@ -235,19 +364,19 @@ fn materials_and_yield_strength_give_modulus_and_pmax() {
         "100MPa",
         "--json",
     ];
-    let v = json(&asperity(&args));
+    let v = json(&run(&args));
     let expect = 1.0 / ((1.0 - 0.09) / 210e9 + (1.0 - 0.33f64 * 0.33) / 70e9);
     assert!((v["modulus_pa"].as_f64().unwrap() / expect - 1.0).abs() < 1e-15);
     assert_eq!(v["pmax_pa"].as_f64(), Some(3e9));
     assert_eq!(v["yield_strength_pa"].as_f64(), Some(1e9));
     assert_eq!(v["materials"]["e1_pa"].as_f64(), Some(210e9));
     // --modulus and --e1 together are a usage error.
-    let out = asperity(&["solve", p, "--pixel-size", "1um", "--modulus", "1GPa", "--e1", "1GPa", "--pressure", "1MPa"]);
+    let out = run(&["solve", p, "--pixel-size", "1um", "--modulus", "1GPa", "--e1", "1GPa", "--pressure", "1MPa"]);
     assert_eq!(out.status.code(), Some(2));
     // A Poisson's ratio out of range.
     let mut bad = args.to_vec();
-    bad[7] = "0.7";
-    expect_error(&bad, &["nu1 must lie in [-1, 0.5]"]);
+    bad[9] = "0.7";
+    expect_usage_error(&bad, &["nu1 must lie in [-1, 0.5]"]);
 }
 
 #[test]
@@ -256,11 +385,11 @@ fn file_scale_is_used_and_a_contradicting_override_is_reported() {
     let path = dir.path().join("scaled.gsf");
     write_gsf(std::fs::File::create(&path).unwrap(), &rough(), 0.5e-6, 0.5e-6).unwrap();
     let p = path.to_str().unwrap();
-    let v = json(&asperity(&["solve", p, "--modulus", "100GPa", "--pressure", "10MPa", "--json"]));
+    let v = json(&run(&["solve", p, "--modulus", "100GPa", "--pressure", "10MPa", "--json"]));
     assert_eq!(v["format"], "gsf");
     assert_eq!(v["pixel_size_source"], "file");
     assert!((v["pixel_size_m"][0].as_f64().unwrap() / 0.5e-6 - 1.0).abs() < 1e-12);
-    let out = asperity(&["solve", p, "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10MPa", "--json"]);
+    let out = run(&["solve", p, "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10MPa", "--json"]);
     assert!(out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("the file states a pixel size of 500.000 nm x 500.000 nm; using 1.000 um"), "{stderr}");
@@ -275,12 +404,12 @@ fn size_and_height_unit_flags_scale_the_surface() {
     let z_nm = rough().mapv(|v| v * 1e9);
     let path = write_text(dir.path(), "nm.txt", &ascii_of(&z_nm));
     let p = path.to_str().unwrap();
-    let out = asperity(&["stats", p, "--size", "24umx20um", "--height-unit", "nm", "--json"]);
+    let out = run(&["stats", p, "--size", "24umx20um", "--height-unit", "nm", "--json"]);
     let v = json(&out);
     assert_eq!(v["pixel_size_m"][0].as_f64(), Some(0.5e-6));
     assert_eq!(v["height_scale_source"], "user");
     let sq = v["sq_m"].as_f64().unwrap();
-    let reference = json(&asperity(&[
+    let reference = json(&run(&[
         "stats",
         write_tiff(dir.path(), "m.tiff", &rough()).to_str().unwrap(),
         "--pixel-size",
@@ -296,7 +425,7 @@ fn stats_json_has_every_contract_field_and_writes_a_psd() {
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let psd = dir.path().join("psd.csv");
     let p = path.to_str().unwrap();
-    let v = json(&asperity(&["stats", p, "--pixel-size", "0.5um", "--json", "--psd", psd.to_str().unwrap()]));
+    let v = json(&run(&["stats", p, "--pixel-size", "0.5um", "--json", "--psd", psd.to_str().unwrap()]));
     for key in [
         "surface",
         "format",
@@ -334,14 +463,14 @@ fn table_output_is_readable() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&solve_args(p, &["--pressure", "10MPa"]));
+    let out = run(&solve_args(p, &["--pressure", "10MPa", "--height-unit", "m"]));
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains("area fraction") && text.contains("plastic fraction") && text.contains("10.000 MPa"),
         "{text}"
     );
-    let out = asperity(&["stats", p, "--pixel-size", "1um"]);
+    let out = run(&["stats", p, "--pixel-size", "1um"]);
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("Sq") && text.contains("Sdq") && text.contains("levelling plane"), "{text}");
 }
@@ -351,7 +480,7 @@ fn nonconverged_case_is_reported_and_exits_with_code_3() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
-    let out = asperity(&solve_args(p, &["--pressure", "10MPa", "--max-iter", "1", "--json"]));
+    let out = run(&solve_args(p, &["--pressure", "10MPa", "--max-iter", "1", "--json", "--height-unit", "m"]));
     assert_eq!(out.status.code(), Some(3));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cases"][0]["converged"], false);
@@ -361,7 +490,7 @@ fn nonconverged_case_is_reported_and_exits_with_code_3() {
 
 #[test]
 fn help_documents_exit_code_3() {
-    let out = asperity(&["--help"]);
+    let out = run(&["--help"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("3 a case did not"));
 }
 
@@ -394,7 +523,10 @@ fn malformed_ascii_names_the_line() {
     let token = write_text(dir.path(), "token.txt", "# c\n0 1e-7\n0 x1\n");
     expect_error(&solve_args(token.to_str().unwrap(), &[]), &["token.txt", "line 3", "'x1'"]);
     let nan = write_text(dir.path(), "nan.txt", "0 1e-7 0\nNaN 0 0\n0 0 0\n");
-    expect_error(&solve_args(nan.to_str().unwrap(), &["--holes", "error"]), &["nan.txt", "undefined points"]);
+    expect_error(
+        &solve_args(nan.to_str().unwrap(), &["--holes", "error", "--height-unit", "m"]),
+        &["nan.txt", "undefined points"],
+    );
     let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
     expect_error(&solve_args(all.to_str().unwrap(), &[]), &["all.txt", "no point of the surface is defined"]);
     // One row of heights is a profile, which a contact solve does not take yet.
@@ -411,11 +543,14 @@ fn holes_are_refused_with_holes_error_and_filled_by_default() {
     z[[3, 4]] = f64::NAN;
     let path = write_tiff(dir.path(), "hole.tiff", &z);
     let p = path.to_str().unwrap();
-    expect_error(&solve_args(p, &["--holes", "error"]), &["hole.tiff", "1 undefined points", "row 3, column 4"]);
-    let v = json(&asperity(&solve_args(p, &["--json"])));
+    expect_error(
+        &solve_args(p, &["--holes", "error", "--height-unit", "m"]),
+        &["hole.tiff", "1 undefined points", "row 3, column 4"],
+    );
+    let v = json(&run(&solve_args(p, &["--json", "--height-unit", "m"])));
     assert_eq!(v["undefined_points"], 1);
     assert_eq!(v["holes"], "fill");
-    let v = json(&asperity(&solve_args(p, &["--json", "--holes", "low"])));
+    let v = json(&run(&solve_args(p, &["--json", "--holes", "low", "--height-unit", "m"])));
     assert_eq!(v["holes"], "low");
     assert_eq!(v["cases"][0]["converged"], true);
 }
@@ -426,9 +561,9 @@ fn non_positive_parameters_are_refused_before_solving() {
     let path = write_tiff(dir.path(), "s.tiff", &rough());
     let p = path.to_str().unwrap();
     let run = |px: &str, e: &str, more: &[&str], needles: &[&str]| {
-        let mut a = vec!["solve", p, "--pixel-size", px, "--modulus", e];
+        let mut a = vec!["solve", p, "--pixel-size", px, "--height-unit", "m", "--modulus", e];
         a.extend_from_slice(more);
-        expect_error(&a, needles);
+        expect_usage_error(&a, needles);
     };
     run("0", "100GPa", &["--pressure", "1MPa"], &["the pixel size must be positive", "(--pixel-size)"]);
     run("-1um", "100GPa", &["--pressure", "1MPa"], &["the pixel size must be positive", "(--pixel-size)"]);
@@ -451,7 +586,7 @@ fn non_positive_parameters_are_refused_before_solving() {
 
 #[test]
 fn unknown_units_are_usage_errors() {
-    let out = asperity(&["solve", "x.tiff", "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10psi"]);
+    let out = run(&["solve", "x.tiff", "--pixel-size", "1um", "--modulus", "100GPa", "--pressure", "10psi"]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("unknown pressure unit 'psi'"), "{stderr}");
@@ -468,7 +603,7 @@ fn integer_tiff_needs_a_height_scale() {
     drop(f);
     let p = path.to_str().unwrap();
     expect_error(&solve_args(p, &[]), &["int.tiff", "integer heights need a height scale"]);
-    let v = json(&asperity(&solve_args(p, &["--height-scale", "1nm", "--json"])));
+    let v = json(&run(&solve_args(p, &["--height-scale", "1nm", "--json"])));
     assert_eq!(v["height_scale_source"], "user");
 }
 
@@ -486,9 +621,9 @@ fn profile_text() -> String {
 fn stats_of_a_profile_gives_the_iso_4287_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let path = write_text(dir.path(), "profile.csv", &profile_text());
-    assert_eq!(json(&asperity(&["stats", path.to_str().unwrap(), "--json"]))["levelling"], "line");
+    assert_eq!(json(&run(&["stats", path.to_str().unwrap(), "--json"]))["levelling"], "line");
     // Two whole periods: about their mean the closed forms hold (a line fit would tilt them).
-    let v = json(&asperity(&["stats", path.to_str().unwrap(), "--level", "mean", "--json"]));
+    let v = json(&run(&["stats", path.to_str().unwrap(), "--level", "mean", "--json"]));
     assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(200), Some(1)));
     assert_eq!(v["format"], "text-profile");
     let size = v["size_m"].as_array().unwrap();
@@ -500,7 +635,7 @@ fn stats_of_a_profile_gives_the_iso_4287_parameters() {
         assert!(v[key].is_number(), "{key} missing: {v}");
     }
     assert!((v["rku"].as_f64().unwrap() - 1.5).abs() < 1e-2);
-    let table = asperity(&["stats", path.to_str().unwrap()]);
+    let table = run(&["stats", path.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(text.contains("Rq") && text.contains("Rdq") && text.contains("200 points"), "{text}");
 }
@@ -521,7 +656,7 @@ fn render_draws_a_profile_as_a_line_plot() {
     let path = write_text(dir.path(), "profile.csv", &profile_text());
     for name in ["p.png", "p.svg"] {
         let out = dir.path().join(name);
-        let o = asperity(&["render", path.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let o = run(&["render", path.to_str().unwrap(), "-o", out.to_str().unwrap()]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let bytes = std::fs::read(&out).unwrap();
         if name.ends_with(".png") {
@@ -541,7 +676,7 @@ fn info_lists_the_channels_and_channel_selects_one() {
         "# Channel: ZSensor\n# Width: 4 um\n# Height: 2 um\n# Value units: nm\n1 2\n3 4\n",
     );
     let p = path.to_str().unwrap();
-    let v = json(&asperity(&["info", p, "--json"]));
+    let v = json(&run(&["info", p, "--json"]));
     assert_eq!(v["format"], "ascii-matrix");
     let c = &v["channels"][0];
     assert_eq!(
@@ -550,9 +685,9 @@ fn info_lists_the_channels_and_channel_selects_one() {
     );
     assert_eq!(c["default"], true);
     assert_eq!(c["size_m"][0].as_f64(), Some(4e-6));
-    let s = json(&asperity(&["stats", p, "--channel", "ZSensor", "--json"]));
+    let s = json(&run(&["stats", p, "--channel", "ZSensor", "--json"]));
     assert_eq!(s["channel"], "ZSensor");
-    assert_eq!(json(&asperity(&["stats", p, "--channel", "0", "--json"]))["channel"], "ZSensor");
+    assert_eq!(json(&run(&["stats", p, "--channel", "0", "--json"]))["channel"], "ZSensor");
     expect_error(&["stats", p, "--channel", "Phase"], &["m.txt", "no channel 'Phase'", "0 'ZSensor' (nm)"]);
 }
 
@@ -561,21 +696,12 @@ fn generate_writes_netcdf_that_reads_back_with_its_size_and_heights() {
     let dir = tempfile::tempdir().unwrap();
     let (nc, gsf) = (dir.path().join("s.nc"), dir.path().join("s.gsf"));
     for path in [&nc, &gsf] {
-        let o = asperity(&[
-            "generate",
-            "-o",
-            path.to_str().unwrap(),
-            "--grid",
-            "32x24",
-            "--pixel-size",
-            "0.5um",
-            "--seed",
-            "4",
-        ]);
+        let o =
+            run(&["generate", "-o", path.to_str().unwrap(), "--grid", "32x24", "--pixel-size", "0.5um", "--seed", "4"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let a = json(&asperity(&["stats", nc.to_str().unwrap(), "--json"]));
-    let b = json(&asperity(&["stats", gsf.to_str().unwrap(), "--json"]));
+    let a = json(&run(&["stats", nc.to_str().unwrap(), "--json"]));
+    let b = json(&run(&["stats", gsf.to_str().unwrap(), "--json"]));
     assert_eq!(a["format"], "netcdf");
     assert_eq!((a["nx"].as_u64(), a["ny"].as_u64()), (Some(32), Some(24)));
     assert_eq!(a["size_m"], b["size_m"]);

@@ -1,25 +1,14 @@
 //! `asperity batch`, `merge` and `generate`: the batch gives what `solve`
 //! gives, survives SIGKILL, and shards merge into the unsharded results.
 
+use crate::common::{asperity, ok, run};
+
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-
-fn asperity() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_asperity"))
-}
-
-fn run(args: &[&str]) -> Output {
-    asperity().args(args).output().expect("run asperity")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
 
 /// Writes `count` generated surfaces `s0.tiff`... of `n x n` points into `dir`.
 fn surfaces(dir: &Path, count: usize, n: usize) {
@@ -205,7 +194,7 @@ fn shard_auto_reads_the_slurm_array_variables() {
         .env_remove("SLURM_ARRAY_TASK_ID")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("SLURM_ARRAY_TASK_ID"));
 }
 
@@ -247,7 +236,7 @@ fn generated_surfaces_read_back_with_their_scale_in_every_format() {
         assert!((v["sq_m"].as_f64().unwrap() / 50e-9 - 1.0).abs() < 1e-6, "{ext}: {}", v["sq_m"]);
     }
     let o = run(&["generate", "-o", dir.path().join("g.png").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
 }
 
 /// Runs a batch expecting exit code `code`; its stdout and stderr.
@@ -482,7 +471,7 @@ fn a_surface_too_large_for_the_memory_fails_alone() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out_run.stdout);
     assert_eq!(out_run.status.code(), Some(1), "{stdout}");
-    assert!(stdout.contains("4 solved") && stdout.contains("1 failed surfaces"), "{stdout}");
+    assert!(stdout.contains("4 solved") && stdout.contains("1 failed surface"), "{stdout}");
     let failed = std::fs::read_to_string(out.join("failed.csv")).unwrap();
     assert!(failed.contains("s9.tiff") && failed.contains("needs about"), "{failed}");
 }

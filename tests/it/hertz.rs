@@ -1,7 +1,7 @@
 //! Hertz contact of a sphere on the non-periodic half-space (DC-FFT),
 //! elastic and capped, against the closed-form solution.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

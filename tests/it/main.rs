@@ -1,0 +1,16 @@
+//! The integration tests, one binary (one link of the crate): the command
+//! line end to end, analytic solutions, the certified references, the
+//! shared samples. `cargo test --test it MODULE::` runs one module.
+
+mod common;
+
+mod batch;
+mod cli;
+mod export;
+mod hertz;
+mod paper_figures;
+mod reference;
+mod reliability;
+mod robustness;
+mod samples;
+mod westergaard;
