@@ -4,7 +4,6 @@
 use crate::common::{ok, run};
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use asperity::elastic::{Boundary, Grid};
 use asperity::export::maps::{ELASTIC, LEGEND_SWATCH, NO_CONTACT, PLASTIC, geometry};
