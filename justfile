@@ -1,8 +1,9 @@
 # Everyday recipes. `cargo install just --locked` to get `just`.
 
-# Run every test (analytic, reference rows, CLI).
+# Run every test (analytic, reference rows, CLI, the shared samples) and the Python package's.
 test:
-    cargo test
+    cargo test --release -- --include-ignored
+    python3 -m venv .venv && .venv/bin/pip install --quiet ./python pytest && .venv/bin/pytest -q python/tests
 
 # Formatting and lints, as CI checks them.
 lint:
