@@ -1,6 +1,6 @@
 """Hertz: a sphere (a paraboloid of radius R) on a flat, non-periodic, elastic and capped,
 against the closed form a = (3 W R / (4 E*))^(1/3), p0 = 3 W / (2 pi a^2), approach a^2 / R,
-with the settings of the repository's tests/hertz.rs."""
+with the settings of the repository's tests/it/hertz.rs."""
 
 import math
 

@@ -1,5 +1,5 @@
 """The reference rows of tests/data/reference (certified solutions of the discrete problem), solved through
-Python with the tolerances of the repository's tests/reference.rs: area fraction within 0.5 %
+Python with the tolerances of the repository's tests/it/reference.rs: area fraction within 0.5 %
 relative + 2 nodes, plastic fraction within 0.002, complementarity residuals below 1e-6 of the
 height range, the cap respected and the load carried to 1e-10."""
 

@@ -1,6 +1,6 @@
 """Third-party scans of the shared samples, read through Python, against what the samples'
 MANIFEST.json records (SurfaceTopography's reading), with the tolerances of the shared
-tools/check_samples.py and the repository's tests/samples.rs: grid, physical size, plane-levelled Sq and Sdq (Rq and Rdq for
+tools/check_samples.py and the repository's tests/it/samples.rs: grid, physical size, plane-levelled Sq and Sdq (Rq and Rdq for
 profiles)."""
 
 import json
@@ -14,7 +14,7 @@ from conftest import shared_dir
 
 #: SurfaceTopography's rms gradient on the grid (every difference whose points are defined, the
 #: library's definition) for the scans with holes whose manifest lists only its interpolating
-#: value, as the repository's tests/samples.rs pins them.
+#: value, as the repository's tests/it/samples.rs pins them.
 ON_THE_GRID = {"ST__sur-2.sur": 0.0031058461517814643, "ST__frt-1.frt": 0.012458149780914434}
 
 UNIT = {"m": 1.0, "mm": 1e-3, "µm": 1e-6, "um": 1e-6, "nm": 1e-9, "Å": 1e-10, None: 1.0}
