@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example paper_figures` (`just paper-figures`)
 
-use asperity::export::plots::{Axis, Plot, Series, palette, to_canvas, to_svg};
+use asperity::export::plots::{Axis, Plot, Series, Unit, palette, to_canvas, to_svg};
 use asperity::reference::figures::{cases, run};
 
 fn main() {
@@ -43,12 +43,12 @@ fn main() {
                 markers: false,
             });
         }
-        let plot = Plot {
-            title: case.title.clone(),
-            x: Axis { label: "x through the centre (mm)".into(), unit: None, log: false, range: None },
-            y: Axis { label: "pressure (Pa)".into(), unit: Some("Pa".into()), log: false, range: None },
+        let plot = Plot::single(
+            case.title.clone(),
+            Axis { quantity: "x through the centre".into(), unit: Unit::Stated("mm".into()), log: false, range: None },
+            Axis { quantity: "pressure".into(), unit: Unit::Prefixed("Pa".into()), log: false, range: None },
             series,
-        };
+        );
         std::fs::write(out.join(format!("{}.svg", case.name)), to_svg(&plot)).expect("svg");
         std::fs::write(out.join(format!("{}.png", case.name)), to_canvas(&plot).png()).expect("png");
         for (k, (w, c)) in case.loads.iter().zip(&p.capped).enumerate() {

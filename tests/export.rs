@@ -155,5 +155,6 @@ fn batch_writes_maps_per_case_and_load_area_plots() {
     }
     let svg = std::fs::read_to_string(out.join("plots/area.svg")).unwrap();
     assert!(svg.contains("s0.tiff: area") && svg.contains("s1.tiff: plastic") && svg.contains("mean nominal pressure"));
-    assert_eq!(png(&out.join("plots/area.png")).height(), 500);
+    // Two panels: the area above, the plastic fraction below on its own axis.
+    assert_eq!(png(&out.join("plots/area.png")).height(), 40 + 300 + 24 + 180 + 56);
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use asperity::export::maps::{FieldStyle, field_map};
-use asperity::export::plots::{Axis, Plot, Series, palette, to_canvas, to_svg};
+use asperity::export::plots::{Axis, Plot, Series, Unit, palette, to_canvas, to_svg};
 use asperity::export::scale::Colormap;
 use asperity::io::{Quantity, write_atomically};
 use asperity::prepare::{LoadedAny, LoadedProfile, load_any};
@@ -111,11 +111,14 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     }
     let p = &loaded.profile;
     let heights = loaded.quantity == Quantity::Length;
-    let (unit, label) = if heights {
-        (Some("m".to_string()), "height (m)".to_string())
-    } else {
-        let u = loaded.unit.clone().unwrap_or_default();
-        (None, format!("{} ({u})", loaded.channel))
+    // Heights carry SI prefixes on their ticks; another channel's values are
+    // plain numbers in the unit the file states.
+    let y_axis = |range| match (heights, loaded.unit.clone()) {
+        (true, _) => Axis { quantity: "height".into(), unit: Unit::Prefixed("m".into()), log: false, range },
+        (false, Some(u)) if !u.is_empty() => {
+            Axis { quantity: loaded.channel.clone(), unit: Unit::Stated(u), log: false, range }
+        }
+        (false, _) => Axis { quantity: loaded.channel.clone(), unit: Unit::None, log: false, range },
     };
     let range = match &args.range {
         None => None,
@@ -137,18 +140,18 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     };
     let name =
         args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
-    let plot = Plot {
-        title: format!("{name}: profile '{}', {} points, levelling {}", loaded.channel, p.heights().len(), args.level),
-        x: Axis { label: "x (m)".into(), unit: Some("m".into()), log: false, range: None },
-        y: Axis { label, unit, log: false, range },
-        series: vec![Series {
+    let plot = Plot::single(
+        format!("{name}: profile '{}', {} points, levelling {}", loaded.channel, p.heights().len(), args.level),
+        Axis { quantity: "x".into(), unit: Unit::Prefixed("m".into()), log: false, range: None },
+        y_axis(range),
+        vec![Series {
             label: loaded.channel.clone(),
             points: p.heights().iter().enumerate().map(|(i, &h)| (i as f64 * p.dx(), h)).collect(),
             colour: palette(0),
             dashed: false,
             markers: false,
         }],
-    };
+    );
     let svg = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
     let bytes = if svg { to_svg(&plot).into_bytes() } else { to_canvas(&plot).png() };
     write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;

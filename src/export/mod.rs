@@ -13,7 +13,7 @@ use crate::elastic::Grid;
 use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
 use crate::solver::ContactSolution;
 use maps::{FieldStyle, contact_map, field_map};
-use plots::{Axis, Plot, Series, palette};
+use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
 
 /// An error writing pictures or maps, naming the file.
@@ -167,15 +167,23 @@ pub struct CurvePoint {
     pub converged: bool,
 }
 
+/// Height of the area panel of a load-area plot with a plastic panel (px).
+const AREA_PANEL_HEIGHT: i32 = 300;
+/// Height of the plastic panel (px): room for its rotated axis title.
+const PLASTIC_PANEL_HEIGHT: i32 = 180;
+
+/// The load-area plot: the area fraction against the mean pressure, log-log,
+/// and, when any contact has yielded, the plastic fraction in a second panel
+/// below on a linear axis from 0 to 1, over the same pressure axis. A panel
+/// of its own rather than a right-hand axis: with several surfaces the two
+/// families of lines would cross on one frame, and each line would have to be
+/// matched to its axis by its dash; stacked, each is read against its own
+/// ticks and both against the same pressures.
 fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
-    let mut series = Vec::new();
-    let failed: Vec<(f64, f64)> = curves
-        .iter()
-        .flat_map(|(_, c)| c.iter().filter(|p| !p.converged).map(|p| (p.mean_pressure, p.area_fraction)))
-        .collect();
+    let (mut area, mut plastic) = (Vec::new(), Vec::new());
     for (k, (name, points)) in curves.iter().enumerate() {
         let colour = palette(k);
-        series.push(Series {
+        area.push(Series {
             label: format!("{name}: area"),
             points: points.iter().map(|p| (p.mean_pressure, p.area_fraction)).collect(),
             colour,
@@ -183,41 +191,63 @@ fn curve_plot(title: String, curves: &[(&str, Vec<&CurvePoint>)]) -> Plot {
             markers: true,
         });
         if points.iter().any(|p| p.plastic_fraction > 0.0) {
-            series.push(Series {
+            plastic.push(Series {
                 label: format!("{name}: plastic"),
                 points: points.iter().map(|p| (p.mean_pressure, p.plastic_fraction)).collect(),
                 colour,
                 dashed: true,
-                markers: false,
+                markers: true,
             });
         }
     }
-    if !failed.is_empty() {
-        // Red markers, one run per point, on the cases that did not converge.
-        series.push(Series {
+    // Red markers, one run per point, on the cases that did not converge.
+    let not_converged = |value: fn(&CurvePoint) -> f64| -> Option<Series> {
+        let points: Vec<(f64, f64)> = curves
+            .iter()
+            .flat_map(|(_, c)| c.iter().filter(|p| !p.converged))
+            .flat_map(|p| [(p.mean_pressure, value(p)), (f64::NAN, f64::NAN)])
+            .collect();
+        (!points.is_empty()).then(|| Series {
             label: "not converged".into(),
-            points: failed.into_iter().flat_map(|p| [p, (f64::NAN, f64::NAN)]).collect(),
+            points,
             colour: [200, 0, 0],
             dashed: false,
             markers: true,
+        })
+    };
+    area.extend(not_converged(|p| p.area_fraction));
+    let area_axis = Axis { quantity: "area fraction |A|/|D|".into(), unit: Unit::None, log: true, range: None };
+    let mut panels = vec![Panel { y: area_axis, series: area, height: plots::PANEL_HEIGHT }];
+    if !plastic.is_empty() {
+        plastic.extend(not_converged(|p| p.plastic_fraction));
+        panels[0].height = AREA_PANEL_HEIGHT;
+        panels.push(Panel {
+            y: Axis {
+                quantity: "plastic fraction |P|/|A|".into(),
+                unit: Unit::None,
+                log: false,
+                range: Some((0.0, 1.0)),
+            },
+            series: plastic,
+            height: PLASTIC_PANEL_HEIGHT,
         });
     }
     Plot {
         title,
         x: Axis {
-            label: "mean nominal pressure W / (Lx Ly) (Pa)".into(),
-            unit: Some("Pa".into()),
+            quantity: "mean nominal pressure W / (Lx Ly)".into(),
+            unit: Unit::Prefixed("Pa".into()),
             log: true,
             range: None,
         },
-        y: Axis { label: "area fraction |A|/|D|, plastic fraction |P|/|A|".into(), unit: None, log: true, range: None },
-        series,
+        panels,
     }
 }
 
-/// Writes `dir/area.svg`, `dir/area.png` (every surface: area fraction,
-/// solid, and plastic fraction, dashed, against the mean pressure, log-log)
-/// and `dir/<name>.png` for each surface, `name` from `file_name`.
+/// Writes `dir/area.svg`, `dir/area.png` (every surface: the area fraction
+/// against the mean pressure, log-log, and below it the plastic fraction on
+/// a linear axis from 0 to 1, dashed) and `dir/<name>.png` for each surface,
+/// `name` from `file_name`.
 pub fn write_load_area_plots(
     dir: &Path,
     points: &[CurvePoint],
@@ -249,6 +279,33 @@ pub fn write_load_area_plots(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn point(surface: &str, mean_pressure: f64, area_fraction: f64, plastic_fraction: f64) -> CurvePoint {
+        CurvePoint { surface: surface.into(), mean_pressure, area_fraction, plastic_fraction, converged: true }
+    }
+
+    #[test]
+    fn the_plastic_fraction_has_its_own_linear_panel_from_0_to_1() {
+        let a = [point("a", 1e7, 0.01, 0.0), point("a", 1e8, 0.1, 0.5), point("a", 1e9, 0.6, 0.97)];
+        let b = [point("b", 1e7, 0.02, 0.0), point("b", 1e9, 0.7, 0.0)];
+        let plot = curve_plot("t".into(), &[("a", a.iter().collect()), ("b", b.iter().collect())]);
+        assert_eq!(plot.panels.len(), 2);
+        let (area, plastic) = (&plot.panels[0], &plot.panels[1]);
+        assert!(area.y.log && area.y.quantity.starts_with("area fraction"));
+        assert_eq!(area.series.iter().map(|s| s.label.as_str()).collect::<Vec<_>>(), ["a: area", "b: area"]);
+        assert!(!plastic.y.log && plastic.y.range == Some((0.0, 1.0)));
+        assert!(plastic.y.quantity.starts_with("plastic fraction"));
+        // b never yields: no plastic line of its own; nothing plastic is on the area's axis.
+        assert_eq!(plastic.series.iter().map(|s| s.label.as_str()).collect::<Vec<_>>(), ["a: plastic"]);
+        assert_eq!(plastic.series[0].points, vec![(1e7, 0.0), (1e8, 0.5), (1e9, 0.97)]);
+        // Ticks in MPa and GPa, no unit in the pressure axis' title.
+        assert_eq!(plot.x.title(), "mean nominal pressure W / (Lx Ly)");
+        assert_eq!(plot.x.tick_label(1e8), "100 MPa");
+        // Elastic curves only: one panel, of the full height.
+        let elastic = curve_plot("t".into(), &[("b", b.iter().collect())]);
+        assert_eq!(elastic.panels.len(), 1);
+        assert_eq!(elastic.panels[0].height, plots::PANEL_HEIGHT);
+    }
 
     #[test]
     fn load_folders_of_loads_that_round_alike_are_distinct() {
