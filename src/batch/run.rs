@@ -339,7 +339,7 @@ fn run_task(
                 };
                 let written = crate::files::create_folder_within(&results, &maps_of(k))
                     .map_err(|e| e.to_string())
-                    .and_then(|dir| write_case_maps(&dir, &solution, grid, &label).map_err(|e| e.to_string()));
+                    .and_then(|dir| write_case_maps(&dir, &solution, grid, &label, None).map_err(|e| e.to_string()));
                 if let Err(e) = written {
                     observer.warning(&format!(
                         "maps of {} at {pressure} Pa not written: {e}; they are drawn on the next run",

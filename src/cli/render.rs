@@ -96,9 +96,10 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
             format!("{name}: {what}"),
             format!("{} x {} points, levelling {}, {} undefined", g.nx, g.ny, args.level, surface.undefined_points()),
         ],
+        map_size: None,
     };
     let picture = field_map(surface.heights(), g.dx, &style);
-    write_atomically(&args.out, &picture.canvas.png()).with_context(|| format!("writing {}", args.out.display()))?;
+    write_atomically(&args.out, &picture.png()).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: {} x {} px", args.out.display(), picture.canvas.image.width(), picture.canvas.image.height());
     Ok(Outcome::Success)
 }

@@ -245,7 +245,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         let folders = load_folders(&args.pressures);
         for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
             let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
-            write_case_maps(&dir.join(folder), s, grid, &label)?;
+            write_case_maps(&dir.join(folder), s, grid, &label, None)?;
         }
     }
     let all_converged = cases.iter().all(|c| c.converged);

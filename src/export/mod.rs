@@ -1,6 +1,6 @@
-//! Pictures and data out: maps of a solution (PNG with colour scales, float
-//! TIFF in SI units) and load-area plots (SVG and PNG). Export reads
-//! solutions; it never looks into the solver.
+//! Pictures and data out: maps of a solution (PNG or SVG with colour
+//! scales, float TIFF in SI units) and load-area plots (SVG and PNG).
+//! Export reads solutions; it never looks into the solver.
 
 pub mod canvas;
 pub mod maps;
@@ -40,6 +40,29 @@ fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity, s: 
     let mut buf = std::io::Cursor::new(Vec::new());
     write_float_tiff_annotated(&mut buf, values, Some((grid.dx, grid.dy)), quantity, &notes).expect("TIFF into memory");
     buf.into_inner()
+}
+
+/// The formats asperity draws pictures in, named by the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PictureFormat {
+    /// `.png`.
+    Png,
+    /// `.svg`.
+    Svg,
+}
+
+impl PictureFormat {
+    /// The format that `path`'s extension names (`.png` or `.svg`, in any
+    /// case), or what is wrong, worded to follow the file's name.
+    pub fn of(path: &Path) -> Result<PictureFormat, String> {
+        let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match extension.as_deref() {
+            Some("png") => Ok(PictureFormat::Png),
+            Some("svg") => Ok(PictureFormat::Svg),
+            Some(other) => Err(format!(".{other} is not a format asperity draws: name the picture .png or .svg")),
+            None => Err("no extension to name the format: name the picture .png or .svg".into()),
+        }
+    }
 }
 
 /// What the titles of a case's pictures say.
@@ -112,8 +135,16 @@ pub fn case_maps_exist(dir: &Path) -> bool {
 /// Writes the maps of one case into `dir` (created if needed):
 /// `pressure.png`, `contact.png`, `gap.png` and the data `pressure.tiff`
 /// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
-/// contact), float32 with the pixel size stored.
-pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
+/// contact), float32 with the pixel size stored. `map_size` is the longer
+/// side of the drawn maps (px, checked by [`maps::check_map_size`]); `None`
+/// scales the grid by a whole factor ([`maps::geometry`]).
+pub fn write_case_maps(
+    dir: &Path,
+    s: &ContactSolution,
+    grid: Grid,
+    label: &CaseLabel,
+    map_size: Option<u32>,
+) -> Result<(), ExportError> {
     std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
     let undefined = s.gap.mapv(f64::is_nan);
     let pressure = field_map(
@@ -125,15 +156,15 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
             log: false,
             unit: "Pa".into(),
             title: titles("pressure", label, s),
+            map_size,
         },
     );
-    write(&dir.join("pressure.png"), &pressure.canvas.png())?;
-    let contact = contact_map(&s.pressure, s.pmax, Some(&undefined), grid.dx, &{
-        let mut t = titles("contact", label, s);
-        t.insert(2, format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()));
-        t
-    });
-    write(&dir.join("contact.png"), &contact.canvas.png())?;
+    write(&dir.join("pressure.png"), &pressure.png())?;
+    let mut contact_title = titles("contact", label, s);
+    contact_title
+        .insert(2, format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()));
+    let contact = contact_map(&s.pressure, s.pmax, Some(&undefined), grid.dx, &contact_title, map_size);
+    write(&dir.join("contact.png"), &contact.png())?;
     let open = s.gap.mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
     let gap = field_map(
         &open,
@@ -144,9 +175,10 @@ pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
             log: false,
             unit: "m".into(),
             title: titles("gap", label, s),
+            map_size,
         },
     );
-    write(&dir.join("gap.png"), &gap.canvas.png())?;
+    write(&dir.join("gap.png"), &gap.png())?;
     write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
     Ok(())
@@ -305,6 +337,17 @@ mod tests {
         let elastic = curve_plot("t".into(), &[("b", b.iter().collect())]);
         assert_eq!(elastic.panels.len(), 1);
         assert_eq!(elastic.panels[0].height, plots::PANEL_HEIGHT);
+    }
+
+    #[test]
+    fn picture_formats_come_from_the_extension_and_others_are_refused() {
+        assert_eq!(PictureFormat::of(Path::new("a/r.png")), Ok(PictureFormat::Png));
+        assert_eq!(PictureFormat::of(Path::new("R.SVG")), Ok(PictureFormat::Svg));
+        for bad in ["r.jpg", "r.tif", "r", "png"] {
+            let e = PictureFormat::of(Path::new(bad)).unwrap_err();
+            assert!(e.contains(".png or .svg"), "{bad}: {e}");
+        }
+        assert!(PictureFormat::of(Path::new("r.jpg")).unwrap_err().starts_with(".jpg "));
     }
 
     #[test]
