@@ -140,7 +140,7 @@ fn batch_writes_maps_per_case_and_load_area_plots() {
     let m = dir.path().join("b.toml");
     std::fs::write(
         &m,
-        "maps = true\n[material]\nmodulus = \"100GPa\"\npmax = \"2GPa\"\n[loads]\npressures = [\"20MPa\", \"200MPa\"]\n[[surface]]\npath = \"s*.tiff\"\n",
+        "maps = true\nmap_size = 100\n[material]\nmodulus = \"100GPa\"\npmax = \"2GPa\"\n[loads]\npressures = [\"20MPa\", \"200MPa\"]\n[[surface]]\npath = \"s*.tiff\"\n",
     )
     .unwrap();
     let out = dir.path().join("out");
@@ -157,4 +157,129 @@ fn batch_writes_maps_per_case_and_load_area_plots() {
     assert!(svg.contains("s0.tiff: area") && svg.contains("s1.tiff: plastic") && svg.contains("mean nominal pressure"));
     // Two panels: the area above, the plastic fraction below on its own axis.
     assert_eq!(png(&out.join("plots/area.png")).height(), 40 + 300 + 24 + 180 + 56);
+    // map_size = 100: the contact map's pixels are 100 x 100, the three legend swatches aside.
+    let contact = png(&out.join("maps/s0.tiff/200MPa/contact.png"));
+    let coloured: usize = [NO_CONTACT, ELASTIC, PLASTIC].iter().map(|&c| count(&contact, c)).sum();
+    assert_eq!(coloured, 100 * 100 + 3 * (LEGEND_SWATCH as usize).pow(2));
+}
+
+/// `(top, height)` of the panels of a plot's SVG.
+fn panels(svg: &str) -> Vec<(f64, f64)> {
+    svg.lines()
+        .filter(|l| l.starts_with(r#"<rect class="panel""#))
+        .map(|l| (attribute(l, "y"), attribute(l, "height")))
+        .collect()
+}
+
+fn attribute(element: &str, name: &str) -> f64 {
+    let v = element.split(&format!(r#" {name}=""#)).nth(1).unwrap_or_else(|| panic!("no {name} in {element}"));
+    v[..v.find('"').unwrap()].parse().unwrap()
+}
+
+/// The y coordinates of the line whose legend text is `label`.
+fn line_ys(svg: &str, label: &str) -> Vec<f64> {
+    let group = svg.split(&format!("<g><title>{label}</title>")).nth(1).unwrap_or_else(|| panic!("no {label}"));
+    let group = &group[..group.find("</g>").unwrap()];
+    group
+        .split(r#"points=""#)
+        .skip(1)
+        .flat_map(|p| p[..p.find('"').unwrap()].split(' ').map(|xy| xy.split(',').nth(1).unwrap().parse().unwrap()))
+        .collect()
+}
+
+#[test]
+fn load_area_plot_draws_the_plastic_fraction_on_its_own_linear_axis_and_units_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("s.tiff");
+    ok(&run(&["generate", "-o", p.to_str().unwrap(), "--grid", "32", "--pixel-size", "1um", "--seed", "5"]));
+    let m = dir.path().join("b.toml");
+    std::fs::write(
+        &m,
+        "[material]\nmodulus = \"100GPa\"\npmax = \"1GPa\"\n[loads]\npressures = [\"10MPa\", \"100MPa\", \"500MPa\"]\n[[surface]]\npath = \"s.tiff\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    ok(&run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
+    let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let plastic: Vec<f64> =
+        rows.lines().map(|l| serde_json::from_str::<Value>(l).unwrap()["plastic_fraction"].as_f64().unwrap()).collect();
+    assert!(plastic.iter().any(|&f| f > 0.0), "{plastic:?}");
+    let svg = std::fs::read_to_string(out.join("plots/area.svg")).unwrap();
+    let frames = panels(&svg);
+    assert_eq!(frames.len(), 2, "{svg}");
+    let ((area_top, area_h), (top, h)) = (frames[0], frames[1]);
+    // The area's points in the upper panel; every plastic point in the lower one, where
+    // 0 is its bottom edge and 1 its top: y = bottom - fraction * height.
+    assert!(line_ys(&svg, "s.tiff: area").iter().all(|&y| y >= area_top && y <= area_top + area_h));
+    let mut ys = line_ys(&svg, "s.tiff: plastic");
+    let mut expected: Vec<f64> = plastic.iter().map(|f| top + h - f * h).collect();
+    ys.sort_by(f64::total_cmp);
+    expected.sort_by(f64::total_cmp);
+    assert_eq!(ys.len(), 3);
+    assert!(ys.iter().zip(&expected).all(|(y, e)| (y - e).abs() <= 0.051), "{ys:?} against {expected:?}");
+    // Ticks in MPa (and GPa); the axis title names no unit over them.
+    assert!(svg.contains(">10 MPa</text>") && svg.contains(">100 MPa</text>"), "{svg}");
+    assert!(svg.contains(">mean nominal pressure W / (Lx Ly)</text>"), "{svg}");
+    assert!(!svg.contains("(Pa)"), "{svg}");
+}
+
+#[test]
+fn render_writes_the_format_its_extension_names_and_refuses_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, maps) = solved_with_maps(dir.path());
+    let pressure = maps.join("pressure.tiff");
+    let svg_path = dir.path().join("r.svg");
+    ok(&run(&["render", pressure.to_str().unwrap(), "-o", svg_path.to_str().unwrap(), "--range", "0:2GPa"]));
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\"") && svg.ends_with("</svg>\n"));
+    assert!(svg.contains("data:image/png;base64,") && svg.contains("linearGradient"));
+    // The colour bar's ends read as the range's ends, with units.
+    assert!(svg.contains(">0 Pa</text>") && svg.contains(">2 GPa</text>"), "{svg}");
+    // An extension in capitals is the same format.
+    let png_path = dir.path().join("R.PNG");
+    ok(&run(&["render", pressure.to_str().unwrap(), "-o", png_path.to_str().unwrap()]));
+    assert!(std::fs::read(&png_path).unwrap().starts_with(b"\x89PNG\r\n"));
+    for name in ["r.jpg", "r.tif", "r"] {
+        let path = dir.path().join(name);
+        let e = run(&["render", pressure.to_str().unwrap(), "-o", path.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&e.stderr);
+        assert_eq!(e.status.code(), Some(2), "{name}: {stderr}");
+        let line = stderr.lines().next().unwrap();
+        assert!(line.contains(name) && line.contains(".png or .svg"), "{name}: {stderr}");
+        assert!(!path.exists(), "{name} written");
+    }
+}
+
+#[test]
+fn map_size_sets_the_longer_side_of_the_drawn_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let surface = dir.path().join("s.tiff");
+    let s = surface.to_str().unwrap();
+    ok(&run(&["generate", "-o", s, "--grid", "48x40", "--pixel-size", "0.5um", "--seed", "3"]));
+    let maps = dir.path().join("maps");
+    let m = maps.to_str().unwrap();
+    let solve = ["solve", s, "--modulus", "100GPa", "--pmax", "2GPa", "--pressure", "150MPa", "--maps", m];
+    ok(&run(&[&solve[..], &["--map-size", "300"]].concat()));
+    let contact = png(&maps.join("150MPa/contact.png"));
+    let coloured: usize = [NO_CONTACT, ELASTIC, PLASTIC].iter().map(|&c| count(&contact, c)).sum();
+    assert_eq!(coloured, 300 * 250 + 3 * (LEGEND_SWATCH as usize).pow(2));
+    // render: the frame around the map is the map's size and 1 px more on each side.
+    let out = dir.path().join("r.png");
+    ok(&run(&["render", s, "-o", out.to_str().unwrap(), "--map-size", "100"]));
+    let img = png(&out);
+    let top = 10 + 15 * 2 + 8;
+    let frame_row: Vec<bool> = (0..img.width()).map(|x| img.get_pixel(x, top - 1).0 == [0, 0, 0]).collect();
+    let run_length = frame_row[13..].iter().take_while(|&&b| b).count();
+    assert_eq!(run_length, 100 + 2);
+    let frame_column = (top - 1..img.height()).take_while(|&y| img.get_pixel(13, y).0 == [0, 0, 0]).count();
+    assert_eq!(frame_column, 83 + 2);
+    // Out of bounds, or without maps to draw: usage errors.
+    for bad in ["8193", "15", "big"] {
+        let e = run(&["render", s, "-o", out.to_str().unwrap(), "--map-size", bad]);
+        assert_eq!(e.status.code(), Some(2), "{bad}");
+        assert!(String::from_utf8_lossy(&e.stderr).contains("--map-size"), "{bad}");
+    }
+    let e = run(&["solve", s, "--modulus", "100GPa", "--pressure", "150MPa", "--map-size", "300"]);
+    assert_eq!(e.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&e.stderr).contains("--maps"));
 }

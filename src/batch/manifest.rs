@@ -1,6 +1,8 @@
 //! The batch manifest (TOML) and the plan it expands to.
 //!
 //! ```toml
+//! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
+//! map_size = 1024       # longer side of each map (px, 16 to 8192); default: the grid scaled by a whole factor
 //! [material]            # modulus, or e1, nu1, e2, nu2; pmax, or yield_strength
 //! modulus = "100GPa"
 //! pmax = "3GPa"
@@ -8,7 +10,6 @@
 //! periodic = false
 //! [loads]               # pressures = [...], or from / to / count (log-spaced)
 //! pressures = ["10MPa", "100MPa", "1GPa"]
-//! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
 //! path = "scans/a.tiff" # height_unit, page, channel (a name or an index), level, holes
 //! pixel_size = "0.39um"
@@ -125,6 +126,8 @@ impl<'de> Deserialize<'de> for ChannelName {
 struct RawManifest {
     /// Write the maps of every case under `OUTDIR/maps/<surface>/<load>/`.
     maps: Option<bool>,
+    /// Longer side of each map (px).
+    map_size: Option<i64>,
     material: RawMaterial,
     #[serde(default)]
     solver: RawSolver,
@@ -233,6 +236,9 @@ pub struct Plan {
     pub surfaces: Vec<PlannedSurface>,
     /// Write the maps of every case.
     pub maps: bool,
+    /// Longer side of each map (px); `None`: the grid scaled by a whole
+    /// factor.
+    pub map_size: Option<u32>,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -332,6 +338,10 @@ impl Plan {
             other => invalid(format!("[material]: {other}")),
         })?;
         let pmax = material.pmax;
+        let map_size = match raw.map_size {
+            Some(n) => Some(crate::export::maps::check_map_size(n).map_err(|e| invalid(format!("map_size {e}")))?),
+            None => None,
+        };
 
         let restart = match &raw.solver.restart {
             Some(r) => Some(r.parse::<Restart>().map_err(|e| invalid(format!("[solver] restart: {e}")))?),
@@ -473,6 +483,7 @@ impl Plan {
             pressures,
             surfaces,
             maps: raw.maps.unwrap_or(false),
+            map_size,
         })
     }
 
@@ -568,6 +579,21 @@ mod tests {
         assert!(p.pressures.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12), "{:?}", p.pressures);
         let inline = "[material]\nmodulus = 1e11\n[loads]\npressures = { from = \"1MPa\", to = \"1GPa\", count = 4 }\n[[surface]]\npath = \"a.txt\"\n";
         assert_eq!(plan(d.path(), inline).unwrap().pressures.len(), 4);
+    }
+
+    #[test]
+    fn map_size_is_the_longer_side_of_the_maps_and_bounded() {
+        let d = with_files(&["a.txt"]);
+        let surface = "[[surface]]\npath = \"a.txt\"\n";
+        assert_eq!(plan(d.path(), &format!("{BASE}{surface}")).unwrap().map_size, None);
+        let p = plan(d.path(), &format!("maps = true\nmap_size = 800\n{BASE}{surface}")).unwrap();
+        assert_eq!((p.maps, p.map_size), (true, Some(800)));
+        for bad in ["8193", "15", "-1"] {
+            let e = plan(d.path(), &format!("map_size = {bad}\n{BASE}{surface}")).unwrap_err().to_string();
+            assert!(e.contains("map_size must be 16 to 8192 pixels") && e.contains(&format!("got {bad}")), "{e}");
+        }
+        let e = plan(d.path(), &format!("map_size = \"800px\"\n{BASE}{surface}")).unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
     }
 
     #[test]

@@ -337,9 +337,10 @@ fn run_task(
                     load: row.case.load_n,
                     pmax: plan.material.pmax,
                 };
-                let written = crate::files::create_folder_within(&results, &maps_of(k))
-                    .map_err(|e| e.to_string())
-                    .and_then(|dir| write_case_maps(&dir, &solution, grid, &label, None).map_err(|e| e.to_string()));
+                let written =
+                    crate::files::create_folder_within(&results, &maps_of(k)).map_err(|e| e.to_string()).and_then(
+                        |dir| write_case_maps(&dir, &solution, grid, &label, plan.map_size).map_err(|e| e.to_string()),
+                    );
                 if let Err(e) = written {
                     observer.warning(&format!(
                         "maps of {} at {pressure} Pa not written: {e}; they are drawn on the next run",

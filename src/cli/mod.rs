@@ -46,7 +46,7 @@ enum Command {
     Merge(batch::MergeArgs),
     /// Write a synthetic surface: self-affine rough, or a sphere, cone or punch.
     Generate(generate::GenerateArgs),
-    /// Draw any surface or map as a PNG with a colour bar and a scale bar.
+    /// Draw any surface or map as a PNG or SVG picture with a colour bar and a scale bar.
     Render(render::RenderArgs),
     /// What a file holds: format, channels (name, unit, grid, size), instrument metadata.
     Info(info::InfoArgs),
@@ -160,6 +160,12 @@ fn length(text: &str) -> Result<f64, String> {
 /// clap value parser for pressures and moduli (`100GPa`, `10MPa`), in Pa.
 fn pressure(text: &str) -> Result<f64, String> {
     parse_quantity(text, Dimension::Pressure).map_err(|e| e.to_string())
+}
+
+/// clap value parser for map sizes: the longer side of a map in pixels.
+fn map_size(text: &str) -> Result<u32, String> {
+    let n: i64 = text.trim().parse().map_err(|_| format!("'{text}' is not a whole number of pixels"))?;
+    asperity::export::maps::check_map_size(n)
 }
 
 #[cfg(test)]

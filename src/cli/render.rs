@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
+use asperity::export::PictureFormat;
 use asperity::export::maps::{FieldStyle, field_map};
 use asperity::export::plots::{Axis, Plot, Series, Unit, palette, to_canvas, to_svg};
 use asperity::export::scale::Colormap;
@@ -23,9 +24,14 @@ pub struct RenderArgs {
     pub file: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
-    /// The picture to write: PNG (or, for a profile, SVG by its extension).
-    #[arg(short = 'o', long = "out", value_name = "OUT.png")]
+    /// The picture to write, in the format its extension names: .png (PNG) or .svg (SVG; a map
+    /// is embedded in it as PNG, the colour bar, scale bar and text drawn as vectors).
+    #[arg(short = 'o', long = "out", value_name = "OUT.png|OUT.svg", value_parser = picture_file)]
     pub out: PathBuf,
+    /// Longer side of the drawn map in pixels, 16 to 8192 [default: the grid enlarged to at least
+    /// 400 or reduced to at most 1024 pixels by a whole factor].
+    #[arg(long, value_name = "PIXELS", value_parser = super::map_size)]
+    pub map_size: Option<u32>,
     /// Colour map: viridis, inferno, magma, plasma, cividis, greys [default: inferno for
     /// pressures, viridis otherwise].
     #[arg(long, value_name = "NAME")]
@@ -39,6 +45,19 @@ pub struct RenderArgs {
     /// Levelling before rendering.
     #[arg(long, value_name = "MODE", default_value = "none")]
     pub level: Level,
+}
+
+/// clap value parser for `--out`: a file whose extension names a format
+/// asperity draws, checked before anything is read or written.
+fn picture_file(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    PictureFormat::of(&path)?;
+    Ok(path)
+}
+
+/// The format of `--out`, which its parser checked.
+fn format_of(args: &RenderArgs) -> PictureFormat {
+    PictureFormat::of(&args.out).expect("--out is checked by its parser")
 }
 
 pub fn run(args: RenderArgs) -> Result<Outcome> {
@@ -96,10 +115,14 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
             format!("{name}: {what}"),
             format!("{} x {} points, levelling {}, {} undefined", g.nx, g.ny, args.level, surface.undefined_points()),
         ],
-        map_size: None,
+        map_size: args.map_size,
     };
     let picture = field_map(surface.heights(), g.dx, &style);
-    write_atomically(&args.out, &picture.png()).with_context(|| format!("writing {}", args.out.display()))?;
+    let bytes = match format_of(&args) {
+        PictureFormat::Png => picture.png(),
+        PictureFormat::Svg => picture.svg().into_bytes(),
+    };
+    write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: {} x {} px", args.out.display(), picture.canvas.image.width(), picture.canvas.image.height());
     Ok(Outcome::Success)
 }
@@ -107,8 +130,8 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
 /// A profile as a line plot of its heights along x.
 fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     warn(&loaded.warnings);
-    if args.colormap.is_some() || args.log {
-        bail!("--colormap and --log draw maps; {} holds a profile, drawn as a line", args.file.display());
+    if args.colormap.is_some() || args.log || args.map_size.is_some() {
+        bail!("--colormap, --log and --map-size draw maps; {} holds a profile, drawn as a line", args.file.display());
     }
     let p = &loaded.profile;
     let heights = loaded.quantity == Quantity::Length;
@@ -153,8 +176,10 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
             markers: false,
         }],
     );
-    let svg = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let bytes = if svg { to_svg(&plot).into_bytes() } else { to_canvas(&plot).png() };
+    let bytes = match format_of(args) {
+        PictureFormat::Png => to_canvas(&plot).png(),
+        PictureFormat::Svg => to_svg(&plot).into_bytes(),
+    };
     write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: profile of {} points", args.out.display(), p.heights().len());
     Ok(Outcome::Success)

@@ -91,6 +91,10 @@ pub struct SolveArgs {
     /// pressure.tiff (Pa), gap.tiff (m).
     #[arg(long, value_name = "DIR")]
     pub maps: Option<PathBuf>,
+    /// Longer side of each drawn map in pixels, 16 to 8192 [default: the grid enlarged to at least
+    /// 400 or reduced to at most 1024 pixels by a whole factor].
+    #[arg(long, value_name = "PIXELS", value_parser = super::map_size, requires = "maps")]
+    pub map_size: Option<u32>,
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
@@ -245,7 +249,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         let folders = load_folders(&args.pressures);
         for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
             let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
-            write_case_maps(&dir.join(folder), s, grid, &label, None)?;
+            write_case_maps(&dir.join(folder), s, grid, &label, args.map_size)?;
         }
     }
     let all_converged = cases.iter().all(|c| c.converged);
