@@ -28,8 +28,8 @@ pub struct RenderArgs {
     /// is embedded in it as PNG, the colour bar, scale bar and text drawn as vectors).
     #[arg(short = 'o', long = "out", value_name = "OUT.png|OUT.svg", value_parser = picture_file)]
     pub out: PathBuf,
-    /// Longer side of the drawn map in pixels, 16 to 8192 [default: the grid enlarged to at least
-    /// 400 or reduced to at most 1024 pixels by a whole factor].
+    /// Longer side of the drawn map in pixels, 16 to 8192 [default: the grid scaled by a whole
+    /// factor: enlarged within 400 pixels, or reduced to within 1024].
     #[arg(long, value_name = "PIXELS", value_parser = super::map_size)]
     pub map_size: Option<u32>,
     /// Colour map: viridis, inferno, magma, plasma, cividis, greys [default: inferno for

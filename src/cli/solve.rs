@@ -91,8 +91,8 @@ pub struct SolveArgs {
     /// pressure.tiff (Pa), gap.tiff (m).
     #[arg(long, value_name = "DIR")]
     pub maps: Option<PathBuf>,
-    /// Longer side of each drawn map in pixels, 16 to 8192 [default: the grid enlarged to at least
-    /// 400 or reduced to at most 1024 pixels by a whole factor].
+    /// Longer side of each drawn map in pixels, 16 to 8192 [default: the grid scaled by a whole
+    /// factor: enlarged within 400 pixels, or reduced to within 1024].
     #[arg(long, value_name = "PIXELS", value_parser = super::map_size, requires = "maps")]
     pub map_size: Option<u32>,
 }
