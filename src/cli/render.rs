@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
+use asperity::export::PictureFormat;
 use asperity::export::maps::{FieldStyle, field_map};
-use asperity::export::plots::{Axis, Plot, Series, palette, to_canvas, to_svg};
+use asperity::export::plots::{Axis, Plot, Series, Unit, palette, to_canvas, to_svg};
 use asperity::export::scale::Colormap;
 use asperity::io::{Quantity, write_atomically};
 use asperity::prepare::{LoadedAny, LoadedProfile, load_any};
@@ -23,9 +24,14 @@ pub struct RenderArgs {
     pub file: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
-    /// The picture to write: PNG (or, for a profile, SVG by its extension).
-    #[arg(short = 'o', long = "out", value_name = "OUT.png")]
+    /// The picture to write, in the format its extension names: .png (PNG) or .svg (SVG; a map
+    /// is embedded in it as PNG, the colour bar, scale bar and text drawn as vectors).
+    #[arg(short = 'o', long = "out", value_name = "OUT.png|OUT.svg", value_parser = picture_file)]
     pub out: PathBuf,
+    /// Longer side of the drawn map in pixels, 16 to 8192 [default: the grid scaled by a whole
+    /// factor: enlarged within 400 pixels, or reduced to within 1024].
+    #[arg(long, value_name = "PIXELS", value_parser = super::map_size)]
+    pub map_size: Option<u32>,
     /// Colour map: viridis, inferno, magma, plasma, cividis, greys [default: inferno for
     /// pressures, viridis otherwise].
     #[arg(long, value_name = "NAME")]
@@ -39,6 +45,19 @@ pub struct RenderArgs {
     /// Levelling before rendering.
     #[arg(long, value_name = "MODE", default_value = "none")]
     pub level: Level,
+}
+
+/// clap value parser for `--out`: a file whose extension names a format
+/// asperity draws, checked before anything is read or written.
+fn picture_file(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    PictureFormat::of(&path)?;
+    Ok(path)
+}
+
+/// The format of `--out`, which its parser checked.
+fn format_of(args: &RenderArgs) -> PictureFormat {
+    PictureFormat::of(&args.out).expect("--out is checked by its parser")
 }
 
 pub fn run(args: RenderArgs) -> Result<Outcome> {
@@ -99,9 +118,14 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
             format!("{name}: {what}"),
             format!("{} x {} points, levelling {}, {} undefined", g.nx, g.ny, args.level, surface.undefined_points()),
         ],
+        map_size: args.map_size,
     };
     let picture = field_map(surface.heights(), g.dx, &style);
-    write_atomically(&args.out, &picture.canvas.png()).with_context(|| format!("writing {}", args.out.display()))?;
+    let bytes = match format_of(&args) {
+        PictureFormat::Png => picture.png(),
+        PictureFormat::Svg => picture.svg().into_bytes(),
+    };
+    write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: {} x {} px", args.out.display(), picture.canvas.image.width(), picture.canvas.image.height());
     Ok(Outcome::Success)
 }
@@ -109,19 +133,22 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
 /// A profile as a line plot of its heights along x.
 fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     warn(&loaded.warnings);
-    if args.colormap.is_some() || args.log {
+    if args.colormap.is_some() || args.log || args.map_size.is_some() {
         return Err(usage(format!(
-            "--colormap and --log draw maps; {} holds a profile, drawn as a line",
+            "--colormap, --log and --map-size draw maps; {} holds a profile, drawn as a line",
             args.file.display()
         )));
     }
     let p = &loaded.profile;
     let heights = loaded.quantity == Quantity::Length;
-    let (unit, label) = if heights {
-        (Some("m".to_string()), "height (m)".to_string())
-    } else {
-        let u = loaded.unit.clone().unwrap_or_default();
-        (None, format!("{} ({u})", loaded.channel))
+    // Heights carry SI prefixes on their ticks; another channel's values are
+    // plain numbers in the unit the file states.
+    let y_axis = |range| match (heights, loaded.unit.clone()) {
+        (true, _) => Axis { quantity: "height".into(), unit: Unit::Prefixed("m".into()), log: false, range },
+        (false, Some(u)) if !u.is_empty() => {
+            Axis { quantity: loaded.channel.clone(), unit: Unit::Stated(u), log: false, range }
+        }
+        (false, _) => Axis { quantity: loaded.channel.clone(), unit: Unit::None, log: false, range },
     };
     let range = match &args.range {
         None => None,
@@ -143,20 +170,22 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
     };
     let name =
         args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
-    let plot = Plot {
-        title: format!("{name}: profile '{}', {} points, levelling {}", loaded.channel, p.heights().len(), args.level),
-        x: Axis { label: "x (m)".into(), unit: Some("m".into()), log: false, range: None },
-        y: Axis { label, unit, log: false, range },
-        series: vec![Series {
+    let plot = Plot::single(
+        format!("{name}: profile '{}', {} points, levelling {}", loaded.channel, p.heights().len(), args.level),
+        Axis { quantity: "x".into(), unit: Unit::Prefixed("m".into()), log: false, range: None },
+        y_axis(range),
+        vec![Series {
             label: loaded.channel.clone(),
             points: p.heights().iter().enumerate().map(|(i, &h)| (i as f64 * p.dx(), h)).collect(),
             colour: palette(0),
             dashed: false,
             markers: false,
         }],
+    );
+    let bytes = match format_of(args) {
+        PictureFormat::Png => to_canvas(&plot).png(),
+        PictureFormat::Svg => to_svg(&plot).into_bytes(),
     };
-    let svg = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let bytes = if svg { to_svg(&plot).into_bytes() } else { to_canvas(&plot).png() };
     write_atomically(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}: profile of {} points", args.out.display(), p.heights().len());
     Ok(Outcome::Success)
