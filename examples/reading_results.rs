@@ -24,8 +24,7 @@ const MODULUS: f64 = 100e9;
 const PMAX: f64 = 3e9;
 
 fn heights() -> Array2<f64> {
-    let params =
-        SelfAffine { nx: N, ny: N, hurst: 0.8, rolloff_waves: 2.0, cutoff_waves: N as f64 / 4.0, seed: 3 };
+    let params = SelfAffine { nx: N, ny: N, hurst: 0.8, rolloff_waves: 2.0, cutoff_waves: N as f64 / 4.0, seed: 3 };
     with_rms_slope(self_affine(&params), DX, DX, 0.1).mapv(|v| v as f32 as f64)
 }
 

@@ -379,7 +379,12 @@ fn print_table(r: &Report) {
         format_length(r.pixel_size_m[0]),
         format_length(r.pixel_size_m[1])
     );
-    println!("          levelling {}, {} undefined points (holes: {})", r.levelling, r.undefined_points, r.holes);
+    println!(
+        "          levelling {}, {} (holes: {})",
+        r.levelling,
+        count(r.undefined_points, "undefined point", "undefined points"),
+        r.holes
+    );
     if let Some(c) = r.cases.first() {
         println!("          Sq {}, Sdq {:.4} (levelled, defined points)", format_length(c.sq_m), c.sdq);
     }

@@ -13,8 +13,8 @@ use asperity::surface::Level;
 use asperity::surface::stats::SurfaceReport;
 use asperity::units::format_length;
 
-use super::Outcome;
 use super::input::{InputArgs, load};
+use super::{Outcome, count};
 
 #[derive(Args, Debug)]
 pub struct StatsArgs {
@@ -115,7 +115,11 @@ fn run_profile(args: &StatsArgs, loaded: LoadedProfile) -> Result<Outcome> {
         format_length(report.stats.pixel_size_m[0]),
         format_length(report.stats.size_m[0])
     );
-    println!("          levelling {}, {} undefined points", report.levelling, report.stats.undefined_points);
+    println!(
+        "          levelling {}, {}",
+        report.levelling,
+        count(report.stats.undefined_points, "undefined point", "undefined points")
+    );
     println!();
     for (name, value) in [
         ("Ra", report.stats.ra_m),

@@ -46,8 +46,9 @@ pub enum SurfaceError {
     GridMismatch(String),
     /// Undefined points where the chosen hole policy refuses them.
     #[error(
-        "{count} undefined points (first at row {row}, column {col}): fill them or keep them out of contact \
-         (the hole policies fill and low)"
+        "{count} undefined {points} (first at row {row}, column {col}): fill them or keep them out of contact \
+         (the hole policies fill and low)",
+        points = if *count == 1 { "point" } else { "points" }
     )]
     Holes {
         /// Number of undefined points.

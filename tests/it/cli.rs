@@ -545,7 +545,7 @@ fn holes_are_refused_with_holes_error_and_filled_by_default() {
     let p = path.to_str().unwrap();
     expect_error(
         &solve_args(p, &["--holes", "error", "--height-unit", "m"]),
-        &["hole.tiff", "1 undefined points", "row 3, column 4"],
+        &["hole.tiff", "1 undefined point (first at row 3, column 4)"],
     );
     let v = json(&run(&solve_args(p, &["--json", "--height-unit", "m"])));
     assert_eq!(v["undefined_points"], 1);
