@@ -476,59 +476,45 @@ fn read<'py>(
 /// (KeyboardInterrupt, or whatever the SIGINT handler raises) stops the
 /// solve at the next iteration and is raised.
 ///
-/// Without a pool of its own the solve runs on this thread, and each
-/// iteration takes the GIL back just to check the signals. In a pool the
-/// solve runs on one of its threads, where Python does not see signals:
-/// this thread then waits for it, checking the signals every few
-/// milliseconds, and tells the solve to stop.
+/// Python sees signals only on its main thread, and the solver calls its
+/// observer on whichever thread runs the iteration (a rayon worker, in
+/// parts of a solve). So the solve always runs on a thread of its own (in
+/// `pool` if given, else on the global pool's terms), and this thread waits
+/// for it, checking the signals every few milliseconds and telling the solve
+/// to stop through a flag the observer reads.
 fn interruptible<T: Send>(
     py: Python<'_>,
     pool: Option<&rayon::ThreadPool>,
     work: impl FnOnce(&mut dyn FnMut() -> ControlFlow<()>) -> T + Send,
 ) -> PyResult<T> {
     let mut pending: Option<PyErr> = None;
-    let out = match pool {
-        None => py.detach(|| {
-            let mut check = || match Python::attach(|py| py.check_signals()) {
-                Ok(()) => ControlFlow::Continue(()),
-                Err(e) => {
+    let out = py.detach(|| {
+        let stop = AtomicBool::new(false);
+        let done = AtomicBool::new(false);
+        let waiting = std::thread::current();
+        std::thread::scope(|scope| {
+            let solving = scope.spawn(|| {
+                // Wakes the waiting thread when the solve ends, even by a panic.
+                let _finished = Finished { done: &done, waiting: &waiting };
+                let mut observe =
+                    || if stop.load(Ordering::Relaxed) { ControlFlow::Break(()) } else { ControlFlow::Continue(()) };
+                match pool {
+                    Some(pool) => pool.install(|| work(&mut observe)),
+                    None => work(&mut observe),
+                }
+            });
+            while !done.load(Ordering::Acquire) {
+                std::thread::park_timeout(Duration::from_millis(5));
+                if pending.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
                     pending = Some(e);
-                    ControlFlow::Break(())
+                    stop.store(true, Ordering::Relaxed);
                 }
-            };
-            work(&mut check)
-        }),
-        Some(pool) => py.detach(|| {
-            let stop = AtomicBool::new(false);
-            let done = AtomicBool::new(false);
-            let waiting = std::thread::current();
-            std::thread::scope(|scope| {
-                let solving = scope.spawn(|| {
-                    // Wakes the waiting thread when the solve ends, even by a panic.
-                    let _finished = Finished { done: &done, waiting: &waiting };
-                    pool.install(|| {
-                        work(&mut || {
-                            if stop.load(Ordering::Relaxed) {
-                                ControlFlow::Break(())
-                            } else {
-                                ControlFlow::Continue(())
-                            }
-                        })
-                    })
-                });
-                while !done.load(Ordering::Acquire) {
-                    std::thread::park_timeout(Duration::from_millis(5));
-                    if pending.is_none()
-                        && let Err(e) = Python::attach(|py| py.check_signals())
-                    {
-                        pending = Some(e);
-                        stop.store(true, Ordering::Relaxed);
-                    }
-                }
-                solving.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-        }),
-    };
+            }
+            solving.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        })
+    });
     match pending {
         Some(e) => Err(e),
         None => Ok(out),
