@@ -168,6 +168,9 @@ pub fn not_heights(
     let (what, hint) = match quantity {
         Quantity::Pressure => ("the pressures (Pa) of a contact solution asperity wrote".to_string(), solution),
         Quantity::Gap => ("the gaps (m) of a contact solution asperity wrote".to_string(), solution),
+        Quantity::Displacement => {
+            ("the elastic deflection (m) of a contact solution asperity wrote".to_string(), solution)
+        }
         _ => (
             unit.map_or("values that are not lengths".to_string(), |u| format!("values in {u}")),
             format!("choose a channel of heights (channels: {channels})"),

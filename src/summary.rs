@@ -115,6 +115,11 @@ pub struct CaseSummary {
     /// interpolated by `holes = fill`; 0 without holes or with `low`).
     #[serde(default)]
     pub contact_on_filled_nodes: Option<usize>,
+    /// Elastic energy stored in the bodies, `1/2 sum p u dx dy` (J), with
+    /// `u = K p` the deflection (zero-mean for a periodic surface, whose
+    /// rigid mode stores nothing).
+    #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
+    pub elastic_energy_j: f64,
 }
 
 /// What a case's numbers are read against: the surface solved, its
@@ -230,6 +235,10 @@ impl CaseSummary {
             reduced_pressure: f64::NAN,
             kappa: f64::NAN,
             contact_on_filled_nodes: None,
+            elastic_energy_j: 0.5
+                * Zip::from(&solution.pressure).and(&solution.deflection).fold(0.0, |e, &p, &u| e + p * u)
+                * grid.dx
+                * grid.dy,
         }
     }
 

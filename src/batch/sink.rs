@@ -569,6 +569,7 @@ mod tests {
                 reduced_pressure: p / 1e10,
                 kappa: 0.25 / (p / 1e10),
                 contact_on_filled_nodes: Some(0),
+                elastic_energy_j: 1e-12,
             },
             levelling: "plane".into(),
             holes: "fill".into(),
@@ -597,6 +598,7 @@ mod tests {
             "reduced_pressure",
             "kappa",
             "contact_on_filled_nodes",
+            "elastic_energy_j",
             "version",
         ] {
             json.as_object_mut().unwrap().remove(later).expect(later);
@@ -654,6 +656,7 @@ mod tests {
             "reduced_pressure",
             "kappa",
             "contact_on_filled_nodes",
+            "elastic_energy_j",
             "version",
         ] {
             assert_eq!(names.iter().filter(|n| **n == name).count(), 1, "{name} in {header}");

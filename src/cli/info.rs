@@ -82,6 +82,7 @@ pub fn run(args: InfoArgs) -> Result<Outcome> {
                 Quantity::Length => "length",
                 Quantity::Pressure => "pressure",
                 Quantity::Gap => "gap",
+                Quantity::Displacement => "displacement",
                 Quantity::Other => "other",
             },
             unit: c.unit.clone(),

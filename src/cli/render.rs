@@ -19,7 +19,7 @@ use super::{Outcome, usage};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A surface, a map (pressure.tiff, gap.tiff) or a profile in any format asperity reads;
+    /// A surface, a map (pressure.tiff, gap.tiff, displacement.tiff) or a profile in any format asperity reads;
     /// a profile is drawn as a line plot.
     pub file: PathBuf,
     #[command(flatten)]
@@ -67,7 +67,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     };
     warn(&loaded.warnings);
     let dimension = match loaded.quantity {
-        Quantity::Length | Quantity::Gap => Some(Dimension::Length),
+        Quantity::Length | Quantity::Gap | Quantity::Displacement => Some(Dimension::Length),
         Quantity::Pressure => Some(Dimension::Pressure),
         Quantity::Other => None,
     };
@@ -97,6 +97,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
     let what = match loaded.quantity {
         Quantity::Length => "heights",
         Quantity::Gap => "gap",
+        Quantity::Displacement => "elastic deflection",
         Quantity::Pressure => "pressure",
         Quantity::Other => "values",
     };

@@ -95,7 +95,7 @@ pub struct SolveArgs {
     #[arg(long)]
     pub force: bool,
     /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
-    /// pressure.tiff (Pa), gap.tiff (m).
+    /// pressure.tiff (Pa), gap.tiff (m), displacement.tiff (the elastic deflection u = K p, m).
     #[arg(long, value_name = "DIR")]
     pub maps: Option<PathBuf>,
     /// Longer side of each drawn map in pixels, 16 to 8192 [default: the grid scaled by a whole

@@ -55,7 +55,7 @@ pub fn run(args: StatsArgs) -> Result<Outcome> {
     let loaded = match load(&args.surface, &args.input, args.level)? {
         // A gap map is a length field too: its statistics (Sq of the gap,
         // its spectrum) are what flow and sealing studies read.
-        LoadedAny::Map(map) if map.quantity == Quantity::Gap => map,
+        LoadedAny::Map(map) if matches!(map.quantity, Quantity::Gap | Quantity::Displacement) => map,
         LoadedAny::Map(map) => map.heights(&args.surface)?,
         LoadedAny::Profile(profile) => return run_profile(&args, profile),
     };

@@ -125,7 +125,8 @@ pub fn load_folders(pressures: &[f64]) -> Vec<String> {
 }
 
 /// The files [`write_case_maps`] writes for one case.
-pub const CASE_MAP_FILES: [&str; 5] = ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff"];
+pub const CASE_MAP_FILES: [&str; 6] =
+    ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff", "displacement.tiff"];
 
 /// True when every map of a case is in `dir`.
 pub fn case_maps_exist(dir: &Path) -> bool {
@@ -181,6 +182,7 @@ pub fn write_case_maps(
     write(&dir.join("gap.png"), &gap.png())?;
     write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
+    write(&dir.join("displacement.tiff"), &tiff_bytes(&s.deflection, grid, Quantity::Displacement, s))?;
     Ok(())
 }
 

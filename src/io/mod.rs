@@ -284,6 +284,9 @@ pub enum Quantity {
     /// Gaps between two bodies (m): the gap map of a solution asperity
     /// wrote. A length, but not the heights of a surface.
     Gap,
+    /// The elastic deflection `u = K p` of a contact solution asperity wrote
+    /// (m): a length, but not the heights of a surface.
+    Displacement,
     /// Anything else (a phase, a voltage, a force): not heights.
     Other,
 }
@@ -292,7 +295,7 @@ impl Quantity {
     /// The SI unit (empty for other quantities).
     pub fn unit(&self) -> &'static str {
         match self {
-            Quantity::Length | Quantity::Gap => "m",
+            Quantity::Length | Quantity::Gap | Quantity::Displacement => "m",
             Quantity::Pressure => "Pa",
             Quantity::Other => "",
         }

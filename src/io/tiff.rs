@@ -253,6 +253,10 @@ fn read_description(text: &str, decoder: &mut Decoder<Cursor<&[u8]>>, map: &mut 
             map.quantity = Quantity::Gap;
             map.height_scale = Some(1.0);
             map.notes.push("values are the gaps of a contact solution (m)".into());
+        } else if value("asperity_map") == Some("displacement") {
+            map.quantity = Quantity::Displacement;
+            map.height_scale = Some(1.0);
+            map.notes.push("values are the elastic deflection of a contact solution (m)".into());
         } else if value("asperity_value_unit") == Some("Pa") {
             map.quantity = Quantity::Pressure;
             map.height_scale = Some(1.0);
@@ -464,6 +468,7 @@ pub fn write_float_tiff_annotated<W: std::io::Write + std::io::Seek>(
         let unit = match quantity {
             Quantity::Length => "asperity_height_unit=m",
             Quantity::Gap => "asperity_height_unit=m\nasperity_map=gap",
+            Quantity::Displacement => "asperity_height_unit=m\nasperity_map=displacement",
             Quantity::Pressure => "asperity_value_unit=Pa",
             // Values that are neither: no unit is claimed for them.
             Quantity::Other => "asperity_value_unit=",

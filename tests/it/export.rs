@@ -45,7 +45,7 @@ fn solved_with_maps(dir: &Path) -> (Value, std::path::PathBuf) {
 fn solve_writes_five_maps_of_the_expected_sizes_with_a_colour_bar() {
     let dir = tempfile::tempdir().unwrap();
     let (_, maps) = solved_with_maps(dir.path());
-    for f in ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff"] {
+    for f in ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff", "displacement.tiff"] {
         assert!(maps.join(f).is_file(), "{f} missing");
     }
     let (enlarge, reduce) = geometry(48, 40);
@@ -98,6 +98,15 @@ fn float_tiff_maps_round_trip_bit_for_bit_against_the_solver() {
     let gap = read_height_map(&maps.join("gap.tiff"), &ReadOptions::default()).unwrap();
     assert_eq!(gap.height_scale, Some(1.0));
     assert!(gap.values.iter().zip(sol.gap.iter()).all(|(a, b)| a.to_bits() == (*b as f32 as f64).to_bits()));
+    let deflection = read_height_map(&maps.join("displacement.tiff"), &ReadOptions::default()).unwrap();
+    assert_eq!(deflection.quantity, Quantity::Displacement);
+    assert!(
+        deflection.values.iter().zip(sol.deflection.iter()).all(|(a, b)| a.to_bits() == (*b as f32 as f64).to_bits())
+    );
+    // A deflection is not the heights of a surface.
+    let out =
+        run(&["solve", maps.join("displacement.tiff").to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("elastic deflection (m) of a contact solution"));
     // And `stats` reads the maps back with their pixel size.
     let stats: Value =
         serde_json::from_str(&ok(&run(&["stats", maps.join("gap.tiff").to_str().unwrap(), "--json"]))).unwrap();

@@ -103,3 +103,17 @@ fn capped_hertz_contact_grows_with_load() {
         last = (s.contact_nodes, s.plastic_nodes);
     }
 }
+
+#[test]
+fn elastic_energy_is_two_fifths_of_load_times_approach() {
+    // U = integral of F d(delta) = (8/15) E* R^(1/2) delta^(5/2) = (2/5) F delta, delta = a^2 / R.
+    let a = 30.0 * DX;
+    let load = hertz_load(a);
+    let s = solve(load, None);
+    let grid = Grid { nx: N, ny: N, dx: DX, dy: DX };
+    let energy = asperity::summary::CaseSummary::new(&s, grid).elastic_energy_j;
+    let exact = 0.4 * load * a * a / RADIUS;
+    assert!(common::rel(energy, exact).abs() < 0.02, "energy {energy} J, Hertz {exact} J");
+    // And the same energy as the load times the solved approach would give.
+    assert!(common::rel(energy, 0.4 * load * s.approach).abs() < 0.02, "approach {}", s.approach);
+}
