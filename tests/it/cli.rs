@@ -525,7 +525,7 @@ fn malformed_ascii_names_the_line() {
     let nan = write_text(dir.path(), "nan.txt", "0 1e-7 0\nNaN 0 0\n0 0 0\n");
     expect_error(
         &solve_args(nan.to_str().unwrap(), &["--holes", "error", "--height-unit", "m"]),
-        &["nan.txt", "undefined points"],
+        &["nan.txt", "1 undefined point (first at row 1, column 0)"],
     );
     let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
     expect_error(&solve_args(all.to_str().unwrap(), &[]), &["all.txt", "no point of the surface is defined"]);
