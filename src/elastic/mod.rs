@@ -7,6 +7,7 @@ mod kernel;
 mod operator;
 
 pub use kernel::{love_rectangle, periodic_fourier, wrapped};
+pub(crate) use operator::Stage;
 pub use operator::{Boundary, ElasticOperator, Grid};
 
 /// Errors in setting up an elastic operator.
@@ -29,6 +30,7 @@ pub enum ElasticError {
 mod tests {
     use super::*;
     use ndarray::Array2;
+    use rayon::prelude::*;
 
     /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
     fn lcg(seed: &mut u64) -> f64 {
@@ -149,6 +151,55 @@ mod tests {
                 assert!((energy - direct).abs() <= 1e-13 * scale, "{boundary:?} {nx}x{ny}: {energy} against {direct}");
             }
         }
+    }
+
+    /// Stage 1 of a convolution of `p`, as the solver calls it.
+    fn forward(op: &mut ElasticOperator, p: &Array2<f64>) {
+        let rows = op.row_chunk();
+        op.forward_rows(p.axis_chunks_iter(ndarray::Axis(0), rows).into_par_iter(), |p, r, row| {
+            row.iter_mut().zip(p.row(r)).for_each(|(x, &v)| *x = v)
+        });
+    }
+
+    #[test]
+    fn a_convolution_started_and_not_finished_is_dropped_by_the_next() {
+        // A solve may end on forward rows that no column stage follows; the
+        // next convolution must not see them.
+        for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
+            let grid = Grid { nx: 160, ny: 130, dx: 1e-6, dy: 1e-6 };
+            let (a, b) = (random_field(130, 160, 8), random_field(130, 160, 9));
+            let mut op = ElasticOperator::new(grid, 1e11, boundary).unwrap();
+            let mut fresh = ElasticOperator::new(grid, 1e11, boundary).unwrap();
+            forward(&mut op, &a);
+            assert_eq!(op.stage(), Stage::RowsTransformed);
+            let (mut u, mut want) = (Array2::zeros((130, 160)), Array2::zeros((130, 160)));
+            op.apply(b.view(), u.view_mut());
+            fresh.apply(b.view(), want.view_mut());
+            assert_eq!(u, want, "{boundary:?}");
+            assert_eq!(op.stage(), Stage::Idle);
+        }
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "the column stage needs the forward rows first")]
+    fn the_column_stage_without_forward_rows_is_refused() {
+        let grid = Grid { nx: 8, ny: 6, dx: 1e-6, dy: 1e-6 };
+        let mut op = ElasticOperator::new(grid, 1e11, Boundary::NonPeriodic).unwrap();
+        op.convolve_columns();
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "the inverse rows need the column stage first")]
+    fn inverse_rows_without_the_column_stage_are_refused() {
+        let grid = Grid { nx: 8, ny: 6, dx: 1e-6, dy: 1e-6 };
+        let mut op = ElasticOperator::new(grid, 1e11, Boundary::Periodic).unwrap();
+        let p = random_field(6, 8, 1);
+        forward(&mut op, &p);
+        let mut u = Array2::<f64>::zeros((6, 8));
+        let rows = op.row_chunk();
+        op.inverse_rows(u.axis_chunks_iter_mut(ndarray::Axis(0), rows).into_par_iter(), |_, _, _| {});
     }
 
     #[test]

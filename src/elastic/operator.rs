@@ -90,6 +90,21 @@ struct ColumnScratch {
     fft: Vec<Complex64>,
 }
 
+/// Where an [`ElasticOperator`] is in a convolution: what its spectrum
+/// array holds. The stages run in this order, each once per convolution;
+/// debug builds check it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stage {
+    /// Nothing of use: [`ElasticOperator::forward_rows`] comes next.
+    Idle,
+    /// The row spectra of the input:
+    /// [`ElasticOperator::convolve_columns`] comes next.
+    RowsTransformed,
+    /// The row spectra of the output: [`ElasticOperator::inverse_rows`]
+    /// comes next.
+    Convolved,
+}
+
 /// The elastic influence operator of a grid: `u = K * p`, deflection (m)
 /// from nodal pressures (Pa), for a given contact modulus `E*`.
 pub struct ElasticOperator {
@@ -106,8 +121,11 @@ pub struct ElasticOperator {
     col_inverse: Arc<dyn Fft<f64>>,
     /// Kernel spectrum, normalised by `1/(nxf nyf)`; shape `(nxc, nyf/2 + 1)`.
     kernel: Array2<f64>,
-    /// Row spectra of the kept rows; shape `(ny, nxc)`.
+    /// Row spectra of the kept rows; shape `(ny, nxc)`. What they hold is
+    /// `stage`.
     spectrum: Array2<Complex64>,
+    /// Which stage of a convolution `spectrum` is at.
+    stage: Stage,
     row_chunk: usize,
     row_scratch: Vec<RowScratch>,
     col_chunk: usize,
@@ -168,6 +186,7 @@ impl ElasticOperator {
             col_inverse,
             kernel: Array2::zeros((nxc, nyf / 2 + 1)),
             spectrum: Array2::zeros((grid.ny, nxc)),
+            stage: Stage::Idle,
             row_chunk,
             row_scratch,
             col_chunk,
@@ -262,6 +281,11 @@ impl ElasticOperator {
         energy
     }
 
+    /// Which stage of a convolution the operator is at.
+    pub(crate) fn stage(&self) -> Stage {
+        self.stage
+    }
+
     /// Rows of the grid in one task of [`ElasticOperator::forward_rows`] and
     /// [`ElasticOperator::inverse_rows`]: the items passed to them cover
     /// `row_chunk()` rows each (the last one the rest).
@@ -279,12 +303,17 @@ impl ElasticOperator {
     /// transformed. `items` yields one item per row task, in row order: the
     /// caller's slices of those rows, so that work on the nodes can be fused
     /// with the transform while the row is in cache.
+    ///
+    /// Starts a convolution; one that was started and not taken to its
+    /// column stage is dropped (a solve may end on a projection whose
+    /// forward rows no iteration convolves).
     pub(crate) fn forward_rows<I, F>(&mut self, items: I, fill: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &mut [f64]) + Sync + Send,
     {
-        assert_eq!(items.len(), self.row_tasks(), "one item per row task");
+        debug_assert_ne!(self.stage, Stage::Convolved, "the output of a convolution was never read");
+        debug_assert_eq!(items.len(), self.row_tasks(), "one item per row task");
         let nx = self.grid.nx;
         let r2c = &self.r2c;
         self.spectrum
@@ -300,6 +329,7 @@ impl ElasticOperator {
                     r2c.process_with_scratch(&mut s.real, out, &mut s.fft).expect("row lengths match the plan");
                 }
             });
+        self.stage = Stage::RowsTransformed;
     }
 
     /// Stage 2: column transforms, kernel product and inverse column
@@ -307,6 +337,7 @@ impl ElasticOperator {
     /// of stage 1 by Parseval's theorem, `sum_q K(q) |X(q)|^2`, summed in
     /// column order (the same for any number of threads).
     pub(crate) fn convolve_columns(&mut self) -> f64 {
+        debug_assert_eq!(self.stage, Stage::RowsTransformed, "the column stage needs the forward rows first");
         let (ny, nyf, nxf) = (self.grid.ny, self.nyf, self.nxf);
         let col_chunk = self.col_chunk;
         let (fwd, inv) = (&self.col_forward, &self.col_inverse);
@@ -351,18 +382,21 @@ impl ElasticOperator {
                     c0 += group;
                 }
             });
+        self.stage = Stage::Convolved;
         self.column_energy.iter().sum()
     }
 
     /// Stage 3: inverse row transforms of the `ny` kept rows; `take(item, r,
     /// row)` receives the `nx` output values of row `r` of the item's block
-    /// (items as in [`ElasticOperator::forward_rows`]).
+    /// (items as in [`ElasticOperator::forward_rows`]). Ends the
+    /// convolution: the transforms use the spectrum as scratch.
     pub(crate) fn inverse_rows<I, F>(&mut self, items: I, take: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &[f64]) + Sync + Send,
     {
-        assert_eq!(items.len(), self.row_tasks(), "one item per row task");
+        debug_assert_eq!(self.stage, Stage::Convolved, "the inverse rows need the column stage first");
+        debug_assert_eq!(items.len(), self.row_tasks(), "one item per row task");
         let (nx, nxc, nxf) = (self.grid.nx, self.nxc, self.nxf);
         let c2r = &self.c2r;
         let even = nxf % 2 == 0;
@@ -383,6 +417,7 @@ impl ElasticOperator {
                     take(&mut item, r, &s.real[..nx]);
                 }
             });
+        self.stage = Stage::Idle;
     }
 }
 

@@ -38,7 +38,7 @@ use rayon::prelude::*;
 
 use super::Restart;
 use super::load::{self, Banded, Window, WindowSums};
-use crate::elastic::ElasticOperator;
+use crate::elastic::{ElasticOperator, Stage};
 
 /// Nodes per chunk of a pass.
 pub(super) const CHUNK: usize = 1 << 14;
@@ -269,6 +269,7 @@ impl Workspace {
                 let g = self.g.as_slice_mut().expect("standard layout");
                 let d = self.d.as_slice().expect("standard layout");
                 let state = &self.state;
+                debug_assert_eq!(op.stage() == Stage::RowsTransformed, cg.rows_ready, "forward rows of K p pending");
                 if !std::mem::take(&mut cg.rows_ready) {
                     op.forward_rows(p.par_chunks(span), |p, r, row| row.copy_from_slice(&p[r * nx..(r + 1) * nx]));
                 }
