@@ -7,8 +7,8 @@ mod kernel;
 mod operator;
 
 pub use kernel::{love_rectangle, periodic_fourier, wrapped};
-pub(crate) use operator::Stage;
 pub use operator::{Boundary, ElasticOperator, Grid};
+pub(crate) use operator::{RowBlocks, Stage};
 
 /// Errors in setting up an elastic operator.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -30,7 +30,6 @@ pub enum ElasticError {
 mod tests {
     use super::*;
     use ndarray::Array2;
-    use rayon::prelude::*;
 
     /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
     fn lcg(seed: &mut u64) -> f64 {
@@ -155,9 +154,9 @@ mod tests {
 
     /// Stage 1 of a convolution of `p`, as the solver calls it.
     fn forward(op: &mut ElasticOperator, p: &Array2<f64>) {
-        let rows = op.row_chunk();
-        op.forward_rows(p.axis_chunks_iter(ndarray::Axis(0), rows).into_par_iter(), |p, r, row| {
-            row.iter_mut().zip(p.row(r)).for_each(|(x, &v)| *x = v)
+        let (blocks, nx) = (op.row_blocks(), op.grid().nx);
+        op.forward_rows(blocks.split_nodes(p.as_slice().unwrap()), |p, r, row| {
+            row.copy_from_slice(&p[r * nx..(r + 1) * nx])
         });
     }
 
@@ -197,9 +196,9 @@ mod tests {
         let mut op = ElasticOperator::new(grid, 1e11, Boundary::Periodic).unwrap();
         let p = random_field(6, 8, 1);
         forward(&mut op, &p);
-        let mut u = Array2::<f64>::zeros((6, 8));
-        let rows = op.row_chunk();
-        op.inverse_rows(u.axis_chunks_iter_mut(ndarray::Axis(0), rows).into_par_iter(), |_, _, _| {});
+        let mut u = vec![0.0; 6 * 8];
+        let blocks = op.row_blocks();
+        op.inverse_rows(blocks.split_nodes_mut(&mut u), |_, _, _| {});
     }
 
     #[test]

@@ -105,6 +105,43 @@ pub(crate) enum Stage {
     Convolved,
 }
 
+/// How the row stages split the grid: blocks of `rows_per_block` whole
+/// rows (the last block the rest), one parallel task each, in row order.
+/// A caller of the row stages splits its arrays with it, so that block `i`
+/// of its data goes with block `i` of the spectrum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RowBlocks {
+    nx: usize,
+    ny: usize,
+    rows_per_block: usize,
+}
+
+impl RowBlocks {
+    /// Number of blocks.
+    pub(crate) fn count(&self) -> usize {
+        self.ny.div_ceil(self.rows_per_block)
+    }
+
+    /// An array of one value per node (`ny nx`, row-major) split into the
+    /// blocks.
+    pub(crate) fn split_nodes<'a, T: Sync>(&self, nodes: &'a [T]) -> rayon::slice::Chunks<'a, T> {
+        debug_assert_eq!(nodes.len(), self.nx * self.ny, "one value per node");
+        nodes.par_chunks(self.rows_per_block * self.nx)
+    }
+
+    /// As [`RowBlocks::split_nodes`], mutable.
+    pub(crate) fn split_nodes_mut<'a, T: Send>(&self, nodes: &'a mut [T]) -> rayon::slice::ChunksMut<'a, T> {
+        debug_assert_eq!(nodes.len(), self.nx * self.ny, "one value per node");
+        nodes.par_chunks_mut(self.rows_per_block * self.nx)
+    }
+
+    /// An array of one value per grid row split into the blocks.
+    pub(crate) fn split_rows_mut<'a, T: Send>(&self, rows: &'a mut [T]) -> rayon::slice::ChunksMut<'a, T> {
+        debug_assert_eq!(rows.len(), self.ny, "one value per grid row");
+        rows.par_chunks_mut(self.rows_per_block)
+    }
+}
+
 /// The elastic influence operator of a grid: `u = K * p`, deflection (m)
 /// from nodal pressures (Pa), for a given contact modulus `E*`.
 pub struct ElasticOperator {
@@ -126,7 +163,8 @@ pub struct ElasticOperator {
     spectrum: Array2<Complex64>,
     /// Which stage of a convolution `spectrum` is at.
     stage: Stage,
-    row_chunk: usize,
+    /// The blocks of rows of the row stages.
+    row_blocks: RowBlocks,
     row_scratch: Vec<RowScratch>,
     col_chunk: usize,
     col_scratch: Vec<ColumnScratch>,
@@ -160,10 +198,10 @@ impl ElasticOperator {
         let col_inverse = planner.plan_fft_inverse(nyf);
 
         let chunks = if grid.len() < PARALLEL_MIN_NODES { 1 } else { 2 * rayon::current_num_threads() };
-        let row_chunk = grid.ny.div_ceil(chunks).max(1);
+        let row_blocks = RowBlocks { nx: grid.nx, ny: grid.ny, rows_per_block: grid.ny.div_ceil(chunks).max(1) };
         let col_chunk = nxc.div_ceil(chunks).max(1);
         let row_scratch_len = r2c.get_scratch_len().max(c2r.get_scratch_len());
-        let row_scratch = (0..grid.ny.div_ceil(row_chunk))
+        let row_scratch = (0..row_blocks.count())
             .map(|_| RowScratch { real: vec![0.0; nxf], fft: vec![Complex64::default(); row_scratch_len] })
             .collect();
         let col_scratch_len = col_forward.get_inplace_scratch_len().max(col_inverse.get_inplace_scratch_len());
@@ -187,7 +225,7 @@ impl ElasticOperator {
             kernel: Array2::zeros((nxc, nyf / 2 + 1)),
             spectrum: Array2::zeros((grid.ny, nxc)),
             stage: Stage::Idle,
-            row_chunk,
+            row_blocks,
             row_scratch,
             col_chunk,
             col_scratch,
@@ -270,7 +308,7 @@ impl ElasticOperator {
         let Grid { nx, ny, .. } = self.grid;
         assert_eq!(p.dim(), (ny, nx), "pressure shape must match the grid");
         assert_eq!(u.dim(), (ny, nx), "deflection shape must match the grid");
-        let rows = self.row_chunk;
+        let rows = self.row_blocks.rows_per_block;
         self.forward_rows(p.axis_chunks_iter(Axis(0), rows).into_par_iter(), |p, r, row| {
             row.iter_mut().zip(p.row(r)).for_each(|(x, &v)| *x = v)
         });
@@ -281,49 +319,44 @@ impl ElasticOperator {
         energy
     }
 
+    /// The blocks of rows the row stages run as tasks: the callers of
+    /// [`ElasticOperator::forward_rows`] and [`ElasticOperator::inverse_rows`]
+    /// split their arrays with it.
+    pub(crate) fn row_blocks(&self) -> RowBlocks {
+        self.row_blocks
+    }
+
     /// Which stage of a convolution the operator is at.
     pub(crate) fn stage(&self) -> Stage {
         self.stage
     }
 
-    /// Rows of the grid in one task of [`ElasticOperator::forward_rows`] and
-    /// [`ElasticOperator::inverse_rows`]: the items passed to them cover
-    /// `row_chunk()` rows each (the last one the rest).
-    pub(crate) fn row_chunk(&self) -> usize {
-        self.row_chunk
-    }
-
-    /// Number of row tasks, `ny / row_chunk()` rounded up.
-    pub(crate) fn row_tasks(&self) -> usize {
-        self.grid.ny.div_ceil(self.row_chunk)
-    }
-
-    /// Stage 1 of a convolution: `fill(item, r, row)` writes the `nx` input
-    /// values of row `r` of the item's block of rows, then the row is
-    /// transformed. `items` yields one item per row task, in row order: the
-    /// caller's slices of those rows, so that work on the nodes can be fused
-    /// with the transform while the row is in cache.
+    /// Stage 1 of a convolution: `fill(block, r, row)` writes the `nx` input
+    /// values of row `r` of a block of rows, then the row is transformed.
+    /// `blocks` yields the caller's slices of each block of
+    /// [`ElasticOperator::row_blocks`], in row order, so that work on the
+    /// nodes can be fused with the transform while the row is in cache.
     ///
     /// Starts a convolution; one that was started and not taken to its
     /// column stage is dropped (a solve may end on a projection whose
     /// forward rows no iteration convolves).
-    pub(crate) fn forward_rows<I, F>(&mut self, items: I, fill: F)
+    pub(crate) fn forward_rows<I, F>(&mut self, blocks: I, fill: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &mut [f64]) + Sync + Send,
     {
         debug_assert_ne!(self.stage, Stage::Convolved, "the output of a convolution was never read");
-        debug_assert_eq!(items.len(), self.row_tasks(), "one item per row task");
+        debug_assert_eq!(blocks.len(), self.row_blocks.count(), "one item per block of rows");
         let nx = self.grid.nx;
         let r2c = &self.r2c;
         self.spectrum
-            .axis_chunks_iter_mut(Axis(0), self.row_chunk)
+            .axis_chunks_iter_mut(Axis(0), self.row_blocks.rows_per_block)
             .into_par_iter()
-            .zip(items)
+            .zip(blocks)
             .zip(self.row_scratch.par_iter_mut())
-            .for_each(|((mut spec_rows, mut item), s)| {
+            .for_each(|((mut spec_rows, mut block), s)| {
                 for (r, mut srow) in spec_rows.rows_mut().into_iter().enumerate() {
-                    fill(&mut item, r, &mut s.real[..nx]);
+                    fill(&mut block, r, &mut s.real[..nx]);
                     s.real[nx..].fill(0.0);
                     let out = srow.as_slice_mut().expect("spectrum rows are contiguous");
                     r2c.process_with_scratch(&mut s.real, out, &mut s.fft).expect("row lengths match the plan");
@@ -386,26 +419,26 @@ impl ElasticOperator {
         self.column_energy.iter().sum()
     }
 
-    /// Stage 3: inverse row transforms of the `ny` kept rows; `take(item, r,
-    /// row)` receives the `nx` output values of row `r` of the item's block
-    /// (items as in [`ElasticOperator::forward_rows`]). Ends the
-    /// convolution: the transforms use the spectrum as scratch.
-    pub(crate) fn inverse_rows<I, F>(&mut self, items: I, take: F)
+    /// Stage 3: inverse row transforms of the `ny` kept rows; `take(block, r,
+    /// row)` receives the `nx` output values of row `r` of a block (blocks as
+    /// in [`ElasticOperator::forward_rows`]). Ends the convolution: the
+    /// transforms use the spectrum as scratch.
+    pub(crate) fn inverse_rows<I, F>(&mut self, blocks: I, take: F)
     where
         I: IndexedParallelIterator,
         F: Fn(&mut I::Item, usize, &[f64]) + Sync + Send,
     {
         debug_assert_eq!(self.stage, Stage::Convolved, "the inverse rows need the column stage first");
-        debug_assert_eq!(items.len(), self.row_tasks(), "one item per row task");
+        debug_assert_eq!(blocks.len(), self.row_blocks.count(), "one item per block of rows");
         let (nx, nxc, nxf) = (self.grid.nx, self.nxc, self.nxf);
         let c2r = &self.c2r;
         let even = nxf % 2 == 0;
         self.spectrum
-            .axis_chunks_iter_mut(Axis(0), self.row_chunk)
+            .axis_chunks_iter_mut(Axis(0), self.row_blocks.rows_per_block)
             .into_par_iter()
-            .zip(items)
+            .zip(blocks)
             .zip(self.row_scratch.par_iter_mut())
-            .for_each(|((mut spec_rows, mut item), s)| {
+            .for_each(|((mut spec_rows, mut block), s)| {
                 for (r, mut srow) in spec_rows.rows_mut().into_iter().enumerate() {
                     let input = srow.as_slice_mut().expect("spectrum rows are contiguous");
                     // realfft requires exactly real DC and Nyquist bins.
@@ -414,7 +447,7 @@ impl ElasticOperator {
                         input[nxc - 1].im = 0.0;
                     }
                     c2r.process_with_scratch(input, &mut s.real, &mut s.fft).expect("row lengths match the plan");
-                    take(&mut item, r, &s.real[..nx]);
+                    take(&mut block, r, &s.real[..nx]);
                 }
             });
         self.stage = Stage::Idle;

@@ -18,6 +18,8 @@
 
 mod iteration;
 mod load;
+mod nodes;
+mod passes;
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -25,7 +27,8 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
-use iteration::{CgState, EXCLUDED, Workspace, classify};
+use iteration::{CgState, Workspace};
+use nodes::NodeState;
 
 /// Relative margin below `p_max` above which a node counts as plastic.
 pub const PLASTIC_MARGIN: f64 = 1e-9;
@@ -472,9 +475,9 @@ impl Solver {
         options.check()?;
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
-        // Target sum of nodal pressures: W / Delta.
-        let target = mean_pressure * self.work.p.len() as f64;
-        self.initialise(initial, target, cap)?;
+        // The sum of nodal pressures that carries the load: W / Delta.
+        let pressure_sum = mean_pressure * self.work.p.len() as f64;
+        self.initialise(initial, pressure_sum, cap)?;
 
         let mut state = CgState::new(1.0 / self.self_compliance, options.restart);
         // Grows by doubling at most a few times; not once per iteration.
@@ -482,7 +485,7 @@ impl Solver {
         let mut termination = Termination::IterationLimit;
         let iterating = Instant::now();
         for _ in 0..options.max_iter {
-            let error = self.work.iterate(&mut self.op, &self.separation, cap, target, &mut state);
+            let error = self.work.iterate(&mut self.op, &self.separation, cap, pressure_sum, &mut state);
             history.push(error);
             if error <= options.tol {
                 termination = Termination::Converged;
@@ -511,9 +514,9 @@ impl Solver {
     }
 
     /// Sets `p` to the initial pressure, feasible and carrying the load.
-    fn initialise(&mut self, initial: InitialPressure, target: f64, cap: f64) -> Result<(), SolverError> {
+    fn initialise(&mut self, initial: InitialPressure, pressure_sum: f64, cap: f64) -> Result<(), SolverError> {
         let p = &mut self.work.p;
-        let uniform = (target / self.contactable as f64).min(cap);
+        let uniform = (pressure_sum / self.contactable as f64).min(cap);
         match initial {
             InitialPressure::Uniform => p.fill(uniform),
             InitialPressure::Given(prev) => {
@@ -529,7 +532,7 @@ impl Solver {
                 }
                 let sum: f64 = prev.sum();
                 if sum > 0.0 {
-                    let scale = target / sum;
+                    let scale = pressure_sum / sum;
                     Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
                 } else {
                     p.fill(uniform);
@@ -544,18 +547,18 @@ impl Solver {
             });
         }
         let p = p.as_slice_mut().expect("standard layout");
-        if !load::scale_to_load(p, target, cap) {
-            let x = load::shift_to_load(p, &mut self.work.partials, target, cap);
+        if !load::scale_to_load(p, pressure_sum, cap) {
+            let x = load::shift_to_load(p, &mut self.work.chunk_loads, pressure_sum, cap);
             p.iter_mut().for_each(|v| *v = (*v + x).clamp(0.0, cap));
         }
         let states = self.work.state.as_mut_slice();
         for (s, &v) in states.iter_mut().zip(p.iter()) {
-            *s = classify(v, cap);
+            *s = NodeState::of_pressure(v, cap);
         }
         if let Some(mask) = &self.excluded {
             for (s, &out) in states.iter_mut().zip(mask.iter()) {
                 if out {
-                    *s = EXCLUDED;
+                    *s = NodeState::Excluded;
                 }
             }
         }
@@ -565,7 +568,7 @@ impl Solver {
     /// Computes gap, deflection, approach and diagnostics of the final state.
     fn finish(&mut self, mean_pressure: f64, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
         let cap = pmax.unwrap_or(f64::INFINITY);
-        self.work.settle(cap);
+        self.work.complete_pressure(cap);
         let pressure = self.work.p.clone();
         let mut deflection = Array2::zeros(pressure.dim());
         self.op.apply(pressure.view(), deflection.view_mut());
@@ -634,8 +637,8 @@ impl Solver {
                     .count()
             }
         };
-        let target = mean_pressure * pressure.len() as f64;
-        let load_error = pressure.sum() / target - 1.0;
+        let pressure_sum = mean_pressure * pressure.len() as f64;
+        let load_error = pressure.sum() / pressure_sum - 1.0;
         ContactSolution {
             pressure,
             gap,
