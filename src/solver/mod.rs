@@ -15,6 +15,57 @@
 //! It is the minimum of `1/2 p.Kp + p.hi` over `0 <= p <= p_max` with the
 //! load fixed, a convex quadratic programme with a unique solution.
 //! The solver knows nothing of files and prints nothing.
+//!
+//! # Files
+//!
+//! * `mod.rs`: [`Solver`], its options, the initial pressure, the loop of
+//!   iterations and the diagnostics of the solution;
+//! * `iteration.rs`: one iteration, a driver whose steps carry the names of
+//!   docs/algorithm.md, and what iterations pass on to the next;
+//! * `passes.rs`: the work of each pass on one grid row;
+//! * `load.rs`: the load shift and the initial load balance;
+//! * `nodes.rs`: the node states, the chunks and the ordered sums every
+//!   pass uses (it imports no other file of the solver; `load.rs` imports
+//!   only it, `passes.rs` those two, `iteration.rs` all three).
+//!
+//! # Words
+//!
+//! * *Sets*: `A` the contact (`p > 0`), `P` the plastic zone (`p = p_max`),
+//!   `A - P` the free contact. Each node has a state: out of contact, free,
+//!   capped, or excluded (an undefined point that never touches).
+//! * *Pressure sum*: `W / Delta`, the sum of nodal pressures (Pa) that
+//!   carries the load `W`; every iteration ends with `sum p` equal to it.
+//! * *Gap*: the array `g = K p + hi` (m); the gap of eq. (2) is `g - w`, and
+//!   the mean of `g` over `A - P`, `gbar`, stands for `w` during the
+//!   iterations.
+//! * *Residual* `R`: `sum (g - gbar)^2` over `A - P` (m^2), eq. (9).
+//! * *Trial pressure* `p~`: the pressure after the CG step of eq. (13),
+//!   before the projection: `p - alpha d` on `A - P`, `-alpha' (g - gbar)`
+//!   out of contact (re-entry), `p_max - alpha' (g - gbar)` on the cap
+//!   (release), minus infinity on excluded nodes; `alpha'` is the re-entry
+//!   step, the last positive CG step.
+//! * *Load shift* `x` (Pa): the constant with
+//!   `sum clip(p~ + x, 0, p_max)` equal to the pressure sum; the projection
+//!   is `p = clip(p~ + x, 0, p_max)` (eqs. (14)-(16), change 3).
+//! * *Shift window*: the shifts `|x| <= w` for which the pass that makes
+//!   `p~` also prepares the load sum, so that Newton's steps within it need
+//!   no pass; the *near-bound* nodes, within `w` of 0 or `p_max`, are listed
+//!   per grid row to be clipped at each `x`.
+//! * *Linear step*: one with no load shift and no node changing set, so that
+//!   `p_new = p - alpha d` exactly: the next gap is `g - alpha K d`, updated
+//!   in place instead of convolved (at most 50 times in a row), and the
+//!   projection, which has nothing to change, is skipped.
+//! * *Pass*: a loop over the nodes, lettered after the steps of an
+//!   iteration: A the gap, B the residual (when it cannot be had from A's
+//!   sums), C the direction, D `<d, K d>` (from the spectrum, no loop), E
+//!   the step, F the projection. A pass is *fused* when it runs inside a row
+//!   stage of a convolution, on each row while it is in cache.
+//! * *Row block*: the whole grid rows that one task of the operator's row
+//!   stages transforms; the fused passes are handed one row of a block at a
+//!   time.
+//! * *Tally*: what a pass sums over a chunk of nodes or a grid row; tallies
+//!   are merged in chunk or row order, so a solve gives the same bits on any
+//!   number of threads.
 
 mod iteration;
 mod load;
