@@ -231,6 +231,10 @@ pub(super) fn shift_from(trial: &[f64], chunks: &mut [LoadSum], pressure_sum: f6
         if windowed.covers(x) { windowed.evaluate(x) } else { evaluate(trial, chunks, x, cap) }
     };
     let tol = 1e-13 * pressure_sum;
+    // What a Newton step that stayed on one linear piece leaves: round-off,
+    // far below this. The slope alone does not show the piece: as many nodes
+    // may have crossed a bound into the inside as out of it.
+    let round_off = 1e-11 * pressure_sum;
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut x = 0.0;
     let LoadSum { load: mut sum, inside: mut slope } = at(0.0, chunks);
@@ -240,8 +244,8 @@ pub(super) fn shift_from(trial: &[f64], chunks: &mut [LoadSum], pressure_sum: f6
     for _ in 0..200 {
         let r = pressure_sum - sum;
         // Done when the load is met, or when a Newton step stayed on the same
-        // linear piece (what is left is round-off).
-        if r.abs() <= tol || newton_slope == Some(slope) {
+        // linear piece (same slope, and what is left is round-off).
+        if r.abs() <= tol || (newton_slope == Some(slope) && r.abs() <= round_off) {
             break;
         }
         if r > 0.0 {
@@ -306,6 +310,17 @@ mod tests {
             let sum: f64 = trial.iter().map(|b| (b + x).clamp(0.0, cap)).sum();
             assert!((sum / pressure_sum - 1.0).abs() < 1e-12, "pressure sum {pressure_sum}, cap {cap}: sum {sum}");
         }
+    }
+
+    #[test]
+    fn a_newton_step_that_keeps_the_slope_but_not_the_piece_goes_on() {
+        // From x = 0 (load 14, two nodes inside) Newton's step to x = 1 takes
+        // the second node to the cap and brings the third in: two inside
+        // again, but a load of 16.8.
+        let (trial, cap) = ([5.0, 9.0, -0.2], 10.0);
+        let x = shift_to_load(&trial, &mut chunks(3), 16.0, cap);
+        let sum: f64 = trial.iter().map(|b| (b + x).clamp(0.0, cap)).sum();
+        assert!((sum / 16.0 - 1.0).abs() < 1e-12, "x {x}: load {sum}");
     }
 
     #[test]
