@@ -467,6 +467,21 @@ impl Workspace {
             })
     }
 
+    /// The pressure of the states, `p` left as it is (see
+    /// [`Workspace::complete_pressure`]).
+    #[cfg(test)]
+    pub fn pressure(&self, cap: f64) -> Array2<f64> {
+        let mut p = self.p.clone();
+        for (p, &s) in p.iter_mut().zip(&self.state) {
+            match s {
+                NodeState::Free => {}
+                NodeState::Capped => *p = cap,
+                NodeState::OutOfContact | NodeState::Excluded => *p = 0.0,
+            }
+        }
+        p
+    }
+
     /// Makes `p` the pressure of the states: a skipped pass F leaves the
     /// trial pressure of pass E on the nodes out of `A - P` (the next pass E
     /// reads `p` on `A - P` only). `p_max` on `P`, zero out of contact.
@@ -481,5 +496,59 @@ impl Workspace {
                 }
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::elastic::Boundary;
+    use crate::solver::InitialPressure;
+    use crate::solver::tests::random_problem;
+
+    #[test]
+    fn only_the_entry_rule_restarts_the_direction_and_only_after_an_entry() {
+        let conjugate = NextDirection::Conjugate { previous_residual: 2.0 };
+        assert_eq!(NextDirection::after(Restart::Never, 3, 2.0), conjugate);
+        assert_eq!(NextDirection::after(Restart::OnEntry, 3, 2.0), NextDirection::SteepestDescent);
+        assert_eq!(NextDirection::after(Restart::OnEntry, 0, 2.0), conjugate);
+        assert_eq!(conjugate.beta(1.0), 0.5);
+        assert_eq!(NextDirection::SteepestDescent.beta(1.0), 0.0);
+        // After a residual of zero: steepest descent, not a division by zero.
+        assert_eq!(NextDirection::Conjugate { previous_residual: 0.0 }.beta(1.0), 0.0);
+    }
+
+    #[test]
+    fn the_gap_is_convolved_afresh_after_fifty_linear_updates_in_a_row() {
+        // Past convergence every step is linear, so the gap would be updated
+        // for ever without the refresh.
+        let problem = random_problem(12, 16, 23, Boundary::Periodic, None, false);
+        let mut solver = problem.solver();
+        let pressure_sum = problem.mean_pressure * problem.heights.len() as f64;
+        solver.initialise(InitialPressure::Uniform, pressure_sum, f64::INFINITY).unwrap();
+        let mut cg = CgState::new(1.0 / solver.self_compliance, Restart::Never);
+        let (mut run, mut refreshes) = (0, 0);
+        for _ in 0..160 {
+            let convolutions = cg.convolutions;
+            let updated = matches!(cg.next_gap, NextGap::Updated { .. });
+            solver.work.iterate(&mut solver.op, &solver.separation, f64::INFINITY, pressure_sum, &mut cg);
+            // A step costs one convolution (K d); a gap not updated, one more.
+            assert!(cg.convolutions - convolutions <= if updated { 1 } else { 2 });
+            match cg.next_gap {
+                NextGap::Updated { updates, .. } => {
+                    assert_eq!(updates, run + 1);
+                    assert!(updates <= MAX_GAP_UPDATES);
+                    assert_eq!(solver.op.stage(), Stage::Idle);
+                    run = updates;
+                }
+                NextGap::ConvolveTransformedRows => {
+                    refreshes += usize::from(run == MAX_GAP_UPDATES);
+                    assert_eq!(solver.op.stage(), Stage::RowsTransformed, "pass F did the forward rows");
+                    run = 0;
+                }
+                NextGap::Convolve => panic!("only the first iteration convolves from scratch"),
+            }
+        }
+        assert!(refreshes >= 2, "{refreshes} runs of {MAX_GAP_UPDATES} linear updates");
     }
 }

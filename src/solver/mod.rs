@@ -71,6 +71,8 @@ mod iteration;
 mod load;
 mod nodes;
 mod passes;
+#[cfg(test)]
+mod tests;
 
 use std::ops::ControlFlow;
 use std::time::Instant;

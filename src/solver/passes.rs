@@ -329,3 +329,120 @@ impl Projection {
         r
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use NodeState::{Capped, Excluded, Free, OutOfContact};
+
+    /// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The arrays of one row.
+    struct Row {
+        p: Vec<f64>,
+        state: Vec<NodeState>,
+        g: Vec<f64>,
+        d: Vec<f64>,
+        t: Vec<f64>,
+    }
+
+    /// A random row of `n` nodes whose pressures agree with their states,
+    /// and whose direction is zero off `A - P`.
+    fn random_row(n: usize, cap: f64, seed: u64) -> Row {
+        let mut s = seed;
+        let state: Vec<NodeState> =
+            (0..n).map(|_| [OutOfContact, Free, Free, Capped, Excluded][(5.0 * lcg(&mut s)) as usize]).collect();
+        let p = state
+            .iter()
+            .map(|state| match state {
+                Free => cap * (0.05 + 0.9 * lcg(&mut s)),
+                Capped => cap,
+                OutOfContact | Excluded => 0.0,
+            })
+            .collect();
+        let mut noise = |scale: f64| (0..n).map(|_| scale * (lcg(&mut s) - 0.5)).collect::<Vec<f64>>();
+        let (g, t) = (noise(2e-7), noise(1e-7));
+        let d = noise(1e-6).into_iter().zip(&state).map(|(d, s)| if *s == Free { d } else { 0.0 }).collect();
+        Row { p, state, g, d, t }
+    }
+
+    #[test]
+    fn the_projection_tallies_the_pressure_change_the_entries_and_the_set_changes() {
+        let (cap, alpha) = (10.0, 0.5);
+        let mut p = vec![-3.0, 2.0, 4.0, -1.0, 12.0, 8.0, 5.0, f64::NEG_INFINITY];
+        let mut s = vec![OutOfContact, OutOfContact, Free, Free, Capped, Capped, Free, Excluded];
+        let d = [0.0, 0.0, 1.0, 4.0, 0.0, 0.0, -2.0, 0.0];
+        let tally = Projection { shift: 1.0, alpha, cap }.apply(&mut p, &mut s, &d);
+        assert_eq!(p, [0.0, 3.0, 5.0, 0.0, 10.0, 9.0, 6.0, 0.0]);
+        assert_eq!(s, [OutOfContact, Free, Free, OutOfContact, Capped, Free, Free, Excluded]);
+        // Entries: the node that came into contact and the one released from
+        // the cap; the free node that left the contact changed set too. The
+        // change is against p_old = p~ + alpha d on A - P, p_max on P.
+        let want = ProjectionTally { pressure_change: 3.0 + 0.5 + 1.0 + 1.0 + 2.0, set_changes: 3, entries: 2 };
+        assert_eq!(tally, want);
+    }
+
+    #[test]
+    fn pass_e_finds_at_a_zero_shift_what_the_projection_would_find() {
+        // What makes skipping pass F after a linear step right.
+        let cap = 1e9;
+        let mut seen = [false; 2];
+        // Settled: the gap is open out of contact and closed on the cap, so
+        // that only the step on A - P can change a set.
+        for (seed, alpha, settled) in [(1, 1e9, true), (2, 1e13, true), (3, 1e9, false), (4, 3e16, true)] {
+            let Row { mut p, mut state, mut g, d, t } = random_row(400, cap, seed);
+            if settled {
+                for (g, s) in g.iter_mut().zip(&state) {
+                    *g = match s {
+                        OutOfContact => g.abs(),
+                        Capped => -g.abs(),
+                        Free | Excluded => *g,
+                    };
+                }
+            }
+            let window = crate::solver::load::Window { half_width: 0.0, cap };
+            let step = Step { alpha, reentry: alpha, mean: 0.0, cap, window };
+            let mut near_bound = Vec::with_capacity(400);
+            let sums = step.apply(&mut p, &mut g, &d, &state, Some(&t), &mut near_bound);
+            let projected = Projection { shift: 0.0, alpha, cap }.apply(&mut p, &mut state, &d);
+            assert_eq!(sums.unshifted.set_changes, projected.set_changes, "alpha {alpha:e}");
+            seen[usize::from(projected.set_changes > 0)] = true;
+            if projected.set_changes == 0 {
+                let (e, f) = (sums.unshifted.pressure_change, projected.pressure_change);
+                assert!((e - f).abs() <= 1e-12 * f, "alpha {alpha:e}: {e} against {f}");
+            }
+        }
+        assert_eq!(seen, [true, true], "rows with and without set changes");
+    }
+
+    #[test]
+    fn the_direction_is_zero_off_the_free_set_and_sums_to_zero_on_it() {
+        let Row { state, g, .. } = random_row(300, 1.0, 5);
+        let mut s = 5;
+        let mut d: Vec<f64> = (0..300).map(|_| lcg(&mut s) - 0.2).collect();
+        let sums = gap_row(&mut vec![0.0; 300], &g, &[0.0; 300], &d, &state, 0.0);
+        let (mean, beta) = (sums.mean(), 0.7);
+        let direction = Direction { mean, beta, shift: beta * sums.sum_d / sums.n_free as f64 };
+        let gd = direction.apply(&mut d, &g, &state);
+        let free = |i: &usize| state[*i] == Free;
+        assert!((0..300).filter(|i| !free(i)).all(|i| d[i] == 0.0));
+        let (sum, size) = (0..300).filter(free).fold((0.0, 0.0), |(s, a), i| (s + d[i], a + d[i].abs()));
+        assert!(sum.abs() <= 1e-12 * size, "sum d = {sum:e} over |d| = {size:e}");
+        let want: f64 = (0..300).filter(free).map(|i| (g[i] - mean) * d[i]).sum();
+        assert!((gd - want).abs() <= 1e-12 * want.abs());
+    }
+
+    #[test]
+    fn with_no_free_node_the_mean_gap_is_the_largest_gap_on_the_cap() {
+        // So that no capped node shows an opening.
+        let mean =
+            |u: [f64; 4], state: [NodeState; 4]| gap_row(&mut [0.0; 4], &u, &[0.0; 4], &[0.0; 4], &state, 0.0).mean();
+        assert_eq!(mean([-3.0, -1.0, 5.0, 7.0], [Capped, Capped, OutOfContact, Excluded]), -1.0);
+        assert_eq!(mean([-3.0, -1.0, 5.0, 7.0], [Free, Capped, Free, Excluded]), 1.0);
+        assert_eq!(mean([-3.0, -1.0, 5.0, 7.0], [OutOfContact, OutOfContact, Excluded, Excluded]), 0.0);
+    }
+}
