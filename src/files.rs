@@ -30,7 +30,11 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut temp = tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(folder)?;
+    let mut temp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(folder)
+        .map_err(message_only)?;
     let temp_path = temp.path().to_path_buf();
     temporaries().push(temp_path.clone());
     let result = (|| {
@@ -40,6 +44,13 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     })();
     temporaries().retain(|p| p != &temp_path);
     result
+}
+
+/// The error with its message alone: tempfile's errors name the temporary
+/// file in their message and give the bare OS error again as their
+/// `source()`, which a printer of the chain of causes would print twice.
+fn message_only(e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), e.to_string())
 }
 
 /// Opens `path` to append to, creating it; a symbolic link is refused
@@ -212,6 +223,18 @@ mod tests {
         let fifo = dir.path().join("fifo");
         assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         assert!(regular_file(&fifo).unwrap_err().to_string().contains("a FIFO"));
+    }
+
+    #[test]
+    fn a_temporary_that_cannot_be_made_gives_its_cause_once() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("file"), "not a folder").unwrap();
+        let e = write_atomically(&dir.path().join("file/out.csv"), b"rows").unwrap_err();
+        let message = e.to_string();
+        // The message names the temporary; the OS error is in it, not again
+        // as a source.
+        assert!(message.contains("at path") && message.contains("os error"), "{message}");
+        assert!(std::error::Error::source(&e).is_none(), "{message}");
     }
 
     #[test]

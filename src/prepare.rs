@@ -73,20 +73,20 @@ pub enum PrepareError {
     #[error(transparent)]
     Read(#[from] ReadError),
     /// The file's scale and the overrides do not give a surface.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Scale {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: ScaleError,
+        /// Why (in the message, not a `source()`: printed once).
+        problem: ScaleError,
     },
     /// Levelling, composite or hole policy failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Surface {
         /// The file (or the pair, `a with b`).
         path: PathBuf,
-        /// Why.
-        source: SurfaceError,
+        /// Why (in the message, not a `source()`: printed once).
+        problem: SurfaceError,
     },
     /// The channel read does not hold heights.
     #[error("{}: channel '{channel}' holds {what}, not heights: {hint}", path.display())]
@@ -236,8 +236,8 @@ fn load(
     force: bool,
 ) -> Result<LoadedAny, PrepareError> {
     let map = read_checked(path, read, force)?;
-    let scale_error = |source| PrepareError::Scale { path: path.to_path_buf(), source };
-    let surface_error = |source| PrepareError::Surface { path: path.to_path_buf(), source };
+    let scale_error = |problem| PrepareError::Scale { path: path.to_path_buf(), problem };
+    let surface_error = |problem| PrepareError::Surface { path: path.to_path_buf(), problem };
     let named = |w: &Vec<String>| w.iter().map(|w| format!("{}: {w}", path.display())).collect();
     let HeightMap { format, ref channel, ref unit, ref channel_list, .. } = map;
     let (channel, unit, channel_list) = (channel.clone(), unit.clone(), channel_list.clone());
@@ -307,9 +307,9 @@ pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
             load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?.heights(second)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
-        surface = surface.composite(&other.surface).map_err(|source| PrepareError::Surface {
+        surface = surface.composite(&other.surface).map_err(|problem| PrepareError::Surface {
             path: PathBuf::from(format!("{} with {}", spec.path.display(), second.display())),
-            source,
+            problem,
         })?;
     }
     let undefined_points = surface.undefined_points();
@@ -325,4 +325,53 @@ pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
         height_source: first.height_source,
         warnings,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error;
+
+    use super::*;
+    use crate::batch::{ManifestError, SinkError};
+    use crate::export::ExportError;
+    use crate::io::ReadProblem;
+
+    /// The error and its causes joined by `: `, as a printer of the chain
+    /// (`anyhow`'s `{:#}`) writes them.
+    fn chain(e: &dyn Error) -> String {
+        let mut text = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            text = format!("{text}: {c}");
+            cause = c.source();
+        }
+        text
+    }
+
+    #[test]
+    fn errors_that_wrap_a_cause_give_it_once() {
+        let io = || std::io::Error::other("the disk is full");
+        let errors: Vec<(Box<dyn Error>, String)> = vec![
+            (
+                Box::new(PrepareError::Scale { path: "a.txt".into(), problem: ScaleError::IntegerNeedsScale }),
+                ScaleError::IntegerNeedsScale.to_string(),
+            ),
+            (
+                Box::new(PrepareError::Surface { path: "a.txt".into(), problem: SurfaceError::NoData(4) }),
+                SurfaceError::NoData(4).to_string(),
+            ),
+            (Box::new(ExportError { path: "maps".into(), problem: io() }), io().to_string()),
+            (Box::new(SinkError::Io { path: "out".into(), problem: io() }), io().to_string()),
+            (Box::new(ManifestError::Io { path: "m.toml".into(), problem: io() }), io().to_string()),
+            (Box::new(ReadProblem::Io(io())), io().to_string()),
+            (
+                Box::new(PrepareError::Read(ReadError { path: "a.txt".into(), problem: ReadProblem::Io(io()) })),
+                io().to_string(),
+            ),
+        ];
+        for (e, cause) in errors {
+            let text = chain(e.as_ref());
+            assert_eq!(text.matches(&cause).count(), 1, "{text}");
+        }
+    }
 }

@@ -38,12 +38,12 @@ use crate::units::{Dimension, length_unit_factor, parse_quantity};
 #[derive(Debug, thiserror::Error)]
 pub enum ManifestError {
     /// The file could not be read.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Io {
         /// The manifest.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not a `source()`: printed once).
+        problem: std::io::Error,
     },
     /// TOML syntax, an unknown key, a bad value (with its line).
     #[error("{}: {message}", path.display())]
@@ -288,9 +288,9 @@ impl Plan {
     /// under `results` (the batch's own output folder, whose maps a pattern
     /// such as `**/*.tiff` would otherwise pick up).
     pub fn from_file_skipping(path: &Path, results: Option<&Path>) -> Result<Plan, ManifestError> {
-        crate::files::regular_file(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
+        crate::files::regular_file(path).map_err(|problem| ManifestError::Io { path: path.to_path_buf(), problem })?;
         let text =
-            std::fs::read_to_string(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
+            std::fs::read_to_string(path).map_err(|problem| ManifestError::Io { path: path.to_path_buf(), problem })?;
         Plan::from_str_skipping(&text, path, results)
     }
 

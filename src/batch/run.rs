@@ -207,8 +207,10 @@ fn manifest_hint(e: &crate::prepare::PrepareError) -> Option<&'static str> {
     use crate::io::ScaleError;
     use crate::prepare::PrepareError;
     match e {
-        PrepareError::Scale { source: ScaleError::NoPixelSize(_), .. } => Some("pixel_size or size in its [[surface]]"),
-        PrepareError::Scale { source: ScaleError::IntegerNeedsScale, .. } => {
+        PrepareError::Scale { problem: ScaleError::NoPixelSize(_), .. } => {
+            Some("pixel_size or size in its [[surface]]")
+        }
+        PrepareError::Scale { problem: ScaleError::IntegerNeedsScale, .. } => {
             Some("height_scale or height_unit in its [[surface]]")
         }
         PrepareError::NotHeights { hint, .. } if hint.starts_with("choose a channel") => {

@@ -26,12 +26,12 @@ use crate::summary::CaseSummary;
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
     /// A file could not be created, read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not a `source()`: printed once).
+        problem: std::io::Error,
     },
     /// Another run holds the folder.
     #[error(
@@ -172,7 +172,7 @@ impl ResultRow {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SinkError + '_ {
-    move |source| SinkError::Io { path: path.to_path_buf(), source }
+    move |problem| SinkError::Io { path: path.to_path_buf(), problem }
 }
 
 /// Writes `bytes` atomically (`io::write_atomically`), naming the file in errors.
@@ -185,7 +185,7 @@ fn refuse_link(path: &Path) -> Result<(), SinkError> {
     match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => Err(SinkError::Io {
             path: path.to_path_buf(),
-            source: std::io::Error::other("a symbolic link: asperity does not follow links in a results folder"),
+            problem: std::io::Error::other("a symbolic link: asperity does not follow links in a results folder"),
         }),
         _ => Ok(()),
     }
@@ -457,7 +457,7 @@ fn write_all(
     let mut drawn: HashSet<String> = ["area.svg".to_string(), "area.png".to_string()].into();
     if !points.is_empty() {
         crate::export::write_load_area_plots(&plots, &points, surface_folder)
-            .map_err(|e| SinkError::Io { path: e.path, source: e.source })?;
+            .map_err(|e| SinkError::Io { path: e.path, problem: e.problem })?;
         drawn.extend(points.iter().map(|p| format!("{}.png", surface_folder(&p.surface))));
     }
     remove_stale(&plots, &drawn, |path| path.extension().is_some_and(|e| e == "png"))?;
@@ -507,7 +507,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> 
         if !path.is_file() {
             return Err(SinkError::Io {
                 path,
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no results.jsonl in this folder"),
+                problem: std::io::Error::new(std::io::ErrorKind::NotFound, "no results.jsonl in this folder"),
             });
         }
         let (found, _) = read_rows(&path)?;

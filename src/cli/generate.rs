@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 
 use asperity::batch::write_atomically;
@@ -157,7 +157,8 @@ fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<
         }
         _ => bail!("{}: give a .tif, .tiff, .gsf, .nc or .txt file name", args.out.display()),
     }
-    write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
+    // The error names the file.
+    write_atomically(&args.out, &bytes)?;
     let stats = surface.stats();
     println!(
         "{}: {nx} x {ny} points, pixel {}, Sq {}, rms slope {:.4} (periodic), {what}",

@@ -101,23 +101,14 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// The error and its causes joined by `: `, leaving out a cause whose text the
-/// message already holds (library errors name their file and embed their
-/// cause), then the flags that would mend it, where the library's error
+/// The error and its causes joined by `: ` (each error of the library holds
+/// its cause in its own message and does not give it again as its
+/// `source()`), then the flags that would mend it, where the library's error
 /// (worded for any caller) says what to give.
 fn error_message(e: &anyhow::Error) -> String {
-    let mut message = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if message.is_empty() {
-            message = text;
-        } else if !message.contains(&text) {
-            message = format!("{message}: {text}");
-        }
-    }
     match flag_hint(e) {
-        Some(hint) => format!("{message} ({hint})"),
-        None => message,
+        Some(hint) => format!("{e:#} ({hint})"),
+        None => format!("{e:#}"),
     }
 }
 
@@ -133,7 +124,11 @@ fn flag_hint(e: &anyhow::Error) -> Option<String> {
         Setting::HeightUnit => "--height-unit",
     };
     for cause in e.chain() {
-        if let Some(s) = cause.downcast_ref::<ScaleError>() {
+        let scale = match cause.downcast_ref::<PrepareError>() {
+            Some(PrepareError::Scale { problem, .. }) => Some(problem),
+            _ => cause.downcast_ref::<ScaleError>(),
+        };
+        if let Some(s) = scale {
             return match s {
                 ScaleError::NoPixelSize(_) => Some("--pixel-size or --size".into()),
                 ScaleError::IntegerNeedsScale => Some("--height-scale or --height-unit".into()),
@@ -142,7 +137,11 @@ fn flag_hint(e: &anyhow::Error) -> Option<String> {
                 _ => None,
             };
         }
-        if let Some(SurfaceError::Holes { .. }) = cause.downcast_ref::<SurfaceError>() {
+        let surface = match cause.downcast_ref::<PrepareError>() {
+            Some(PrepareError::Surface { problem, .. }) => Some(problem),
+            _ => cause.downcast_ref::<SurfaceError>(),
+        };
+        if let Some(SurfaceError::Holes { .. }) = surface {
             return Some("--holes fill or --holes low".into());
         }
         if let Some(PrepareError::NotHeights { hint, .. }) = cause.downcast_ref::<PrepareError>() {
@@ -165,18 +164,21 @@ fn pressure(text: &str) -> Result<f64, String> {
 #[cfg(test)]
 mod tests {
     use super::error_message;
+    use asperity::io::ScaleError;
+    use asperity::prepare::PrepareError;
 
     #[test]
-    fn a_cause_already_in_the_message_is_not_repeated() {
-        #[derive(Debug, thiserror::Error)]
-        #[error("file.txt: {source}")]
-        struct Outer {
-            source: std::io::Error,
-        }
-        let inner = std::io::Error::other("the file is empty");
-        let e = anyhow::Error::new(Outer { source: inner });
-        assert_eq!(error_message(&e), "file.txt: the file is empty");
+    fn each_cause_is_printed_once_and_the_flag_hint_found_inside_the_library_error() {
         let e = anyhow::Error::new(std::io::Error::other("disk full")).context("writing out.csv");
         assert_eq!(error_message(&e), "writing out.csv: disk full");
+        let e =
+            anyhow::Error::new(PrepareError::Scale { path: "scan.txt".into(), problem: ScaleError::IntegerNeedsScale });
+        let message = error_message(&e);
+        assert!(
+            message.starts_with("scan.txt: ") && message.ends_with(" (--height-scale or --height-unit)"),
+            "{message}"
+        );
+        let cause = ScaleError::IntegerNeedsScale.to_string();
+        assert_eq!(message.matches(&cause).count(), 1, "{message}");
     }
 }

@@ -153,7 +153,8 @@ fn write_psd(path: &Path, source: &Path, surface: &asperity::surface::Surface, p
         let c2d = if s.c2d[k].is_finite() { format!("{:e}", s.c2d[k]) } else { String::new() };
         text.push_str(&format!("{:e},{c2d},{},{:e}\n", s.q[k], s.modes[k], s.c1d_x[k]));
     }
-    write_atomically(path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    // The error names the file.
+    Ok(write_atomically(path, text.as_bytes())?)
 }
 
 fn print_table(r: &Report<SurfaceReport>) {

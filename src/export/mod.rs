@@ -18,16 +18,16 @@ use scale::{Colormap, si};
 
 /// An error writing pictures or maps, naming the file.
 #[derive(Debug, thiserror::Error)]
-#[error("{}: {source}", path.display())]
+#[error("{}: {problem}", path.display())]
 pub struct ExportError {
     /// The file or folder.
     pub path: PathBuf,
-    /// Why.
-    pub source: std::io::Error,
+    /// Why (in the message, not a `source()`: printed once).
+    pub problem: std::io::Error,
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    write_atomically(path, bytes).map_err(|source| ExportError { path: path.to_path_buf(), source })
+    write_atomically(path, bytes).map_err(|problem| ExportError { path: path.to_path_buf(), problem })
 }
 
 fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity, s: &ContactSolution) -> Vec<u8> {
@@ -114,7 +114,7 @@ pub fn case_maps_exist(dir: &Path) -> bool {
 /// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
 /// contact), float32 with the pixel size stored.
 pub fn write_case_maps(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
+    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
     let undefined = s.gap.mapv(f64::is_nan);
     let pressure = field_map(
         &s.pressure,
@@ -223,7 +223,7 @@ pub fn write_load_area_plots(
     points: &[CurvePoint],
     file_name: impl Fn(&str) -> String,
 ) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ExportError { path: dir.to_path_buf(), source })?;
+    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
     let mut names: Vec<&str> = points.iter().map(|p| p.surface.as_str()).collect();
     names.dedup();
     names.sort();

@@ -180,9 +180,10 @@ impl fmt::Display for Format {
 /// What went wrong in reading a file (without the path).
 #[derive(Debug, thiserror::Error)]
 pub enum ReadProblem {
-    /// The file could not be opened or read.
+    /// The file could not be opened or read (the message is the cause's,
+    /// which is therefore not also its `source()`).
     #[error("{0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// The file has no bytes.
     #[error("the file is empty")]
     Empty,
@@ -223,6 +224,12 @@ pub enum ReadProblem {
     /// A format or variant that asperity does not read.
     #[error("unsupported format: {0}")]
     Unsupported(String),
+}
+
+impl From<std::io::Error> for ReadProblem {
+    fn from(e: std::io::Error) -> Self {
+        ReadProblem::Io(e)
+    }
 }
 
 /// An error reading a height map, naming the file.
