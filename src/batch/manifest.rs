@@ -1,6 +1,7 @@
 //! The batch manifest (TOML) and the plan it expands to.
 //!
 //! ```toml
+//! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! [material]            # modulus, or e1, nu1, e2, nu2; pmax, or yield_strength
 //! modulus = "100GPa"
 //! pmax = "3GPa"
@@ -8,14 +9,15 @@
 //! periodic = false
 //! [loads]               # pressures = [...], or from / to / count (log-spaced)
 //! pressures = ["10MPa", "100MPa", "1GPa"]
-//! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
 //! path = "scans/a.tiff" # height_unit, page, channel (a name or an index), level, holes
 //! pixel_size = "0.39um"
 //! ```
 //!
-//! Unknown keys are errors naming the key and its line; relative paths are
-//! taken from the manifest's folder.
+//! `maps` is the one key outside the tables, so it comes before the first
+//! of them (in TOML a key after `[loads]` belongs to `[loads]`). Unknown
+//! keys are errors naming the key and its line; relative paths are taken
+//! from the manifest's folder.
 
 use std::collections::HashMap;
 use std::fmt;

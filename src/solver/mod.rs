@@ -201,8 +201,11 @@ impl SolverOptions {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Restart {
     /// Never after the first iteration: `d` stays conjugate across changes
-    /// of the contact and plastic sets (the default; 40-45 % fewer
-    /// iterations on rough surfaces, see `docs/algorithm.md`).
+    /// of the contact and plastic sets (the default; 34-47 % fewer
+    /// iterations than [`Restart::OnEntry`] on a rough 1024^2 surface,
+    /// elastic or capped, periodic or not: `cargo run --release --example
+    /// iteration_cost -- 1024 entry` against `-- 1024`; see
+    /// `docs/algorithm.md`, change 4).
     #[default]
     Never,
     /// Whenever a node enters the contact or leaves the cap: the paper's
