@@ -246,6 +246,8 @@ mod tests {
         std::fs::write(blocked.join("x"), "in the way").unwrap();
         assert!(write_atomically(&blocked, b"data").is_err());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-        assert!(temporaries().is_empty());
+        // The list is shared by every test writing at the same time: only
+        // this write's own temporary must be gone from it.
+        assert!(!temporaries().iter().any(|p| p.starts_with(dir.path())));
     }
 }
