@@ -15,8 +15,10 @@
 //! pixel_size = "0.39um"
 //! ```
 //!
-//! Unknown keys are errors naming the key and its line; relative paths are
-//! taken from the manifest's folder.
+//! `maps` is the one key outside the tables, so it comes before the first
+//! of them (in TOML a key after `[loads]` belongs to `[loads]`). Unknown
+//! keys are errors naming the key and its line; relative paths are taken
+//! from the manifest's folder.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -39,12 +41,12 @@ use crate::units::{Dimension, Meaning, UnitError, length_unit_factor, parse_plau
 #[derive(Debug, thiserror::Error)]
 pub enum ManifestError {
     /// The file could not be read.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Io {
         /// The manifest.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not a `source()`: printed once).
+        problem: std::io::Error,
     },
     /// TOML syntax, an unknown key, a bad value (with its line).
     #[error("{}: {message}", path.display())]
@@ -362,9 +364,9 @@ impl Plan {
     /// under `results` (the batch's own output folder, whose maps a pattern
     /// such as `**/*.tiff` would otherwise pick up).
     pub fn from_file_skipping(path: &Path, results: Option<&Path>) -> Result<Plan, ManifestError> {
-        crate::files::regular_file(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
+        crate::files::regular_file(path).map_err(|problem| ManifestError::Io { path: path.to_path_buf(), problem })?;
         let text =
-            std::fs::read_to_string(path).map_err(|source| ManifestError::Io { path: path.to_path_buf(), source })?;
+            std::fs::read_to_string(path).map_err(|problem| ManifestError::Io { path: path.to_path_buf(), problem })?;
         Plan::from_str_skipping(&text, path, results)
     }
 

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
 use asperity::batch::write_atomically;
@@ -176,7 +176,8 @@ fn write_surface(args: &GenerateArgs, surface: Surface, what: String) -> Result<
             return Err(usage(format!("{}: give a .tif, .tiff, .gsf, .nc or .txt file name (-o)", args.out.display())));
         }
     }
-    write_atomically(&args.out, &bytes).with_context(|| args.out.display().to_string())?;
+    // The error names the file.
+    write_atomically(&args.out, &bytes)?;
     let stats = surface.stats();
     println!(
         "{}: {nx} x {ny} points, pixel {}, Sq {}, rms slope {:.4} (periodic), {what}",

@@ -15,9 +15,64 @@
 //! It is the minimum of `1/2 p.Kp + p.hi` over `0 <= p <= p_max` with the
 //! load fixed, a convex quadratic programme with a unique solution.
 //! The solver knows nothing of files and prints nothing.
+//!
+//! # Files
+//!
+//! * `mod.rs`: [`Solver`], its options, the initial pressure, the loop of
+//!   iterations and the diagnostics of the solution;
+//! * `iteration.rs`: one iteration, a driver whose steps carry the names of
+//!   docs/algorithm.md, and what iterations pass on to the next;
+//! * `passes.rs`: the work of each pass on one grid row;
+//! * `load.rs`: the load shift and the initial load balance;
+//! * `nodes.rs`: the node states, the chunks and the ordered sums every
+//!   pass uses (it imports no other file of the solver; `load.rs` imports
+//!   only it, `passes.rs` those two, `iteration.rs` all three).
+//!
+//! # Words
+//!
+//! * *Sets*: `A` the contact (`p > 0`), `P` the plastic zone (`p = p_max`),
+//!   `A - P` the free contact. Each node has a state: out of contact, free,
+//!   capped, or excluded (an undefined point that never touches).
+//! * *Pressure sum*: `W / Delta`, the sum of nodal pressures (Pa) that
+//!   carries the load `W`; every iteration ends with `sum p` equal to it.
+//! * *Gap*: the array `g = K p + hi` (m); the gap of eq. (2) is `g - w`, and
+//!   the mean of `g` over `A - P`, `gbar`, stands for `w` during the
+//!   iterations.
+//! * *Residual* `R`: `sum (g - gbar)^2` over `A - P` (m^2), eq. (9).
+//! * *Trial pressure* `p~`: the pressure after the CG step of eq. (13),
+//!   before the projection: `p - alpha d` on `A - P`, `-alpha' (g - gbar)`
+//!   out of contact (re-entry), `p_max - alpha' (g - gbar)` on the cap
+//!   (release), minus infinity on excluded nodes; `alpha'` is the re-entry
+//!   step, the last positive CG step.
+//! * *Load shift* `x` (Pa): the constant with
+//!   `sum clip(p~ + x, 0, p_max)` equal to the pressure sum; the projection
+//!   is `p = clip(p~ + x, 0, p_max)` (eqs. (14)-(16), change 3).
+//! * *Shift window*: the shifts `|x| <= w` for which the pass that makes
+//!   `p~` also prepares the load sum, so that Newton's steps within it need
+//!   no pass; the *near-bound* nodes, within `w` of 0 or `p_max`, are listed
+//!   per grid row to be clipped at each `x`.
+//! * *Linear step*: one with no load shift and no node changing set, so that
+//!   `p_new = p - alpha d` exactly: the next gap is `g - alpha K d`, updated
+//!   in place instead of convolved (at most 50 times in a row), and the
+//!   projection, which has nothing to change, is skipped.
+//! * *Pass*: a loop over the nodes, lettered after the steps of an
+//!   iteration: A the gap, B the residual (when it cannot be had from A's
+//!   sums), C the direction, D `<d, K d>` (from the spectrum, no loop), E
+//!   the step, F the projection. A pass is *fused* when it runs inside a row
+//!   stage of a convolution, on each row while it is in cache.
+//! * *Row block*: the whole grid rows that one task of the operator's row
+//!   stages transforms; the fused passes are handed one row of a block at a
+//!   time.
+//! * *Tally*: what a pass sums over a chunk of nodes or a grid row; tallies
+//!   are merged in chunk or row order, so a solve gives the same bits on any
+//!   number of threads.
 
 mod iteration;
 mod load;
+mod nodes;
+mod passes;
+#[cfg(test)]
+mod tests;
 
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -25,7 +80,8 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
-use iteration::{CgState, EXCLUDED, Workspace, classify};
+use iteration::{CgState, Workspace};
+use nodes::NodeState;
 
 /// Relative margin below `p_max` above which a node counts as plastic.
 pub const PLASTIC_MARGIN: f64 = 1e-9;
@@ -145,8 +201,11 @@ impl SolverOptions {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Restart {
     /// Never after the first iteration: `d` stays conjugate across changes
-    /// of the contact and plastic sets (the default; 40-45 % fewer
-    /// iterations on rough surfaces, see `docs/algorithm.md`).
+    /// of the contact and plastic sets (the default; 34-47 % fewer
+    /// iterations than [`Restart::OnEntry`] on a rough 1024^2 surface,
+    /// elastic or capped, periodic or not: `cargo run --release --example
+    /// iteration_cost -- 1024 entry` against `-- 1024`; see
+    /// `docs/algorithm.md`, change 4).
     #[default]
     Never,
     /// Whenever a node enters the contact or leaves the cap: the paper's
@@ -472,9 +531,9 @@ impl Solver {
         options.check()?;
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
-        // Target sum of nodal pressures: W / Delta.
-        let target = mean_pressure * self.work.p.len() as f64;
-        self.initialise(initial, target, cap)?;
+        // The sum of nodal pressures that carries the load: W / Delta.
+        let pressure_sum = mean_pressure * self.work.p.len() as f64;
+        self.initialise(initial, pressure_sum, cap)?;
 
         let mut state = CgState::new(1.0 / self.self_compliance, options.restart);
         // Grows by doubling at most a few times; not once per iteration.
@@ -482,7 +541,7 @@ impl Solver {
         let mut termination = Termination::IterationLimit;
         let iterating = Instant::now();
         for _ in 0..options.max_iter {
-            let error = self.work.iterate(&mut self.op, &self.separation, cap, target, &mut state);
+            let error = self.work.iterate(&mut self.op, &self.separation, cap, pressure_sum, &mut state);
             history.push(error);
             if error <= options.tol {
                 termination = Termination::Converged;
@@ -511,9 +570,9 @@ impl Solver {
     }
 
     /// Sets `p` to the initial pressure, feasible and carrying the load.
-    fn initialise(&mut self, initial: InitialPressure, target: f64, cap: f64) -> Result<(), SolverError> {
+    fn initialise(&mut self, initial: InitialPressure, pressure_sum: f64, cap: f64) -> Result<(), SolverError> {
         let p = &mut self.work.p;
-        let uniform = (target / self.contactable as f64).min(cap);
+        let uniform = (pressure_sum / self.contactable as f64).min(cap);
         match initial {
             InitialPressure::Uniform => p.fill(uniform),
             InitialPressure::Given(prev) => {
@@ -529,7 +588,7 @@ impl Solver {
                 }
                 let sum: f64 = prev.sum();
                 if sum > 0.0 {
-                    let scale = target / sum;
+                    let scale = pressure_sum / sum;
                     Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
                 } else {
                     p.fill(uniform);
@@ -544,18 +603,18 @@ impl Solver {
             });
         }
         let p = p.as_slice_mut().expect("standard layout");
-        if !load::scale_to_load(p, target, cap) {
-            let x = load::shift_to_load(p, &mut self.work.partials, target, cap);
+        if !load::scale_to_load(p, pressure_sum, cap) {
+            let x = load::shift_to_load(p, &mut self.work.chunk_loads, pressure_sum, cap);
             p.iter_mut().for_each(|v| *v = (*v + x).clamp(0.0, cap));
         }
         let states = self.work.state.as_mut_slice();
         for (s, &v) in states.iter_mut().zip(p.iter()) {
-            *s = classify(v, cap);
+            *s = NodeState::of_pressure(v, cap);
         }
         if let Some(mask) = &self.excluded {
             for (s, &out) in states.iter_mut().zip(mask.iter()) {
                 if out {
-                    *s = EXCLUDED;
+                    *s = NodeState::Excluded;
                 }
             }
         }
@@ -565,7 +624,7 @@ impl Solver {
     /// Computes gap, deflection, approach and diagnostics of the final state.
     fn finish(&mut self, mean_pressure: f64, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
         let cap = pmax.unwrap_or(f64::INFINITY);
-        self.work.settle(cap);
+        self.work.complete_pressure(cap);
         let pressure = self.work.p.clone();
         let mut deflection = Array2::zeros(pressure.dim());
         self.op.apply(pressure.view(), deflection.view_mut());
@@ -634,8 +693,8 @@ impl Solver {
                     .count()
             }
         };
-        let target = mean_pressure * pressure.len() as f64;
-        let load_error = pressure.sum() / target - 1.0;
+        let pressure_sum = mean_pressure * pressure.len() as f64;
+        let load_error = pressure.sum() / pressure_sum - 1.0;
         ContactSolution {
             pressure,
             gap,
