@@ -67,9 +67,12 @@ pub fn usage(message: impl Into<String>) -> anyhow::Error {
 /// not positive or contradicts another), 1 for files and data.
 fn exit_code(e: &anyhow::Error) -> u8 {
     use asperity::io::ScaleError;
+    use asperity::prepare::PrepareError;
+    let of_flags = |s: &ScaleError| matches!(s, ScaleError::NotPositive(..) | ScaleError::Conflict(..));
     let wrong_flag = e.chain().any(|c| {
         c.is::<UsageError>()
-            || matches!(c.downcast_ref::<ScaleError>(), Some(ScaleError::NotPositive(..) | ScaleError::Conflict(..)))
+            || c.downcast_ref::<ScaleError>().is_some_and(of_flags)
+            || matches!(c.downcast_ref::<PrepareError>(), Some(PrepareError::Scale { problem, .. }) if of_flags(problem))
     });
     if wrong_flag { 2 } else { 1 }
 }
