@@ -2,6 +2,7 @@
 leaving the Contact usable; with threads= too."""
 
 import _thread
+import signal
 import threading
 import time
 
@@ -31,6 +32,9 @@ def interrupted(run, delay=0.2, patience=30.0):
             _thread.interrupt_main()
             wait = patience
 
+    # A process started in the background by a non-interactive shell ignores SIGINT, and Python
+    # then installs no handler for it (interrupt_main does nothing): give it Python's own.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     watcher = threading.Thread(target=ctrl_c, daemon=True)
     watcher.start()
     try:
@@ -39,6 +43,7 @@ def interrupted(run, delay=0.2, patience=30.0):
     finally:
         stop.set()
         watcher.join()
+        signal.signal(signal.SIGINT, previous)
     return len(sent)
 
 
