@@ -258,6 +258,8 @@ def main():
     ap.add_argument("--asperity")
     ap.add_argument("--sizes", type=int, nargs="+", default=[256, 512, 1024, 2048])
     ap.add_argument("--peers", nargs="+", default=["cm", "tamaas"], choices=["cm", "tamaas"])
+    ap.add_argument("--boundaries", nargs="+", default=["periodic", "free"], choices=["periodic", "free"])
+    ap.add_argument("--cases", nargs="+", default=["elastic", "capped"], choices=["elastic", "capped"])
     ap.add_argument("--budget", type=float, default=300.0, help="wall-clock seconds per peer solve")
     ap.add_argument("--kato-budget", type=float, default=600.0,
                     help="wall-clock seconds for Tamaas' capped solver (KatoSaturated), a slow projected gradient")
@@ -297,8 +299,8 @@ def main():
         for n in a.sizes:
             path = os.path.join(tmp, f"rough-{n}.tiff")
             generate(a.asperity, path, n, seed=n)
-            for periodic in (True, False):
-                for label, pmax in (("elastic", None), ("capped", PMAX)):
+            for periodic in [b == "periodic" for b in a.boundaries]:
+                for label, pmax in [(c, None if c == "elastic" else PMAX) for c in a.cases]:
                     asp = run_asperity(a.asperity, path, n, periodic, a.pressure, pmax, None)
                     asp1 = run_asperity(a.asperity, path, n, periodic, a.pressure, pmax, 1)
                     peers = {}
