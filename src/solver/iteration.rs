@@ -64,6 +64,14 @@ enum NextGap {
     Updated { sums: GapSums, updates: usize },
 }
 
+/// The gap of step 1 as the iteration finds it.
+struct Gap {
+    /// Its sums over the sets.
+    sums: GapSums,
+    /// Linear updates it has had since it was last convolved.
+    updates: usize,
+}
+
 /// Whether the next direction is conjugate to the last (step 4, change 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum NextDirection {
@@ -140,18 +148,46 @@ impl CgState {
     }
 }
 
-/// What the passes find over one grid row, kept until the rows are merged
-/// in row order.
-#[derive(Clone, Copy, Debug, Default)]
+/// What the passes find over each grid row, kept until the rows are merged
+/// in row order: one array per pass, so that the threads writing one pass's
+/// sums of neighbouring rows share as few cache lines as they can.
 struct RowSums {
     /// Pass A: the gap sums of a fresh convolution.
-    gap: GapSums,
+    gap: Vec<GapSums>,
     /// Pass C: `sum (g - gbar) d` (m^2).
-    gap_dot_direction: f64,
+    gap_dot_direction: Vec<f64>,
     /// Pass E.
-    step: StepSums,
+    step: Vec<StepSums>,
     /// Pass F.
-    projected: ProjectionTally,
+    projected: Vec<ProjectionTally>,
+}
+
+impl RowSums {
+    /// Zeroed sums for `rows` grid rows.
+    fn new(rows: usize) -> Self {
+        RowSums {
+            gap: vec![GapSums::default(); rows],
+            gap_dot_direction: vec![0.0; rows],
+            step: vec![StepSums::default(); rows],
+            projected: vec![ProjectionTally::default(); rows],
+        }
+    }
+}
+
+/// One block's share of [`RowSums`].
+struct BlockSums<'a> {
+    gap: &'a mut [GapSums],
+    gap_dot_direction: &'a mut [f64],
+    step: &'a mut [StepSums],
+    projected: &'a mut [ProjectionTally],
+}
+
+/// One row's entries of [`RowSums`].
+struct Sums<'a> {
+    gap: &'a mut GapSums,
+    gap_dot_direction: &'a mut f64,
+    step: &'a mut StepSums,
+    projected: &'a mut ProjectionTally,
 }
 
 /// The working arrays of a solver, allocated once per grid.
@@ -169,8 +205,8 @@ pub(super) struct Workspace {
     pub chunk_loads: Vec<LoadSum>,
     /// The sums of pass B, one per chunk.
     chunk_residuals: Vec<f64>,
-    /// What the passes find, one entry per grid row.
-    rows: Vec<RowSums>,
+    /// What the passes find, per grid row.
+    rows: RowSums,
     /// The near-bound nodes of pass E, one list per grid row, each with a
     /// fixed capacity: which rows overflow does not depend on how the rows
     /// are split between threads.
@@ -186,7 +222,7 @@ struct RowBlock<'a> {
     gap: &'a mut [f64],
     direction: &'a mut [f64],
     state: &'a mut [NodeState],
-    sums: &'a mut [RowSums],
+    sums: BlockSums<'a>,
     near_bound: &'a mut [Vec<f64>],
 }
 
@@ -197,14 +233,14 @@ struct Row<'a> {
     gap: &'a mut [f64],
     direction: &'a mut [f64],
     state: &'a mut [NodeState],
-    sums: &'a mut RowSums,
+    sums: Sums<'a>,
     near_bound: &'a mut Vec<f64>,
 }
 
 impl RowBlock<'_> {
     /// Grid rows in the block.
     fn rows(&self) -> usize {
-        self.sums.len()
+        self.near_bound.len()
     }
 
     /// Row `r` of the block.
@@ -216,7 +252,12 @@ impl RowBlock<'_> {
             gap: &mut self.gap[at.clone()],
             direction: &mut self.direction[at.clone()],
             state: &mut self.state[at],
-            sums: &mut self.sums[r],
+            sums: Sums {
+                gap: &mut self.sums.gap[r],
+                gap_dot_direction: &mut self.sums.gap_dot_direction[r],
+                step: &mut self.sums.step[r],
+                projected: &mut self.sums.projected[r],
+            },
             near_bound: &mut self.near_bound[r],
         }
     }
@@ -233,7 +274,7 @@ impl Workspace {
             state: vec![NodeState::OutOfContact; n],
             chunk_loads: vec![LoadSum::default(); n.div_ceil(CHUNK)],
             chunk_residuals: vec![0.0; n.div_ceil(CHUNK)],
-            rows: vec![RowSums::default(); shape.0],
+            rows: RowSums::new(shape.0),
             near_bound: (0..shape.0).map(|_| Vec::with_capacity(shape.1.div_ceil(NEAR_BOUND_SHARE))).collect(),
         }
     }
@@ -251,7 +292,7 @@ impl Workspace {
     ) -> f64 {
         let hi = hi.as_slice().expect("standard layout");
         // Steps 1-2, (7)-(8): the gap and its mean over A - P.
-        let (gap, updates) = self.gap(op, hi, cg);
+        let Gap { sums: gap, updates } = self.gap(op, hi, cg);
         let mean = gap.mean();
         // Step 3, (9).
         let residual = self.residual(&gap, mean, cg.previous_mean);
@@ -274,11 +315,11 @@ impl Workspace {
         // pressure off A - P is read from the states). Otherwise the next
         // iteration convolves the pressure afresh, and F is fused into
         // those forward row transforms.
-        let unshifted = ordered_sum(self.rows.iter().map(|r| r.step.unshifted));
+        let unshifted = ordered_sum(self.rows.step.iter().map(|r| r.unshifted));
         let linear = shift == 0.0 && unshifted.set_changes == 0;
         let updates = updates + 1;
         let projected = if linear && updates <= MAX_GAP_UPDATES {
-            cg.next_gap = NextGap::Updated { sums: ordered_sum(self.rows.iter().map(|r| r.step.next_gap)), updates };
+            cg.next_gap = NextGap::Updated { sums: ordered_sum(self.rows.step.iter().map(|r| r.next_gap)), updates };
             unshifted
         } else {
             cg.next_gap = NextGap::ConvolveTransformedRows;
@@ -293,14 +334,14 @@ impl Workspace {
     /// Steps 1-2, eq. (7): the gap of the present pressure and its sums over
     /// the sets, with the linear updates it has had since it was last
     /// convolved.
-    fn gap(&mut self, op: &mut ElasticOperator, hi: &[f64], cg: &mut CgState) -> (GapSums, usize) {
+    fn gap(&mut self, op: &mut ElasticOperator, hi: &[f64], cg: &mut CgState) -> Gap {
         match cg.next_gap {
-            NextGap::Updated { sums, updates } => (sums, updates),
+            NextGap::Updated { sums, updates } => Gap { sums, updates },
             NextGap::Convolve => {
                 self.transform_pressure_rows(op, hi, cg);
-                (self.convolve_gap(op, hi, cg), 0)
+                Gap { sums: self.convolve_gap(op, hi, cg), updates: 0 }
             }
-            NextGap::ConvolveTransformedRows => (self.convolve_gap(op, hi, cg), 0),
+            NextGap::ConvolveTransformedRows => Gap { sums: self.convolve_gap(op, hi, cg), updates: 0 },
         }
     }
 
@@ -323,11 +364,11 @@ impl Workspace {
         op.convolve_columns();
         op.inverse_rows(self.blocks(hi, blocks), |block, r, u| {
             let row = block.row(r);
-            row.sums.gap = gap_row(row.gap, u, row.hi, row.direction, row.state, reference);
+            *row.sums.gap = gap_row(row.gap, u, row.hi, row.direction, row.state, reference);
         });
         cg.convolution_seconds += clock.elapsed().as_secs_f64();
         cg.convolutions += 1;
-        ordered_sum(self.rows.iter().map(|r| r.gap))
+        ordered_sum(self.rows.gap.iter().copied())
     }
 
     /// Step 3, eq. (9): `R = sum (g - gbar)^2` over `A - P`, from the sum of
@@ -382,8 +423,8 @@ impl Workspace {
             self.blocks(hi, blocks).for_each(|mut block| {
                 for r in 0..block.rows() {
                     let row = block.row(r);
-                    row.sums.gap_dot_direction = direction.apply(row.direction, row.gap, row.state);
-                    row.sums.step = step.apply(row.p, row.gap, row.direction, row.state, None, row.near_bound);
+                    *row.sums.gap_dot_direction = direction.apply(row.direction, row.gap, row.state);
+                    *row.sums.step = step.apply(row.p, row.gap, row.direction, row.state, None, row.near_bound);
                 }
             });
             return 0.0;
@@ -391,11 +432,11 @@ impl Workspace {
         let clock = Instant::now();
         op.forward_rows(self.blocks(hi, blocks), |block, r, row_in| {
             let row = block.row(r);
-            row.sums.gap_dot_direction = direction.apply(row.direction, row.gap, row.state);
+            *row.sums.gap_dot_direction = direction.apply(row.direction, row.gap, row.state);
             row_in.copy_from_slice(row.direction);
         });
         let td = op.convolve_columns();
-        let gd = ordered_sum(self.rows.iter().map(|r| r.gap_dot_direction));
+        let gd = ordered_sum(self.rows.gap_dot_direction.iter().copied());
         let alpha = if td > 0.0 && (gd / td).is_finite() { gd / td } else { 0.0 };
         if alpha > 0.0 {
             cg.reentry_step = alpha;
@@ -403,7 +444,7 @@ impl Workspace {
         let step = Step { alpha, reentry: cg.reentry_step, mean, cap, window };
         op.inverse_rows(self.blocks(hi, blocks), |block, r, t| {
             let row = block.row(r);
-            row.sums.step = step.apply(row.p, row.gap, row.direction, row.state, Some(t), row.near_bound);
+            *row.sums.step = step.apply(row.p, row.gap, row.direction, row.state, Some(t), row.near_bound);
         });
         cg.convolution_seconds += clock.elapsed().as_secs_f64();
         cg.convolutions += 1;
@@ -414,7 +455,7 @@ impl Workspace {
     /// from the window sums of pass E while Newton's steps stay within the
     /// window, by passes over the nodes outside it.
     fn load_shift(&mut self, pressure_sum: f64, window: Window) -> f64 {
-        let sums = ordered_sum(self.rows.iter().map(|r| r.step.window));
+        let sums = ordered_sum(self.rows.step.iter().map(|r| r.window));
         let windowed = WindowedLoad { window, sums, near_bound: &self.near_bound };
         let trial = self.p.as_slice().expect("standard layout");
         load::shift_from(trial, &mut self.chunk_loads, pressure_sum, &windowed)
@@ -433,11 +474,11 @@ impl Workspace {
         let blocks = op.row_blocks();
         op.forward_rows(self.blocks(hi, blocks), |block, r, row_in| {
             let row = block.row(r);
-            row.sums.projected = projection.apply(row.p, row.state, row.direction);
+            *row.sums.projected = projection.apply(row.p, row.state, row.direction);
             row_in.copy_from_slice(row.p);
         });
         cg.convolution_seconds += clock.elapsed().as_secs_f64();
-        ordered_sum(self.rows.iter().map(|r| r.projected))
+        ordered_sum(self.rows.projected.iter().copied())
     }
 
     /// The workspace split into the operator's blocks of rows, with the
@@ -453,18 +494,28 @@ impl Workspace {
             .zip(blocks.split_nodes_mut(gap))
             .zip(blocks.split_nodes_mut(direction))
             .zip(blocks.split_nodes_mut(&mut self.state))
-            .zip(blocks.split_rows_mut(&mut self.rows))
+            .zip(blocks.split_rows_mut(&mut self.rows.gap))
+            .zip(blocks.split_rows_mut(&mut self.rows.gap_dot_direction))
+            .zip(blocks.split_rows_mut(&mut self.rows.step))
+            .zip(blocks.split_rows_mut(&mut self.rows.projected))
             .zip(blocks.split_rows_mut(&mut self.near_bound))
-            .map(move |((((((hi, p), gap), direction), state), sums), near_bound)| RowBlock {
-                nx,
-                hi,
-                p,
-                gap,
-                direction,
-                state,
-                sums,
-                near_bound,
-            })
+            .map(
+                move |(
+                    ((((((((hi, p), gap), direction), state), gap_sums), gap_dot_direction), step), projected),
+                    near_bound,
+                )| {
+                    RowBlock {
+                        nx,
+                        hi,
+                        p,
+                        gap,
+                        direction,
+                        state,
+                        sums: BlockSums { gap: gap_sums, gap_dot_direction, step, projected },
+                        near_bound,
+                    }
+                },
+            )
     }
 
     /// The pressure of the states, `p` left as it is (see
