@@ -103,7 +103,21 @@ fn exit_cleanly_on_signals() {
     });
 }
 
+/// A reader that closes the pipe early (`asperity solve ... --json | head`)
+/// ends the command quietly, as it ends other Unix tools, instead of a panic
+/// in the standard library's print on the write that fails. Rust ignores
+/// SIGPIPE by default; this restores the system's default action.
+fn stop_quietly_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called at start-up before any other thread exists; SIG_DFL is
+    // a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 pub fn main() -> ExitCode {
+    stop_quietly_on_closed_pipe();
     let cli = Cli::parse();
     exit_cleanly_on_signals();
     let result = match cli.command {

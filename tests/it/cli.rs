@@ -709,3 +709,21 @@ fn generate_writes_netcdf_that_reads_back_with_its_size_and_heights() {
     let (sa, sb) = (a["sq_m"].as_f64().unwrap(), b["sq_m"].as_f64().unwrap());
     assert!((sa / sb - 1.0).abs() < 1e-6, "{sa} {sb}");
 }
+
+#[cfg(unix)]
+#[test]
+fn a_reader_that_closes_the_pipe_early_ends_the_command_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "rough.tiff", &rough());
+    let args = solve_args(path.to_str().unwrap(), &["--height-unit", "m", "--json"]);
+    let mut child =
+        crate::common::asperity().args(&args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    // Closed before the solve can have written a byte: the write fails.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success() || out.status.signal() == Some(libc::SIGPIPE), "{:?}: {stderr}", out.status);
+}
