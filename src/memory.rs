@@ -204,8 +204,8 @@ mod tests {
     #[test]
     fn the_4096_square_estimate_covers_the_measured_peak_and_stays_under_three_gib() {
         // `/usr/bin/time -v asperity solve` of a 4096^2 non-periodic capped
-        // case: 1,486,512 kB maximum resident (docs/benchmarks.md).
-        let measured = 1_486_512u64 * 1024;
+        // case: 1,622,976 kB maximum resident (docs/benchmarks.md).
+        let measured = 1_622_976u64 * 1024;
         let g = Grid { nx: 4096, ny: 4096, dx: 1e-6, dy: 1e-6 };
         let b = solve_bytes(g, Boundary::NonPeriodic);
         assert!(b > measured && b < 3 << 30, "{}", format_bytes(b));
