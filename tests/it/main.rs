@@ -7,6 +7,7 @@ mod common;
 mod batch;
 mod cli;
 mod export;
+mod hard_cases;
 mod hertz;
 mod paper_figures;
 mod reference;
