@@ -158,6 +158,11 @@ impl<'s> ContactBuilder<'s> {
     }
 }
 
+/// One solve of a [`Contact`] at a value (a load, an approach), with its
+/// observer: [`Contact::solve_observed`] or [`Contact::solve_approach_observed`].
+type SolveOne =
+    fn(&mut Contact, f64, &mut dyn FnMut(usize, f64) -> ControlFlow<()>) -> Result<ContactSolution, ContactError>;
+
 /// The contact of one surface against a flat, ready to solve loads one after
 /// another: the elastic operator is planned once, and each solve starts from
 /// the previous solution.
@@ -240,6 +245,32 @@ impl Contact {
         Ok(solution)
     }
 
+    /// Solves the contact at the rigid approach `approach` (m; from the
+    /// highest point of the surface as solved, levelled and filled, and for
+    /// a periodic surface with a deflection of zero mean): displacement
+    /// control, the load free (the solution's `mean_pressure`). Starts
+    /// from the previous solution as it is.
+    pub fn solve_approach(&mut self, approach: f64) -> Result<ContactSolution, ContactError> {
+        self.solve_approach_observed(approach, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// As [`Contact::solve_approach`], with an observer as in
+    /// [`Contact::solve_observed`].
+    pub fn solve_approach_observed(
+        &mut self,
+        approach: f64,
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
+    ) -> Result<ContactSolution, ContactError> {
+        let initial = match (&self.previous, self.warm_start) {
+            (Some(p), true) => InitialPressure::Given(p.view()),
+            _ => InitialPressure::Uniform,
+        };
+        let solution =
+            self.solver.solve_approach_observed(approach, self.material.pmax, &self.options, initial, observer)?;
+        self.previous = Some(solution.pressure.clone());
+        Ok(solution)
+    }
+
     /// Forgets the previous solution: the next solve starts afresh.
     pub fn forget(&mut self) {
         self.previous = None;
@@ -260,11 +291,38 @@ impl Contact {
         pressures: &[f64],
         observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
     ) -> Result<Vec<ContactSolution>, ContactError> {
-        let mut order: Vec<usize> = (0..pressures.len()).collect();
-        order.sort_by(|&a, &b| pressures[a].total_cmp(&pressures[b]));
-        let mut solved: Vec<Option<ContactSolution>> = (0..pressures.len()).map(|_| None).collect();
+        self.in_increasing_order(pressures, observer, Contact::solve_observed)
+    }
+
+    /// As [`Contact::curve`] for the rigid approaches `approaches` (m).
+    pub fn approach_curve(&mut self, approaches: &[f64]) -> Result<Vec<ContactSolution>, ContactError> {
+        self.approach_curve_observed(approaches, &mut |_, _, _| ControlFlow::Continue(()))
+    }
+
+    /// As [`Contact::curve_observed`] for the rigid approaches `approaches`
+    /// (m).
+    pub fn approach_curve_observed(
+        &mut self,
+        approaches: &[f64],
+        observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
+    ) -> Result<Vec<ContactSolution>, ContactError> {
+        self.in_increasing_order(approaches, observer, Contact::solve_approach_observed)
+    }
+
+    /// Solves `values` by `solve` in increasing order, each from the
+    /// previous, and returns the solutions in the order given (those solved,
+    /// when the observer stops one).
+    fn in_increasing_order(
+        &mut self,
+        values: &[f64],
+        observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
+        solve: SolveOne,
+    ) -> Result<Vec<ContactSolution>, ContactError> {
+        let mut order: Vec<usize> = (0..values.len()).collect();
+        order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+        let mut solved: Vec<Option<ContactSolution>> = (0..values.len()).map(|_| None).collect();
         for &k in &order {
-            let solution = self.solve_observed(pressures[k], &mut |it, e| observer(k, it, e))?;
+            let solution = solve(self, values[k], &mut |it, e| observer(k, it, e))?;
             let stop = solution.termination == crate::solver::Termination::Interrupted;
             solved[k] = Some(solution);
             if stop {
@@ -278,7 +336,7 @@ impl Contact {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::Termination;
+    use crate::solver::{Control, Termination};
     use crate::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 
     fn rough(n: usize) -> Surface {
@@ -300,6 +358,23 @@ mod tests {
             let again = cold.solve(r.mean_pressure).unwrap();
             let diff = (&again.pressure - &r.pressure).mapv(f64::abs).sum() / r.pressure.sum();
             assert!(diff < 1e-5, "{diff}");
+        }
+    }
+
+    #[test]
+    fn an_approach_curve_is_solved_increasing_and_warm_starts_reach_the_cold_answer() {
+        let s = rough(32);
+        let mut c = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        let curve = c.approach_curve(&[0.3e-6, 0.1e-6, 0.2e-6]).unwrap();
+        let approaches: Vec<f64> = curve.iter().map(|r| r.approach).collect();
+        assert_eq!(approaches, [0.3e-6, 0.1e-6, 0.2e-6]);
+        assert!(curve.iter().all(|r| r.termination == Termination::Converged && r.control == Control::Approach));
+        assert!(curve[1].mean_pressure < curve[2].mean_pressure && curve[2].mean_pressure < curve[0].mean_pressure);
+        for r in &curve {
+            let mut cold = Contact::new(&s).modulus(100e9).pmax(3e9).warm_start(false).build().unwrap();
+            let again = cold.solve_approach(r.approach).unwrap();
+            assert_eq!(again.contact_nodes, r.contact_nodes);
+            assert!((again.mean_pressure / r.mean_pressure - 1.0).abs() < 1e-6);
         }
     }
 

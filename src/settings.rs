@@ -19,7 +19,7 @@ use std::fmt;
 use crate::elastic::Boundary;
 use crate::solver::{Restart, SolverOptions};
 use crate::surface::Level;
-use crate::units::format_pressure;
+use crate::units::{format_length, format_pressure};
 
 /// A setting a person gives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,15 +30,18 @@ pub enum Setting {
     MaxIter,
     /// A mean nominal pressure.
     Pressure,
+    /// A rigid approach.
+    Approach,
 }
 
 impl Setting {
-    /// `tol`, `max_iter`, `pressure`.
+    /// `tol`, `max_iter`, `pressure`, `approach`.
     pub fn name(self) -> &'static str {
         match self {
             Setting::Tol => "tol",
             Setting::MaxIter => "max_iter",
             Setting::Pressure => "pressure",
+            Setting::Approach => "approach",
         }
     }
 }
@@ -116,6 +119,22 @@ pub fn check_pressures(pressures: &[f64], pmax: Option<f64>) -> Result<(), Setti
         }
     }
     Ok(())
+}
+
+/// Refuses rigid approaches (m) that are not positive: the distance the
+/// flat moves in past first touching the highest point. (The solver takes
+/// zero or less as no contact; given by a user it is a mistake.)
+pub fn check_approaches(approaches: &[f64]) -> Result<(), SettingError> {
+    match approaches.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+        Some(w) => Err(SettingError::new(
+            Setting::Approach,
+            format!(
+                "must be positive (the distance the flat moves in past first touching the highest point), got {}",
+                format_length(*w)
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 /// The levelling of a measured scan when none is asked for: the

@@ -126,7 +126,10 @@ class Solution:
         """Nodes at pmax over nodes in contact (0 when elastic)."""
     @property
     def approach(self) -> float:
-        """The rigid approach (m)."""
+        """The rigid approach (m), from the highest point; given under displacement control."""
+    @property
+    def control(self) -> Literal["load", "approach"]:
+        """What the solve held fixed."""
     @property
     def mean_gap(self) -> float:
         """The mean gap (m), contact points counting as 0."""
@@ -232,6 +235,10 @@ class Contact:
         self, mean_pressures: Optional[Sequence[_Pressure]] = None, *, loads: Optional[Sequence[float]] = None
     ) -> List[Solution]:
         """Solve each load in increasing order; solutions in the order given."""
+    def solve_approach(self, approach: Union[float, str]) -> Solution:
+        """Solve at a rigid approach (m, from the highest point), the load free; warm-started."""
+    def approach_curve(self, approaches: Sequence[Union[float, str]]) -> List[Solution]:
+        """Solve each approach in increasing order; solutions in the order given."""
     def forget(self) -> None:
         """The next solve starts afresh."""
     @property

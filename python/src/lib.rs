@@ -746,6 +746,39 @@ impl Contact {
         Ok(solutions.into_iter().map(|inner| Solution { summary: contact.summary(&inner), inner, grid }).collect())
     }
 
+    /// solve_approach(approach) -> Solution
+    ///
+    /// Solves the contact at the rigid approach (m; a float or a string such
+    /// as "100nm"): displacement control, the load free (the solution's
+    /// mean_pressure and load). The approach is measured from the highest
+    /// point of the surface as solved (levelled, holes filled); periodic,
+    /// with the elastic deflection of zero mean. Starts from the previous
+    /// solution; releases the GIL and stops on Ctrl-C as solve does.
+    fn solve_approach(&mut self, py: Python<'_>, approach: &Bound<'_, PyAny>) -> PyResult<Solution> {
+        let w = quantity(approach, Dimension::Length, "approach")?;
+        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
+        let solution = interruptible(py, pool, |check| inner.solve_approach_observed(w, &mut |_, _| check()))?
+            .map_err(contact_error)?;
+        let summary = self.inner.summary(&solution);
+        Ok(Solution { inner: solution, grid: self.grid, summary })
+    }
+
+    /// approach_curve(approaches) -> list[Solution]
+    ///
+    /// Solves every rigid approach (m; floats or strings with a unit) in
+    /// increasing order, each from the previous one, and returns the
+    /// solutions in the order given.
+    fn approach_curve(&mut self, py: Python<'_>, approaches: Vec<Bound<'_, PyAny>>) -> PyResult<Vec<Solution>> {
+        let values: Vec<f64> =
+            approaches.iter().map(|w| quantity(w, Dimension::Length, "approach")).collect::<PyResult<_>>()?;
+        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
+        let solutions =
+            interruptible(py, pool, |check| inner.approach_curve_observed(&values, &mut |_, _, _| check()))?
+                .map_err(contact_error)?;
+        let (grid, contact) = (self.grid, &self.inner);
+        Ok(solutions.into_iter().map(|inner| Solution { summary: contact.summary(&inner), inner, grid }).collect())
+    }
+
     /// forget() -> None
     ///
     /// Forgets the previous solution: the next solve starts afresh.
@@ -877,10 +910,18 @@ impl Solution {
         self.inner.plastic_fraction()
     }
 
-    /// The rigid approach w (m).
+    /// The rigid approach w (m), from the highest point of the surface as
+    /// solved; given under displacement control.
     #[getter]
     fn approach(&self) -> f64 {
         self.inner.approach
+    }
+
+    /// What the solve held fixed: "load" (solve, curve) or "approach"
+    /// (solve_approach, approach_curve).
+    #[getter]
+    fn control(&self) -> &'static str {
+        self.inner.control.name()
     }
 
     /// The mean gap (m) over the points with a surface, contact points counting as 0.

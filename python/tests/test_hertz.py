@@ -85,3 +85,24 @@ def test_yield_strength_and_bodies_give_the_same_material():
     d = asperity.Contact(sphere(), e1="210GPa", nu1=0.3, e2=210e9, nu2=0.3)
     assert d.modulus == pytest.approx(e / (2 * 0.91), rel=1e-15)
     assert d.pmax is None
+
+
+def test_force_at_a_given_approach_is_hertz_within_one_percent():
+    # delta = a^2 / R for a contact 60 cells across; F = (4/3) E* R^(1/2) delta^(3/2).
+    delta = (30 * DX) ** 2 / RADIUS
+    c = asperity.Contact(sphere(), modulus=MODULUS, level="none", tol=1e-12, max_iter=2000)
+    s = c.solve_approach(delta)
+    assert s.converged and s.control == "approach" and s.approach == delta
+    force = 4 / 3 * MODULUS * math.sqrt(RADIUS) * delta**1.5
+    assert abs(s.load / force - 1) < 0.01, (s.load, force)
+
+
+def test_an_approach_curve_and_the_loads_it_finds_agree_capped():
+    c = asperity.Contact(sphere(), modulus=MODULUS, pmax=1.3e8, level="none", tol=1e-12, max_iter=3000)
+    curve = c.approach_curve(["90nm", "40nm"])
+    assert [s.approach for s in curve] == [90e-9, 40e-9]
+    assert curve[0].load > curve[1].load > 0 and curve[0].plastic_fraction > 0
+    back = c.solve(curve[0].mean_pressure)
+    assert back.control == "load"
+    assert abs(back.approach / 90e-9 - 1) < 1e-8
+    assert np.array_equal(back.pressure > 0, curve[0].pressure > 0)

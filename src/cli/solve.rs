@@ -12,12 +12,12 @@ use asperity::contact::Contact;
 use asperity::elastic::Boundary;
 use asperity::material::{Material, MaterialError, Stiffness, Yield};
 use asperity::settings::{self, Setting};
-use asperity::solver::{ContactSolution, Restart, SolverOptions};
+use asperity::solver::{ContactSolution, Control, Restart, SolverOptions};
 use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length, format_pressure};
 
-use asperity::export::{CaseLabel, load_folders, write_case_maps};
+use asperity::export::{CaseLabel, approach_folders, load_folders, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
@@ -25,6 +25,7 @@ use super::{Outcome, count, plausible, usage};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
+#[command(group(clap::ArgGroup::new("loading").required(true).args(["pressures", "approaches"])))]
 pub struct SolveArgs {
     /// Height map in any format asperity reads (detected from the content; `asperity info` lists
     /// a file's channels).
@@ -61,9 +62,19 @@ pub struct SolveArgs {
     pub yield_strength: Option<f64>,
     /// Mean nominal pressure W / (Lx Ly); repeat for several loads (solved in increasing
     /// order with warm start, reported in the order given).
-    #[arg(long = "pressure", value_name = "PA", value_parser = plausible(Meaning::PRESSURE), required = true,
-          allow_hyphen_values = true)]
+    #[arg(long = "pressure", value_name = "PA", value_parser = plausible(Meaning::PRESSURE),
+          conflicts_with = "approaches", allow_hyphen_values = true)]
     pub pressures: Vec<f64>,
+    /// Rigid approach instead of a load (displacement control; the load follows): the distance
+    /// the flat moves in from first touching the highest point of the composite surface as
+    /// solved (levelled, holes filled). Periodic: with the elastic deflection of zero mean, so
+    /// that the approach of full contact is the mean separation. ContactMechanics' offset of the
+    /// same contact is this approach minus the highest height, plus (periodic only) the mean of
+    /// its displacement. Repeat for several (solved in increasing order with warm start, reported
+    /// in the order given).
+    #[arg(long = "approach", value_name = "LEN", value_parser = plausible(Meaning::APPROACH),
+          allow_hyphen_values = true)]
+    pub approaches: Vec<f64>,
     /// Periodic surface (Fourier kernel 2/(E*|q|)); default: non-periodic (DC-FFT).
     #[arg(long)]
     pub periodic: bool,
@@ -135,6 +146,8 @@ struct Report {
     tol: f64,
     max_iter: usize,
     restart: &'static str,
+    /// What the solves held fixed: `load` (--pressure) or `approach` (--approach).
+    control: &'static str,
     setup_seconds: f64,
     cases: Vec<CaseSummary>,
 }
@@ -185,12 +198,26 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         }
         Stiffness::Modulus(_) => None,
     };
-    settings::check_pressures(&args.pressures, pmax).map_err(|e| usage(e.named("--pressure")))?;
+    if args.approaches.is_empty() {
+        settings::check_pressures(&args.pressures, pmax).map_err(|e| usage(e.named("--pressure")))?;
+    } else {
+        settings::check_approaches(&args.approaches).map_err(|e| usage(e.named("--approach")))?;
+    }
+    let control = if args.approaches.is_empty() { Control::Load } else { Control::Approach };
+    let imposed = match control {
+        Control::Load => &args.pressures,
+        Control::Approach => &args.approaches,
+    };
+    let describe = |value: f64| match control {
+        Control::Load => format_pressure(value),
+        Control::Approach => format!("approach {}", format_length(value)),
+    };
     let options = settings::solver_options(Some(args.tol), Some(args.max_iter), Some(args.restart)).map_err(|e| {
         let flag = match e.setting {
             Setting::Tol => "--tol",
             Setting::MaxIter => "--max-iter",
             Setting::Pressure => "--pressure",
+            Setting::Approach => "--approach",
         };
         usage(e.named(flag))
     })?;
@@ -231,25 +258,25 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
 
     // Increasing loads, each warm-started from the previous solution, reported in the order given.
     // A spinner on a terminal (indicatif draws nothing when stderr is not one).
-    let spinner = ProgressBar::with_draw_target(Some(args.pressures.len() as u64), ProgressDrawTarget::stderr());
+    let spinner = ProgressBar::with_draw_target(Some(imposed.len() as u64), ProgressDrawTarget::stderr());
     spinner.set_style(
         ProgressStyle::with_template("{spinner} load {pos}/{len} {msg} ({elapsed})").expect("valid template"),
     );
     spinner.enable_steady_tick(Duration::from_millis(200));
     let mut current = None;
-    let results: Vec<ContactSolution> = contact
-        .curve_observed(&args.pressures, &mut |k, iteration, error| {
-            if current != Some(k) {
-                current = Some(k);
-                spinner.inc(1);
-            }
-            spinner.set_message(format!(
-                "at {}: iteration {iteration}, error {error:.1e}",
-                format_pressure(args.pressures[k])
-            ));
-            std::ops::ControlFlow::Continue(())
-        })
-        .with_context(|| format!("{}: solving", args.surface.display()))?;
+    let mut observer = |k: usize, iteration: usize, error: f64| {
+        if current != Some(k) {
+            current = Some(k);
+            spinner.inc(1);
+        }
+        spinner.set_message(format!("at {}: iteration {iteration}, error {error:.1e}", describe(imposed[k])));
+        std::ops::ControlFlow::Continue(())
+    };
+    let results: Vec<ContactSolution> = match control {
+        Control::Load => contact.curve_observed(imposed, &mut observer),
+        Control::Approach => contact.approach_curve_observed(imposed, &mut observer),
+    }
+    .with_context(|| format!("{}: solving", args.surface.display()))?;
     spinner.finish_and_clear();
     let cases: Vec<CaseSummary> = results.iter().map(|s| contact.summary(s)).collect();
     for c in &cases {
@@ -277,7 +304,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .surface
             .file_name()
             .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
-        let folders = load_folders(&args.pressures);
+        let folders = match control {
+            Control::Load => load_folders(imposed),
+            Control::Approach => approach_folders(imposed),
+        };
         for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
             let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
             write_case_maps(&dir.join(folder), s, grid, &label, args.map_size)?;
@@ -308,6 +338,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         tol: args.tol,
         max_iter: args.max_iter,
         restart: args.restart.name(),
+        control: control.name(),
         setup_seconds,
         cases,
     };

@@ -109,19 +109,33 @@ pub fn load_folder(mean_pressure: f64) -> String {
 /// [`load_folder`] names, with as many more digits as it takes for distinct
 /// loads to get distinct names (`10MPa` and `10.0001MPa`).
 pub fn load_folders(pressures: &[f64]) -> Vec<String> {
+    distinct_folders(pressures, "Pa", "")
+}
+
+/// The folders of the rigid approaches `approaches` (m) of a
+/// displacement-controlled solve, as [`load_folders`]: `approach-100nm`.
+pub fn approach_folders(approaches: &[f64]) -> Vec<String> {
+    distinct_folders(approaches, "m", "approach-")
+}
+
+/// `prefix` and each value in `unit` with SI prefixes, with as many digits
+/// as it takes for distinct values to get distinct names.
+fn distinct_folders(values: &[f64], unit: &str, prefix: &str) -> Vec<String> {
     for significant in 4..=17 {
-        let names: Vec<String> =
-            pressures.iter().map(|&p| scale::si_digits(p, "Pa", "", significant).replace('µ', "u")).collect();
-        let distinct = pressures
+        let names: Vec<String> = values
+            .iter()
+            .map(|&v| format!("{prefix}{}", scale::si_digits(v, unit, "", significant).replace('µ', "u")))
+            .collect();
+        let distinct = values
             .iter()
             .enumerate()
-            .all(|(i, &p)| pressures[..i].iter().zip(&names[..i]).all(|(&q, n)| q == p || *n != names[i]));
+            .all(|(i, &p)| values[..i].iter().zip(&names[..i]).all(|(&q, n)| q == p || *n != names[i]));
         if distinct {
             return names;
         }
     }
     // Seventeen digits tell every two doubles apart.
-    pressures.iter().map(|p| format!("{p:e}Pa")).collect()
+    values.iter().map(|v| format!("{prefix}{v:e}{unit}")).collect()
 }
 
 /// The files [`write_case_maps`] writes for one case.

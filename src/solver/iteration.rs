@@ -49,6 +49,24 @@ const WINDOW_REACH: f64 = 16.0;
 /// Near-bound nodes a grid row can list, as a share of its nodes (1 in 8).
 const NEAR_BOUND_SHARE: usize = 8;
 
+/// What the iterations hold fixed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Imposed {
+    /// The load: every iteration ends with the pressure sum `W / Delta`
+    /// (Pa) that carries the mean pressure `W / (Lx Ly)` (Pa), by the load
+    /// shift; the mean gap over `A - P` stands for the approach.
+    Load {
+        /// `W / (Lx Ly)` (Pa).
+        mean_pressure: f64,
+        /// `W / Delta` (Pa).
+        pressure_sum: f64,
+    },
+    /// The rigid approach `w` (m): the gap of eq. (2) is `g - w`, the load
+    /// is free, and the projection has no load shift (displacement
+    /// control).
+    Approach(f64),
+}
+
 /// How the next iteration finds its gap `g = K p + hi` (step 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum NextGap {
@@ -280,32 +298,44 @@ impl Workspace {
     }
 
     /// One iteration with the initial separation `hi` (m), the cap `p_max`
-    /// (Pa) and the pressure sum `W / Delta` (Pa); returns the relative
-    /// error of eq. (17).
+    /// (Pa) and what is held fixed, the load or the rigid approach; returns
+    /// the relative error of eq. (17).
     pub fn iterate(
         &mut self,
         op: &mut ElasticOperator,
         hi: &Array2<f64>,
         cap: f64,
-        pressure_sum: f64,
+        imposed: Imposed,
         cg: &mut CgState,
     ) -> f64 {
         let hi = hi.as_slice().expect("standard layout");
-        // Steps 1-2, (7)-(8): the gap and its mean over A - P.
+        // Steps 1-2, (7)-(8): the gap and its mean over A - P; under
+        // displacement control the given approach takes the mean's place.
         let Gap { sums: gap, updates } = self.gap(op, hi, cg);
-        let mean = gap.mean();
+        let mean = match imposed {
+            Imposed::Load { .. } => gap.mean(),
+            Imposed::Approach(w) => w,
+        };
         // Step 3, (9).
         let residual = self.residual(&gap, mean, cg.previous_mean);
         // Steps 4-5, (10)-(11), change 1: the shift keeps sum d = 0 over
-        // A - P (the step load-neutral) when A - P changed.
+        // A - P (the step load-neutral) when A - P changed; the load is free
+        // under displacement control.
         let beta = cg.next_direction.beta(residual);
-        let shift = if gap.n_free > 0 { beta * gap.sum_d / gap.n_free as f64 } else { 0.0 };
+        let shift = match imposed {
+            Imposed::Load { .. } if gap.n_free > 0 => beta * gap.sum_d / gap.n_free as f64,
+            Imposed::Load { .. } | Imposed::Approach(_) => 0.0,
+        };
         let direction = Direction { mean, beta, shift };
         // Steps 6-7, (12)-(13).
         let window = Window { half_width: cg.window_half_width, cap };
         let alpha = self.direction_and_step(op, hi, direction, gap.n_free > 0 && residual > 0.0, window, cg);
-        // Step 8, (14)-(16), change 3.
-        let shift = self.load_shift(pressure_sum, window);
+        // Step 8, (14)-(16), change 3; none under displacement control, whose
+        // pressure sum is the trial pressure's clipped at a zero shift.
+        let (shift, pressure_sum) = match imposed {
+            Imposed::Load { pressure_sum, .. } => (self.load_shift(pressure_sum, window), pressure_sum),
+            Imposed::Approach(_) => (0.0, self.unshifted_load(window)),
+        };
         if shift != 0.0 {
             cg.window_half_width = WINDOW_REACH * shift.abs();
         }
@@ -328,7 +358,14 @@ impl Workspace {
         // Step 9, change 4.
         cg.next_direction = NextDirection::after(cg.restart, projected.entries, residual);
         cg.previous_mean = mean;
-        projected.pressure_change / pressure_sum
+        if pressure_sum > 0.0 {
+            projected.pressure_change / pressure_sum
+        } else if projected.pressure_change > 0.0 {
+            // Every node left the contact: as far from the answer as can be.
+            1.0
+        } else {
+            0.0
+        }
     }
 
     /// Steps 1-2, eq. (7): the gap of the present pressure and its sums over
@@ -371,15 +408,17 @@ impl Workspace {
         ordered_sum(self.rows.gap.iter().copied())
     }
 
-    /// Step 3, eq. (9): `R = sum (g - gbar)^2` over `A - P`, from the sum of
-    /// pass A about the previous mean `m0`:
-    /// `sum (g - m0)^2 - n (gbar - m0)^2`. By a pass of its own (pass B) only
-    /// when that difference would lose more than three digits to
-    /// cancellation.
+    /// Step 3, eq. (9): `R = sum (g - m)^2` over `A - P` about `mean`, `m`:
+    /// the mean gap `gbar` under load control, the approach under
+    /// displacement control. From the sums of pass A about the previous
+    /// mean `m0`: `sum (g - m0)^2 - n (gbar - m0)^2 + n (gbar - m)^2`. By a
+    /// pass of its own (pass B) only when that difference would lose more
+    /// than three digits to cancellation.
     fn residual(&mut self, gap: &GapSums, mean: f64, reference: f64) -> f64 {
-        let shift = mean - reference;
-        let offset = gap.n_free as f64 * shift * shift;
-        let residual = gap.sum_sq - offset;
+        let n = gap.n_free as f64;
+        let gbar = if gap.n_free > 0 { gap.sum_g / n } else { mean };
+        let offset = n * (gbar - reference) * (gbar - reference);
+        let residual = gap.sum_sq - offset + n * (gbar - mean) * (gbar - mean);
         let cancels = residual < 0.0 || offset > 1e3 * residual;
         if !cancels {
             return residual;
@@ -459,6 +498,14 @@ impl Workspace {
         let windowed = WindowedLoad { window, sums, near_bound: &self.near_bound };
         let trial = self.p.as_slice().expect("standard layout");
         load::shift_from(trial, &mut self.chunk_loads, pressure_sum, &windowed)
+    }
+
+    /// The sum of the trial pressure clipped to `[0, p_max]` at a zero
+    /// shift (Pa): the pressure sum after the projection under displacement
+    /// control, from the window sums of pass E.
+    fn unshifted_load(&self, window: Window) -> f64 {
+        let sums = ordered_sum(self.rows.step.iter().map(|r| r.window));
+        WindowedLoad { window, sums, near_bound: &self.near_bound }.unshifted_load()
     }
 
     /// Steps 8 and 10, eqs. (14) and (17): pass F, fused into the forward
@@ -576,13 +623,25 @@ mod tests {
         let problem = random_problem(12, 16, 23, Boundary::Periodic, None, false);
         let mut solver = problem.solver();
         let pressure_sum = problem.mean_pressure * problem.heights.len() as f64;
-        solver.initialise(InitialPressure::Uniform, pressure_sum, f64::INFINITY).unwrap();
+        solver
+            .initialise(
+                InitialPressure::Uniform,
+                Imposed::Load { mean_pressure: problem.mean_pressure, pressure_sum },
+                f64::INFINITY,
+            )
+            .unwrap();
         let mut cg = CgState::new(1.0 / solver.self_compliance, Restart::Never);
         let (mut run, mut refreshes) = (0, 0);
         for _ in 0..160 {
             let convolutions = cg.convolutions;
             let updated = matches!(cg.next_gap, NextGap::Updated { .. });
-            solver.work.iterate(&mut solver.op, &solver.separation, f64::INFINITY, pressure_sum, &mut cg);
+            solver.work.iterate(
+                &mut solver.op,
+                &solver.separation,
+                f64::INFINITY,
+                Imposed::Load { mean_pressure: problem.mean_pressure, pressure_sum },
+                &mut cg,
+            );
             // A step costs one convolution (K d); a gap not updated, one more.
             assert!(cg.convolutions - convolutions <= if updated { 1 } else { 2 });
             match cg.next_gap {

@@ -187,6 +187,12 @@ impl WindowedLoad<'_> {
         x == 0.0 || (!self.sums.overflow && x.abs() <= self.window.half_width)
     }
 
+    /// `L(0)`, the load sum at a zero shift (Pa): the window always covers
+    /// it.
+    pub fn unshifted_load(&self) -> f64 {
+        self.evaluate(0.0).load
+    }
+
     /// `L(x)` and its slope, where [`WindowedLoad::covers`] `x`.
     fn evaluate(&self, x: f64) -> LoadSum {
         let WindowSums { inside_sum, inside, above_cap, overflow_load, overflow_inside, .. } = self.sums;

@@ -80,7 +80,7 @@ use std::time::Instant;
 use ndarray::{Array2, ArrayView2, Zip};
 
 use crate::elastic::{Boundary, ElasticError, ElasticOperator, Grid};
-use iteration::{CgState, Workspace};
+use iteration::{CgState, Imposed, Workspace};
 use nodes::NodeState;
 
 /// Relative margin below `p_max` above which a node counts as plastic.
@@ -154,9 +154,30 @@ pub enum SolverError {
         /// Fraction of the nodes that may touch.
         share: f64,
     },
+    /// A periodic elastic contact at an approach of at least the mean
+    /// separation: with a deflection of zero mean the surface cannot close
+    /// every gap, and the load grows without bound.
+    #[error(
+        "approach {approach:.4e} m reaches the mean separation {full_contact:.4e} m of the periodic surface: with a \
+         deflection of zero mean that is full contact under an unbounded load (give a smaller approach, or a cap p_max)"
+    )]
+    ApproachBeyondFullContact {
+        /// The given approach (m).
+        approach: f64,
+        /// The mean of the initial separation `max(z) - z` (m).
+        full_contact: f64,
+    },
     /// Every node is excluded from contact.
     #[error("no node can touch: every point is undefined")]
     NothingToTouch,
+    /// A parameter is not a finite number.
+    #[error("{name} must be a finite number, got {value}")]
+    NonFinite {
+        /// Which parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// An initial pressure has the wrong shape or holds negative or
     /// non-finite values.
     #[error("initial pressure is invalid: {0}")]
@@ -294,6 +315,26 @@ impl Termination {
     }
 }
 
+/// What a solve held fixed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Control {
+    /// The mean nominal pressure (load control): the approach follows.
+    Load,
+    /// The rigid approach (displacement control): the load follows.
+    Approach,
+}
+
+impl Control {
+    /// `load` or `approach`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Control::Load => "load",
+            Control::Approach => "approach",
+        }
+    }
+}
+
 /// The solution of one contact case.
 #[derive(Clone, Debug)]
 pub struct ContactSolution {
@@ -305,11 +346,16 @@ pub struct ContactSolution {
     pub gap: Array2<f64>,
     /// Elastic deflection `u = K p` (m).
     pub deflection: Array2<f64>,
-    /// Rigid approach `w` (m): the mean of `hi + u` over the free contact
-    /// nodes. For a periodic surface the deflection has zero mean.
+    /// Rigid approach `w` (m), from the highest point of the composite
+    /// surface (where `hi = 0`): given under displacement control, else the
+    /// mean of `hi + u` over the free contact nodes. For a periodic surface
+    /// the deflection has zero mean.
     pub approach: f64,
-    /// Requested mean nominal pressure `W / (Lx Ly)` (Pa).
+    /// Mean nominal pressure `W / (Lx Ly)` (Pa): requested under load
+    /// control, the sum of the solved pressure under displacement control.
     pub mean_pressure: f64,
+    /// What the solve held fixed.
+    pub control: Control,
     /// Yield pressure (Pa), `None` for elastic contact.
     pub pmax: Option<f64>,
     /// Iterations done.
@@ -332,7 +378,8 @@ pub struct ContactSolution {
     /// Contact nodes on the outer rows or columns of the grid (non-periodic
     /// only; a non-zero count means the scan is too small for the load).
     pub edge_contact_nodes: usize,
-    /// `Delta sum(p) / W - 1`: the relative load error.
+    /// `Delta sum(p) / W - 1`: the relative load error (zero under
+    /// displacement control, where the load is what the pressure sums to).
     pub load_error: f64,
     /// Where the time of the solve went.
     pub timings: Timings,
@@ -528,20 +575,89 @@ impl Solver {
                 });
             }
         }
+        // The sum of nodal pressures that carries the load: W / Delta.
+        let pressure_sum = mean_pressure * self.work.p.len() as f64;
+        self.run(Imposed::Load { mean_pressure, pressure_sum }, pmax, options, initial, observer)
+    }
+
+    /// Solves the contact at the rigid approach `approach` (m, from the
+    /// highest point of the composite surface; for a periodic surface the
+    /// deflection has zero mean) with yield pressure `pmax` (Pa, `None` for
+    /// elastic contact): displacement control, the load free. The
+    /// solution's `mean_pressure` is the load it carries. An approach of
+    /// zero or less touches nowhere. A warm start (`InitialPressure::Given`)
+    /// is taken as it is, clipped to `[0, p_max]`; `Uniform` starts from no
+    /// pressure.
+    pub fn solve_approach(
+        &mut self,
+        approach: f64,
+        pmax: Option<f64>,
+        options: &SolverOptions,
+        initial: InitialPressure,
+    ) -> Result<ContactSolution, SolverError> {
+        self.solve_approach_observed(approach, pmax, options, initial, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// As [`Solver::solve_approach`], with an observer as in
+    /// [`Solver::solve_observed`].
+    pub fn solve_approach_observed(
+        &mut self,
+        approach: f64,
+        pmax: Option<f64>,
+        options: &SolverOptions,
+        initial: InitialPressure,
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
+    ) -> Result<ContactSolution, SolverError> {
+        if !approach.is_finite() {
+            return Err(SolverError::NonFinite { name: "approach", value: approach });
+        }
+        if let Some(c) = pmax {
+            check_positive("p_max", c)?;
+        }
+        if pmax.is_none() && self.op.boundary() == Boundary::Periodic {
+            let full_contact = self.mean_separation();
+            if approach >= full_contact {
+                return Err(SolverError::ApproachBeyondFullContact { approach, full_contact });
+            }
+        }
+        self.run(Imposed::Approach(approach), pmax, options, initial, observer)
+    }
+
+    /// The mean of the initial separation over the nodes that may touch (m).
+    fn mean_separation(&self) -> f64 {
+        let sum: f64 = match &self.excluded {
+            Some(mask) => self.separation.iter().zip(mask).filter(|(_, out)| !**out).map(|(h, _)| h).sum(),
+            None => self.separation.sum(),
+        };
+        sum / self.contactable as f64
+    }
+
+    /// The iterations of one solve, whatever is held fixed.
+    fn run(
+        &mut self,
+        imposed: Imposed,
+        pmax: Option<f64>,
+        options: &SolverOptions,
+        initial: InitialPressure,
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
+    ) -> Result<ContactSolution, SolverError> {
         options.check()?;
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
-        // The sum of nodal pressures that carries the load: W / Delta.
-        let pressure_sum = mean_pressure * self.work.p.len() as f64;
-        self.initialise(initial, pressure_sum, cap)?;
+        self.initialise(initial, imposed, cap)?;
 
         let mut state = CgState::new(1.0 / self.self_compliance, options.restart);
         // Grows by doubling at most a few times; not once per iteration.
         let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
         let mut termination = Termination::IterationLimit;
         let iterating = Instant::now();
-        for _ in 0..options.max_iter {
-            let error = self.work.iterate(&mut self.op, &self.separation, cap, pressure_sum, &mut state);
+        let touches = !matches!(imposed, Imposed::Approach(w) if w <= 0.0);
+        if !touches {
+            // Nothing penetrates: no pressure is the solution.
+            termination = Termination::Converged;
+        }
+        for _ in 0..if touches { options.max_iter } else { 0 } {
+            let error = self.work.iterate(&mut self.op, &self.separation, cap, imposed, &mut state);
             history.push(error);
             if error <= options.tol {
                 termination = Termination::Converged;
@@ -553,7 +669,7 @@ impl Solver {
             }
         }
         let iteration_seconds = iterating.elapsed().as_secs_f64();
-        let mut solution = self.finish(mean_pressure, pmax, history, termination == Termination::Converged);
+        let mut solution = self.finish(imposed, pmax, history, termination == Termination::Converged);
         // A load the projection could not meet is not a converged answer.
         if termination == Termination::Converged && solution.load_error.abs() > 1e-9 {
             termination = Termination::LoadNotMet;
@@ -569,29 +685,45 @@ impl Solver {
         Ok(solution)
     }
 
-    /// Sets `p` to the initial pressure, feasible and carrying the load.
-    fn initialise(&mut self, initial: InitialPressure, pressure_sum: f64, cap: f64) -> Result<(), SolverError> {
+    /// Sets `p` to the initial pressure: feasible, and under load control
+    /// carrying the load.
+    fn initialise(&mut self, initial: InitialPressure, imposed: Imposed, cap: f64) -> Result<(), SolverError> {
         let p = &mut self.work.p;
-        let uniform = (pressure_sum / self.contactable as f64).min(cap);
-        match initial {
-            InitialPressure::Uniform => p.fill(uniform),
-            InitialPressure::Given(prev) => {
-                if prev.dim() != p.dim() {
-                    return Err(SolverError::InvalidInitialPressure(format!(
-                        "shape {:?}, expected {:?}",
-                        prev.dim(),
-                        p.dim()
-                    )));
+        if let InitialPressure::Given(prev) = initial {
+            if prev.dim() != p.dim() {
+                return Err(SolverError::InvalidInitialPressure(format!(
+                    "shape {:?}, expected {:?}",
+                    prev.dim(),
+                    p.dim()
+                )));
+            }
+            if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(SolverError::InvalidInitialPressure("negative or non-finite values".into()));
+            }
+        }
+        let pressure_sum = match imposed {
+            Imposed::Load { pressure_sum, .. } => pressure_sum,
+            Imposed::Approach(_) => {
+                match initial {
+                    // The first iteration's re-entry step builds the contact.
+                    InitialPressure::Uniform => p.fill(0.0),
+                    InitialPressure::Given(prev) => Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = q.min(cap)),
                 }
-                if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
-                    return Err(SolverError::InvalidInitialPressure("negative or non-finite values".into()));
-                }
-                let sum: f64 = prev.sum();
-                if sum > 0.0 {
-                    let scale = pressure_sum / sum;
-                    Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
-                } else {
-                    p.fill(uniform);
+                f64::NAN
+            }
+        };
+        if let Imposed::Load { .. } = imposed {
+            let uniform = (pressure_sum / self.contactable as f64).min(cap);
+            match initial {
+                InitialPressure::Uniform => p.fill(uniform),
+                InitialPressure::Given(prev) => {
+                    let sum: f64 = prev.sum();
+                    if sum > 0.0 {
+                        let scale = pressure_sum / sum;
+                        Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
+                    } else {
+                        p.fill(uniform);
+                    }
                 }
             }
         }
@@ -603,7 +735,7 @@ impl Solver {
             });
         }
         let p = p.as_slice_mut().expect("standard layout");
-        if !load::scale_to_load(p, pressure_sum, cap) {
+        if matches!(imposed, Imposed::Load { .. }) && !load::scale_to_load(p, pressure_sum, cap) {
             let x = load::shift_to_load(p, &mut self.work.chunk_loads, pressure_sum, cap);
             p.iter_mut().for_each(|v| *v = (*v + x).clamp(0.0, cap));
         }
@@ -622,7 +754,7 @@ impl Solver {
     }
 
     /// Computes gap, deflection, approach and diagnostics of the final state.
-    fn finish(&mut self, mean_pressure: f64, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
+    fn finish(&mut self, imposed: Imposed, pmax: Option<f64>, history: Vec<f64>, converged: bool) -> ContactSolution {
         let cap = pmax.unwrap_or(f64::INFINITY);
         self.work.complete_pressure(cap);
         let pressure = self.work.p.clone();
@@ -638,7 +770,9 @@ impl Solver {
                 max_capped = max_capped.max(g);
             }
         });
-        let approach = if n_free > 0 {
+        let approach = if let Imposed::Approach(w) = imposed {
+            w
+        } else if n_free > 0 {
             sum_free / n_free as f64
         } else if max_capped.is_finite() {
             max_capped
@@ -693,14 +827,19 @@ impl Solver {
                     .count()
             }
         };
-        let pressure_sum = mean_pressure * pressure.len() as f64;
-        let load_error = pressure.sum() / pressure_sum - 1.0;
+        let (control, mean_pressure, load_error) = match imposed {
+            Imposed::Load { mean_pressure, pressure_sum } => {
+                (Control::Load, mean_pressure, pressure.sum() / pressure_sum - 1.0)
+            }
+            Imposed::Approach(_) => (Control::Approach, pressure.sum() / pressure.len() as f64, 0.0),
+        };
         ContactSolution {
             pressure,
             gap,
             deflection,
             approach,
             mean_pressure,
+            control,
             pmax,
             iterations: history.len(),
             error: history.last().copied().unwrap_or(0.0),

@@ -215,11 +215,19 @@ fn fused_iterations(problem: &Problem, restart: Restart, iterations: usize) -> V
     let mut solver = problem.solver();
     let cap = problem.pmax.unwrap_or(f64::INFINITY);
     let pressure_sum = problem.mean_pressure * problem.heights.len() as f64;
-    solver.initialise(InitialPressure::Uniform, pressure_sum, cap).unwrap();
+    solver
+        .initialise(InitialPressure::Uniform, Imposed::Load { mean_pressure: problem.mean_pressure, pressure_sum }, cap)
+        .unwrap();
     let mut cg = CgState::new(1.0 / solver.self_compliance, restart);
     let mut history = Vec::new();
     for _ in 0..iterations {
-        let error = solver.work.iterate(&mut solver.op, &solver.separation, cap, pressure_sum, &mut cg);
+        let error = solver.work.iterate(
+            &mut solver.op,
+            &solver.separation,
+            cap,
+            Imposed::Load { mean_pressure: problem.mean_pressure, pressure_sum },
+            &mut cg,
+        );
         history.push((error, solver.work.pressure(cap)));
     }
     history

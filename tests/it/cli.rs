@@ -727,3 +727,50 @@ fn a_reader_that_closes_the_pipe_early_ends_the_command_without_a_panic() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(out.status.success() || out.status.signal() == Some(libc::SIGPIPE), "{:?}: {stderr}", out.status);
 }
+
+#[test]
+fn approach_replaces_pressure_and_reports_the_load_it_takes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let maps = dir.path().join("maps");
+    let m = maps.to_str().unwrap();
+    let v = solve_json(&path, &["--approach", "40nm", "--approach", "20nm", "--pmax", "3GPa", "--maps", m]);
+    assert_eq!(v["control"], "approach");
+    let cases = v["cases"].as_array().unwrap();
+    let approaches: Vec<f64> = cases.iter().map(|c| c["approach_m"].as_f64().unwrap()).collect();
+    assert_eq!(approaches, [40e-9, 20e-9], "reported in the order given");
+    let w0 = cases[0]["mean_pressure_pa"].as_f64().unwrap();
+    let w1 = cases[1]["mean_pressure_pa"].as_f64().unwrap();
+    assert!(w0 > w1 && w1 > 0.0, "{w0} {w1}");
+    assert!(cases.iter().all(|c| c["converged"] == true && c["load_error"] == 0.0));
+    assert!(maps.join("approach-40nm").join("pressure.tiff").is_file());
+    // The load found, imposed, gives the approach back.
+    let load = format!("{w0}Pa");
+    let back = solve_json(&path, &["--pressure", &load, "--pmax", "3GPa"]);
+    assert_eq!(back["control"], "load");
+    let w = back["cases"][0]["approach_m"].as_f64().unwrap();
+    assert!((w / 40e-9 - 1.0).abs() < 1e-6, "approach {w}");
+    assert_eq!(back["cases"][0]["contact_nodes"], cases[0]["contact_nodes"]);
+}
+
+#[test]
+fn wrong_approaches_are_usage_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let p = path.to_str().unwrap();
+    let base = ["solve", p, "--pixel-size", "0.5um", "--height-unit", "m", "--modulus", "100GPa"];
+    let cases: [(&[&str], &str); 4] = [
+        (&["--approach", "0.1"], "0.1 m is not a plausible approach; write 0.1um"),
+        (&["--approach=-2nm"], "--approach must be positive"),
+        (&["--approach", "1um", "--pressure", "1MPa"], "cannot be used with"),
+        (&[], "--pressure <PA>|--approach <LEN>"),
+    ];
+    for (flags, message) in cases {
+        let mut args = base.to_vec();
+        args.extend_from_slice(flags);
+        let out = run(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(err.contains(message), "{flags:?}: {err}");
+    }
+}

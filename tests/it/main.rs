@@ -4,6 +4,7 @@
 
 mod common;
 
+mod approach;
 mod batch;
 mod cli;
 mod export;
