@@ -8,8 +8,8 @@
 //! pmax = "3GPa"
 //! [solver]              # periodic = false, tol = 1e-8, max_iter = 5000, restart = "never", warm_start = true
 //! periodic = false
-//! [loads]               # pressures = [...], or from / to / count (log-spaced)
-//! pressures = ["10MPa", "100MPa", "1GPa"]
+//! [loads]               # pressures = [...], or from / to / count (log-spaced), or
+//! pressures = ["10MPa", "100MPa", "1GPa"]  # approaches = ["50nm", ...] (displacement control)
 //! [[surface]]           # path (or glob), second, name, pixel_size, size, height_scale,
 //! path = "scans/a.tiff" # height_unit, page, channel (a name or an index), level, holes
 //! pixel_size = "0.39um"
@@ -33,7 +33,7 @@ use crate::io::Overrides;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::prepare::SurfaceSpec;
 use crate::settings;
-use crate::solver::{Restart, SolverOptions};
+use crate::solver::{Control, Restart, SolverOptions};
 use crate::surface::{HolePolicy, Level};
 use crate::units::{Dimension, Meaning, UnitError, length_unit_factor, parse_plausible};
 
@@ -65,7 +65,7 @@ pub enum ManifestError {
 struct Quantity<const M: usize>(f64);
 
 /// What each kind of quantity key stands for (the index is `Quantity`'s `M`).
-const MEANINGS: [Meaning; 7] = [
+const MEANINGS: [Meaning; 8] = [
     Meaning::CONTACT_MODULUS,
     Meaning::YOUNGS_MODULUS,
     Meaning::PRESSURE,
@@ -73,8 +73,9 @@ const MEANINGS: [Meaning; 7] = [
     Meaning::YIELD_STRENGTH,
     Meaning::PIXEL_SIZE,
     Meaning::HEIGHT_SCALE,
+    Meaning::APPROACH,
 ];
-const SCAN_SIDE: usize = 7;
+const SCAN_SIDE: usize = 8;
 
 impl<const M: usize> Quantity<M> {
     fn meaning() -> Meaning {
@@ -133,6 +134,7 @@ type YieldPressure = Quantity<3>;
 type YieldStrength = Quantity<4>;
 type PixelSize = Quantity<5>;
 type HeightScale = Quantity<6>;
+type Approach = Quantity<7>;
 type ScanSide = Quantity<SCAN_SIDE>;
 
 /// A channel in the manifest: its name (`"ZSensor"`) or its index (`2`).
@@ -246,6 +248,7 @@ impl<'de> Deserialize<'de> for RawPressures {
 #[serde(deny_unknown_fields)]
 struct RawLoads {
     pressures: Option<RawPressures>,
+    approaches: Option<Vec<Approach>>,
     from: Option<Pressure>,
     to: Option<Pressure>,
     count: Option<usize>,
@@ -300,7 +303,11 @@ pub struct Plan {
     pub options: SolverOptions,
     /// Start each load from the previous load's solution.
     pub warm_start: bool,
-    /// Mean pressures (Pa), increasing.
+    /// What the cases impose: the mean pressure (load control) or the rigid
+    /// approach (displacement control).
+    pub control: Control,
+    /// Mean pressures (Pa) under load control, rigid approaches (m) under
+    /// displacement control; increasing.
     pub pressures: Vec<f64>,
     /// Surfaces in manifest order (globs expanded and sorted).
     pub surfaces: Vec<PlannedSurface>,
@@ -435,19 +442,37 @@ impl Plan {
                 .collect())
         };
         let l = &raw.loads;
-        let mut pressures = match (&l.pressures, l.from, l.to, l.count) {
-            (Some(RawPressures::List(v)), None, None, None) => v.iter().map(|q| q.0).collect(),
-            (Some(RawPressures::Range(r)), None, None, None) => range(r.from.0, r.to.0, r.count)?,
-            (None, Some(f), Some(t), Some(c)) => range(f.0, t.0, c)?,
-            _ => return Err(invalid("[loads] needs pressures = [...], or from, to and count".into())),
+        let (control, mut pressures) = match (&l.pressures, l.from, l.to, l.count, &l.approaches) {
+            (Some(RawPressures::List(v)), None, None, None, None) => (Control::Load, v.iter().map(|q| q.0).collect()),
+            (Some(RawPressures::Range(r)), None, None, None, None) => {
+                (Control::Load, range(r.from.0, r.to.0, r.count)?)
+            }
+            (None, Some(f), Some(t), Some(c), None) => (Control::Load, range(f.0, t.0, c)?),
+            (None, None, None, None, Some(w)) => (Control::Approach, w.iter().map(|q| q.0).collect()),
+            _ => {
+                return Err(invalid(
+                    "[loads] needs pressures = [...], or from, to and count, or approaches = [...]: one of them".into(),
+                ));
+            }
+        };
+        let what = match control {
+            Control::Load => "pressure",
+            Control::Approach => "approach",
         };
         if pressures.is_empty() {
-            return Err(invalid("[loads] lists no pressure".into()));
+            return Err(invalid(format!("[loads] lists no {what}")));
         }
         if pressures.len() > MAX_LOADS {
-            return Err(invalid(format!("[loads] lists {} pressures: at most {MAX_LOADS}", pressures.len())));
+            return Err(invalid(format!("[loads] lists {} {what} values: at most {MAX_LOADS}", pressures.len())));
         }
-        settings::check_pressures(&pressures, pmax).map_err(|e| invalid(e.named("[loads] pressure")))?;
+        match control {
+            Control::Load => {
+                settings::check_pressures(&pressures, pmax).map_err(|e| invalid(e.named("[loads] pressure")))?
+            }
+            Control::Approach => {
+                settings::check_approaches(&pressures).map_err(|e| invalid(e.named("[loads] approach")))?
+            }
+        }
         pressures.sort_by(f64::total_cmp);
         pressures.dedup();
 
@@ -550,6 +575,7 @@ impl Plan {
             periodic: raw.solver.periodic.unwrap_or(false),
             options,
             warm_start: raw.solver.warm_start.unwrap_or(true),
+            control,
             pressures,
             surfaces,
             maps: raw.maps.unwrap_or(false),
@@ -562,7 +588,7 @@ impl Plan {
         self.surfaces.iter().flat_map(|s| self.pressures.iter().map(|&p| self.case_key(s, p))).collect()
     }
 
-    /// The key of the case (surface `s`, pressure `p`): MD5 of the surface's
+    /// The key of the case (surface `s`, pressure or approach): MD5 of the surface's
     /// name, of its files' content and of every parameter that changes the
     /// answer, so that two names for the same bytes are two cases, and a
     /// renamed surface is a new one.
@@ -588,7 +614,12 @@ impl Plan {
             self.options.max_iter,
             bits(Some(pressure))
         );
-        // The default restart and channel add nothing, so keys of earlier runs stay valid.
+        // The default restart, channel and control add nothing, so keys of
+        // earlier runs stay valid.
+        let text = match self.control {
+            Control::Load => text,
+            Control::Approach => format!("{text}\ncontrol approach"),
+        };
         let text = match self.options.restart {
             Restart::Never => text,
             other => format!("{text}\nrestart {}", other.name()),
@@ -621,6 +652,29 @@ mod tests {
 
     const BASE: &str =
         "[material]\nmodulus = \"100GPa\"\npmax = \"3GPa\"\n[loads]\npressures = [\"1GPa\", \"10MPa\"]\n";
+
+    #[test]
+    fn approaches_make_a_displacement_controlled_plan_with_keys_of_their_own() {
+        let d = with_files(&["a.txt"]);
+        let text = |loads: &str| {
+            format!("[material]\nmodulus = \"100GPa\"\n[loads]\n{loads}\n[[surface]]\npath = \"a.txt\"\n")
+        };
+        let p = plan(d.path(), &text("approaches = [\"0.2um\", 5e-8]")).unwrap();
+        assert_eq!((p.control, p.pressures.clone()), (Control::Approach, vec![5e-8, 2e-7]));
+        // The same number as a load and as an approach: two cases.
+        let load = plan(d.path(), &text("pressures = [\"1MPa\"]")).unwrap();
+        assert_eq!(load.control, Control::Load);
+        assert_ne!(load.case_key(&load.surfaces[0], 5e-8), p.case_key(&p.surfaces[0], 5e-8));
+        for (loads, needle) in [
+            ("approaches = [0.1]", "0.1 m is not a plausible approach; write \"0.1um\""),
+            ("approaches = [\"-5nm\"]", "[loads] approach must be positive"),
+            ("approaches = []", "[loads] lists no approach"),
+            ("approaches = [\"5nm\"]\npressures = [\"1MPa\"]", "one of them"),
+        ] {
+            let e = plan(d.path(), &text(loads)).unwrap_err().to_string();
+            assert!(e.contains(needle), "{loads}: {e}");
+        }
+    }
 
     #[test]
     fn manifest_expands_to_a_plan() {

@@ -10,9 +10,10 @@ use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
-use crate::export::{CaseLabel, case_maps_exist, load_folders, write_case_maps};
+use crate::export::{CaseLabel, approach_folders, case_maps_exist, load_folders, write_case_maps};
 use crate::memory::{TooLarge, available_bytes, solve_bytes};
 use crate::prepare::prepare;
+use crate::solver::Control;
 use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
@@ -72,8 +73,9 @@ impl Shard {
 
 /// What a run reports as it goes (the library prints nothing itself).
 pub trait Observer: Sync {
-    /// A solve of `surface` at `pressure` reached iteration `iteration`.
-    fn iteration(&self, _surface: &str, _pressure: f64, _iteration: usize) {}
+    /// A solve of `surface` at `case` (the load or the approach as words:
+    /// `100.000 MPa`, `approach 50.000 nm`) reached iteration `iteration`.
+    fn iteration(&self, _surface: &str, _case: &str, _iteration: usize) {}
     /// A case finished (or was found done).
     fn case_done(&self, _row: &ResultRow, _skipped: bool) {}
     /// A surface could not be read or solved; its remaining cases are lost.
@@ -238,7 +240,14 @@ fn run_task(
     force: bool,
 ) -> Result<(), TaskError> {
     let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
-    let load_names = load_folders(&plan.pressures);
+    let load_names = match plan.control {
+        Control::Load => load_folders(&plan.pressures),
+        Control::Approach => approach_folders(&plan.pressures),
+    };
+    let describe = |value: f64| match plan.control {
+        Control::Load => crate::units::format_pressure(value),
+        Control::Approach => format!("approach {}", crate::units::format_length(value)),
+    };
     let results = sink.lock().expect("sink lock").dir().to_path_buf();
     let maps_of =
         |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
@@ -302,21 +311,26 @@ fn run_task(
                 };
                 TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
             })?;
-        for (k, (&pressure, key)) in plan.pressures.iter().zip(&keys).enumerate() {
+        for (k, (&value, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             if !todo[k] {
                 // A load done before: the next starts afresh, as it did then.
                 contact.forget();
                 continue;
             }
-            let solution = contact
-                .solve_observed(pressure, &mut |it, _| {
-                    observer.iteration(&surface.name, pressure, it);
-                    std::ops::ControlFlow::Continue(())
-                })
-                .map_err(|e| {
-                    let done = todo[..k].iter().filter(|t| **t).count();
-                    TaskError::Case(format!("{} at {pressure} Pa: {e}", surface.name), lost(done))
-                })?;
+            let at = describe(value);
+            let mut observe = |it: usize, _: f64| {
+                observer.iteration(&surface.name, &at, it);
+                std::ops::ControlFlow::Continue(())
+            };
+            let solved = match plan.control {
+                Control::Load => contact.solve_observed(value, &mut observe),
+                Control::Approach => contact.solve_approach_observed(value, &mut observe),
+            };
+            let solution = solved.map_err(|e| {
+                let done = todo[..k].iter().filter(|t| **t).count();
+                TaskError::Case(format!("{} at {at}: {e}", surface.name), lost(done))
+            })?;
+            let pressure = solution.mean_pressure;
             let row = ResultRow {
                 surface: surface.name.clone(),
                 second: surface.second_name.clone(),
@@ -333,6 +347,7 @@ fn run_task(
                 key: key.clone(),
                 channel: prepared.channel.clone(),
                 version: crate::VERSION.to_string(),
+                control: solution.control.name().to_string(),
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
@@ -348,14 +363,15 @@ fn run_task(
                     );
                 if let Err(e) = written {
                     observer.warning(&format!(
-                        "maps of {} at {pressure} Pa not written: {e}; they are drawn on the next run",
-                        surface.name
+                        "maps of {} at {} not written: {e}; they are drawn on the next run",
+                        surface.name,
+                        describe(value)
                     ));
                     summary.lock().expect("lock").maps_failed += 1;
                 }
             }
             if let Some(w) = row.case.filled_contact_warning() {
-                observer.warning(&format!("{} at {}: {w}", surface.name, crate::units::format_pressure(pressure)));
+                observer.warning(&format!("{} at {}: {w}", surface.name, describe(value)));
             }
             sink.lock().expect("sink lock").append(row.clone()).map_err(TaskError::Sink)?;
             {

@@ -103,6 +103,10 @@ pub struct ResultRow {
     /// before versions were recorded).
     #[serde(default)]
     pub version: String,
+    /// What the case imposed: `load` or `approach` (empty in rows written
+    /// before displacement control).
+    #[serde(default)]
+    pub control: String,
 }
 
 /// The columns of a curve file beyond the case summary's: the parameters
@@ -577,6 +581,7 @@ mod tests {
             key: format!("{surface}-{p}"),
             channel: "Height".into(),
             version: crate::VERSION.into(),
+            control: "load".into(),
         }
     }
 
@@ -600,6 +605,7 @@ mod tests {
             "contact_on_filled_nodes",
             "elastic_energy_j",
             "version",
+            "control",
         ] {
             json.as_object_mut().unwrap().remove(later).expect(later);
         }
@@ -607,9 +613,9 @@ mod tests {
         assert_eq!(old.channel, "");
         assert_eq!(old.case.termination, None, "not recorded then");
         assert!(old.case.load_error.is_nan() && old.case.kappa.is_nan());
-        assert_eq!((old.case.contact_on_filled_nodes, old.version.as_str()), (None, ""));
+        assert_eq!((old.case.contact_on_filled_nodes, old.version.as_str(), old.control.as_str()), (None, "", ""));
         let header = ResultRow::csv_header();
-        assert!(header.ends_with(",key,channel,version"), "{header}");
+        assert!(header.ends_with(",key,channel,version,control"), "{header}");
         assert_eq!(old.csv_line().split(',').count(), header.split(',').count());
         assert!(old.csv_line().contains(",plane,fill,0,a-1,"), "not recorded is empty: {}", old.csv_line());
     }

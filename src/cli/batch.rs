@@ -69,9 +69,9 @@ struct Progress {
 }
 
 impl Observer for Progress {
-    fn iteration(&self, surface: &str, pressure: f64, iteration: usize) {
+    fn iteration(&self, surface: &str, case: &str, iteration: usize) {
         if iteration.is_multiple_of(10) {
-            self.bar.set_message(format!("{surface} at {}: iteration {iteration}", format_pressure(pressure)));
+            self.bar.set_message(format!("{surface} at {case}: iteration {iteration}"));
         }
     }
     fn case_done(&self, row: &ResultRow, _skipped: bool) {

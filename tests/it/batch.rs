@@ -526,3 +526,50 @@ fn sigterm_leaves_no_temporary_and_keeps_the_finished_rows() {
     let (stdout, _) = batch(&args, 0);
     assert!(stdout.contains(&format!("{} solved", 30 - done)), "{stdout}");
 }
+
+#[test]
+fn a_batch_of_approaches_gives_the_rows_of_solve_approach_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 2, 48);
+    let m = dir.path().join("approaches.toml");
+    let text = "[material]\nmodulus = \"100GPa\"\npmax = \"2GPa\"\n[loads]\napproaches = [\"60nm\", \"20nm\"]\n\
+                [[surface]]\npath = \"s*.tiff\"\n";
+    std::fs::write(&m, text).unwrap();
+    let out = dir.path().join("out");
+    let (m, o) = (m.to_str().unwrap(), out.to_str().unwrap());
+    ok(&run(&["batch", m, "-o", o, "--quiet"]));
+    let rows = jsonl(&out);
+    assert_eq!(rows.len(), 4);
+    for row in &rows {
+        assert_eq!(row["control"], "approach");
+        let surface = dir.path().join(row["surface"].as_str().unwrap());
+        let w = format!("{}m", row["approach_m"].as_f64().unwrap());
+        let solved = ok(&run(&[
+            "solve",
+            surface.to_str().unwrap(),
+            "--modulus",
+            "100GPa",
+            "--pmax",
+            "2GPa",
+            "--approach",
+            &w,
+            "--json",
+        ]));
+        let solved: Value = serde_json::from_str(&solved).unwrap();
+        let case = &solved["cases"][0];
+        // The batch warm-starts the larger approach from the smaller: the
+        // same answer to the tolerance.
+        let (a, b) = (case["mean_pressure_pa"].as_f64().unwrap(), row["mean_pressure_pa"].as_f64().unwrap());
+        assert!((a / b - 1.0).abs() < 1e-6, "{a} against {b}");
+        assert_eq!(case["contact_nodes"], row["contact_nodes"]);
+    }
+    // A second run finds every case done; a manifest with both kinds is refused.
+    let again = ok(&run(&["batch", m, "-o", o]));
+    assert!(again.contains("0 solved, 4 already done"), "{again}");
+    let both = dir.path().join("both.toml");
+    std::fs::write(&both, text.replace("approaches", "pressures = [\"1MPa\"]\napproaches")).unwrap();
+    let out = run(&["batch", both.to_str().unwrap(), "-o", o]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "a manifest is a file: {err}");
+    assert!(err.contains("approaches = [...]: one of them"), "{err}");
+}
