@@ -26,7 +26,9 @@ use ndarray::Array2;
 
 use crate::elastic::Boundary;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
-use crate::solver::{ContactSolution, InitialPressure, Restart, Solver, SolverError, SolverOptions};
+use crate::solver::{
+    ContactSolution, HalfResolution, InitialPressure, Restart, Solver, SolverError, SolverOptions, Termination,
+};
 use crate::summary::{CaseSummary, SurfaceContext};
 use crate::surface::{HolePolicy, Surface, SurfaceError};
 
@@ -57,6 +59,7 @@ pub struct ContactBuilder<'s> {
     options: SolverOptions,
     holes: HolePolicy,
     warm_start: bool,
+    check_resolution: bool,
 }
 
 impl<'s> ContactBuilder<'s> {
@@ -140,9 +143,25 @@ impl<'s> ContactBuilder<'s> {
         self
     }
 
+    /// Solves every case a second time on every second point of the
+    /// surface (same size, half the resolution: a quarter of the nodes) and
+    /// reports its area and plastic fractions with the case
+    /// (`ContactSolution::half_resolution`), so that the caller sees whether
+    /// the scan resolves the contact. Off by default.
+    pub fn check_resolution(mut self, check: bool) -> Self {
+        self.check_resolution = check;
+        self
+    }
+
     /// Checks the settings, handles the surface's holes and plans the
     /// elastic operator: the contact is ready to solve loads.
     pub fn build(self) -> Result<Contact, ContactError> {
+        let half = if self.check_resolution {
+            let coarse = self.surface.every_second_point()?;
+            Some(Box::new(ContactBuilder { surface: &coarse, check_resolution: false, ..self.clone() }.build()?))
+        } else {
+            None
+        };
         let material = Material::new(self.stiffness.ok_or(ContactError::NoModulus)?, self.yield_)?;
         self.options.check()?;
         let (heights, excluded) = self.surface.for_contact(self.holes)?;
@@ -154,7 +173,15 @@ impl<'s> ContactBuilder<'s> {
             self.boundary,
         )?;
         let context = SurfaceContext::new(self.surface, material.modulus, self.holes);
-        Ok(Contact { solver, material, options: self.options, warm_start: self.warm_start, previous: None, context })
+        Ok(Contact {
+            solver,
+            material,
+            options: self.options,
+            warm_start: self.warm_start,
+            previous: None,
+            context,
+            half,
+        })
     }
 }
 
@@ -175,6 +202,8 @@ pub struct Contact {
     previous: Option<Array2<f64>>,
     /// The surface's Sq, Sdq and filled points, for the summaries.
     context: SurfaceContext,
+    /// The same contact on every second point, for the resolution check.
+    half: Option<Box<Contact>>,
 }
 
 impl Contact {
@@ -191,6 +220,7 @@ impl Contact {
             options: SolverOptions::default(),
             holes: HolePolicy::Fill,
             warm_start: true,
+            check_resolution: false,
         }
     }
 
@@ -239,9 +269,12 @@ impl Contact {
             (Some(p), true) => InitialPressure::Given(p.view()),
             _ => InitialPressure::Uniform,
         };
-        let solution =
+        let mut solution =
             self.solver.solve_observed(mean_pressure, self.material.pmax, &self.options, initial, observer)?;
         self.previous = Some(solution.pressure.clone());
+        if let Some(half) = self.half.as_deref_mut().filter(|_| solution.termination != Termination::Interrupted) {
+            solution.half_resolution = Some(HalfResolution::of(&half.solve_observed(mean_pressure, observer)?));
+        }
         Ok(solution)
     }
 
@@ -265,15 +298,21 @@ impl Contact {
             (Some(p), true) => InitialPressure::Given(p.view()),
             _ => InitialPressure::Uniform,
         };
-        let solution =
+        let mut solution =
             self.solver.solve_approach_observed(approach, self.material.pmax, &self.options, initial, observer)?;
         self.previous = Some(solution.pressure.clone());
+        if let Some(half) = self.half.as_deref_mut().filter(|_| solution.termination != Termination::Interrupted) {
+            solution.half_resolution = Some(HalfResolution::of(&half.solve_approach_observed(approach, observer)?));
+        }
         Ok(solution)
     }
 
     /// Forgets the previous solution: the next solve starts afresh.
     pub fn forget(&mut self) {
         self.previous = None;
+        if let Some(half) = self.half.as_deref_mut() {
+            half.forget();
+        }
     }
 
     /// Solves every load of `pressures` (Pa), in increasing order (each from
@@ -323,7 +362,7 @@ impl Contact {
         let mut solved: Vec<Option<ContactSolution>> = (0..values.len()).map(|_| None).collect();
         for &k in &order {
             let solution = solve(self, values[k], &mut |it, e| observer(k, it, e))?;
-            let stop = solution.termination == crate::solver::Termination::Interrupted;
+            let stop = solution.termination == Termination::Interrupted;
             solved[k] = Some(solution);
             if stop {
                 break;
@@ -376,6 +415,28 @@ mod tests {
             assert_eq!(again.contact_nodes, r.contact_nodes);
             assert!((again.mean_pressure / r.mean_pressure - 1.0).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn the_resolution_check_is_the_same_case_solved_on_every_second_point() {
+        let s = rough(64);
+        let mut c = Contact::new(&s).modulus(100e9).pmax(3e9).check_resolution(true).build().unwrap();
+        let coarse = s.every_second_point().unwrap();
+        assert_eq!((coarse.grid().nx, coarse.grid().dx), (32, 2e-6));
+        let mut direct = Contact::new(&coarse).modulus(100e9).pmax(3e9).build().unwrap();
+        for (r, d) in c.curve(&[1e8, 3e8]).unwrap().iter().zip(direct.curve(&[1e8, 3e8]).unwrap()) {
+            let half = r.half_resolution.expect("checked");
+            assert_eq!((half.area_fraction, half.plastic_fraction), (d.area_fraction(), d.plastic_fraction()));
+            assert!(half.converged);
+            let summary = c.summary(r);
+            assert_eq!(summary.area_fraction_half, Some(d.area_fraction()));
+            let change = summary.area_fraction_half_change.unwrap();
+            assert_eq!(change, d.area_fraction() / r.area_fraction() - 1.0);
+        }
+        // Without the check: nothing.
+        let mut plain = Contact::new(&s).modulus(100e9).build().unwrap();
+        let r = plain.solve(1e8).unwrap();
+        assert!(r.half_resolution.is_none() && plain.summary(&r).area_fraction_half.is_none());
     }
 
     #[test]

@@ -165,6 +165,21 @@ pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
     check(solve_bytes(grid, boundary), || format!("a solve of {} x {} nodes", grid.nx, grid.ny))
 }
 
+/// Memory a solve of `grid` with the resolution check holds (bytes): the
+/// solve's and that of the same contact on every second point, which lives
+/// beside it.
+pub fn solve_with_resolution_check_bytes(grid: Grid, boundary: Boundary) -> u64 {
+    let half = Grid { nx: grid.nx.div_ceil(2), ny: grid.ny.div_ceil(2), dx: 2.0 * grid.dx, dy: 2.0 * grid.dy };
+    solve_bytes(grid, boundary) + solve_bytes(half, boundary)
+}
+
+/// As [`check_solve`], for a solve with the resolution check.
+pub fn check_solve_with_resolution_check(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
+    check(solve_with_resolution_check_bytes(grid, boundary), || {
+        format!("a solve of {} x {} nodes with its resolution check", grid.nx, grid.ny)
+    })
+}
+
 /// Bytes to decode and prepare a map of `points` points for the statistics
 /// or a picture: the decoded map, its scaled and levelled copies, the hole
 /// filling's work arrays (an estimate on the large side, 48 bytes a point).

@@ -120,6 +120,23 @@ pub struct CaseSummary {
     /// rigid mode stores nothing).
     #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
     pub elastic_energy_j: f64,
+    /// With a resolution check: the area fraction of the same case solved
+    /// on every second point of the surface (null without the check).
+    #[serde(default)]
+    pub area_fraction_half: Option<f64>,
+    /// With a resolution check: the plastic fraction at half the
+    /// resolution.
+    #[serde(default)]
+    pub plastic_fraction_half: Option<f64>,
+    /// `area_fraction_half / area_fraction - 1`: how much the area moves
+    /// when the resolution is halved (null without the check or without
+    /// contact).
+    #[serde(default)]
+    pub area_fraction_half_change: Option<f64>,
+    /// `plastic_fraction_half / plastic_fraction - 1` (null without the
+    /// check or without plastic nodes).
+    #[serde(default)]
+    pub plastic_fraction_half_change: Option<f64>,
 }
 
 /// What a case's numbers are read against: the surface solved, its
@@ -203,6 +220,9 @@ impl CaseSummary {
     pub fn new(solution: &ContactSolution, grid: Grid) -> Self {
         let (lx, ly) = grid.size();
         let r = &solution.residuals;
+        let half = solution.half_resolution;
+        // The relative change from `full` to `coarse`; none from zero.
+        let change = |coarse: f64, full: f64| (full > 0.0).then(|| coarse / full - 1.0);
         CaseSummary {
             mean_pressure_pa: solution.mean_pressure,
             load_n: solution.mean_pressure * lx * ly,
@@ -239,6 +259,10 @@ impl CaseSummary {
                 * Zip::from(&solution.pressure).and(&solution.deflection).fold(0.0, |e, &p, &u| e + p * u)
                 * grid.dx
                 * grid.dy,
+            area_fraction_half: half.map(|h| h.area_fraction),
+            plastic_fraction_half: half.map(|h| h.plastic_fraction),
+            area_fraction_half_change: half.and_then(|h| change(h.area_fraction, solution.area_fraction())),
+            plastic_fraction_half_change: half.and_then(|h| change(h.plastic_fraction, solution.plastic_fraction())),
         }
     }
 

@@ -131,6 +131,12 @@ class Solution:
     def control(self) -> Literal["load", "approach"]:
         """What the solve held fixed."""
     @property
+    def area_fraction_half(self) -> Optional[float]:
+        """With check_resolution: the area fraction at half the resolution."""
+    @property
+    def plastic_fraction_half(self) -> Optional[float]:
+        """With check_resolution: the plastic fraction at half the resolution."""
+    @property
     def mean_gap(self) -> float:
         """The mean gap (m), contact points counting as 0."""
     @property
@@ -225,10 +231,12 @@ class Contact:
         threads: Optional[int] = None,
         warm_start: bool = True,
         force: bool = False,
+        check_resolution: bool = False,
     ) -> None:
         """modulus: E* (Pa), or e1, nu1, e2, nu2; pmax (Pa) or yield_strength (Pa, pmax = 3 S);
         neither is elastic. level default: "none" for arrays, "plane" ("mean" if periodic) for
-        files. threads: a pool of its own with that many threads."""
+        files. threads: a pool of its own with that many threads. check_resolution: solve every
+        case again on every second point (Solution.area_fraction_half, plastic_fraction_half)."""
     def solve(self, mean_pressure: Optional[_Pressure] = None, *, load: Optional[float] = None) -> Solution:
         """Solve at a mean pressure (Pa) or a load (N), warm-started; Ctrl-C raises KeyboardInterrupt."""
     def curve(

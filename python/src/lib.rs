@@ -588,7 +588,7 @@ impl Contact {
     #[pyo3(signature = (
         surface, modulus=None, pmax=None, *, periodic=false, level=None, holes="fill", tol=1e-8,
         max_iter=5000, restart="never", e1=None, nu1=None, e2=None, nu2=None, yield_strength=None,
-        threads=None, warm_start=true, force=false
+        threads=None, warm_start=true, force=false, check_resolution=false
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -610,6 +610,7 @@ impl Contact {
         threads: Option<usize>,
         warm_start: bool,
         force: bool,
+        check_resolution: bool,
     ) -> PyResult<Self> {
         if surface.cast::<Profile>().is_ok() {
             return Err(PyValueError::new_err(
@@ -659,7 +660,12 @@ impl Contact {
         };
         let grid = surface.inner.grid();
         if !force {
-            asperity::memory::check_solve(grid, boundary).map_err(|e| {
+            let checked = if check_resolution {
+                asperity::memory::check_solve_with_resolution_check(grid, boundary)
+            } else {
+                asperity::memory::check_solve(grid, boundary)
+            };
+            checked.map_err(|e| {
                 PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway"))
             })?;
         }
@@ -684,7 +690,8 @@ impl Contact {
                 .boundary(boundary)
                 .options(options)
                 .holes(holes)
-                .warm_start(warm_start);
+                .warm_start(warm_start)
+                .check_resolution(check_resolution);
             if let Some(s) = stiffness {
                 builder = builder.stiffness(s);
             }
@@ -915,6 +922,20 @@ impl Solution {
     #[getter]
     fn approach(&self) -> f64 {
         self.inner.approach
+    }
+
+    /// With check_resolution=True: the area fraction of the same case on
+    /// every second point of the surface (half the resolution); else None.
+    #[getter]
+    fn area_fraction_half(&self) -> Option<f64> {
+        self.summary.area_fraction_half
+    }
+
+    /// With check_resolution=True: the plastic fraction at half the
+    /// resolution; else None.
+    #[getter]
+    fn plastic_fraction_half(&self) -> Option<f64> {
+        self.summary.plastic_fraction_half
     }
 
     /// What the solve held fixed: "load" (solve, curve) or "approach"

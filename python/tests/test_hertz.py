@@ -106,3 +106,12 @@ def test_an_approach_curve_and_the_loads_it_finds_agree_capped():
     assert back.control == "load"
     assert abs(back.approach / 90e-9 - 1) < 1e-8
     assert np.array_equal(back.pressure > 0, curve[0].pressure > 0)
+
+
+def test_check_resolution_reports_the_fractions_at_half_the_resolution():
+    c = asperity.Contact(sphere(), modulus=MODULUS, level="none", tol=1e-10, check_resolution=True)
+    s = c.solve(load=LOAD)
+    assert s.area_fraction_half is not None and abs(s.area_fraction_half / s.area_fraction - 1) < 0.05
+    assert s.to_dict()["area_fraction_half"] == s.area_fraction_half
+    plain = asperity.Contact(sphere(), modulus=MODULUS, level="none").solve(load=LOAD)
+    assert plain.area_fraction_half is None and plain.plastic_fraction_half is None

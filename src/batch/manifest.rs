@@ -3,6 +3,7 @@
 //! ```toml
 //! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! map_size = 1024       # longer side of each map (px, 16 to 8192); default: the grid scaled by a whole factor
+//! check_resolution = false  # true: every case again at half the resolution (area_fraction_half, ...)
 //! [material]            # modulus, or e1, nu1, e2, nu2; pmax, or yield_strength
 //! modulus = "100GPa"
 //! pmax = "3GPa"
@@ -15,7 +16,7 @@
 //! pixel_size = "0.39um"
 //! ```
 //!
-//! `maps` is the one key outside the tables, so it comes before the first
+//! `maps`, `map_size` and `check_resolution` are the keys outside the tables, so they come before the first
 //! of them (in TOML a key after `[loads]` belongs to `[loads]`). Unknown
 //! keys are errors naming the key and its line; relative paths are taken
 //! from the manifest's folder.
@@ -173,6 +174,8 @@ struct RawManifest {
     maps: Option<bool>,
     /// Longer side of each map (px).
     map_size: Option<i64>,
+    /// Solve every case again at half the resolution.
+    check_resolution: Option<bool>,
     material: RawMaterial,
     #[serde(default)]
     solver: RawSolver,
@@ -316,6 +319,9 @@ pub struct Plan {
     /// Longer side of each map (px); `None`: the grid scaled by a whole
     /// factor.
     pub map_size: Option<u32>,
+    /// Solve every case again on every second point of its surface and
+    /// report the fractions there (`ContactBuilder::check_resolution`).
+    pub check_resolution: bool,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -580,6 +586,7 @@ impl Plan {
             surfaces,
             maps: raw.maps.unwrap_or(false),
             map_size,
+            check_resolution: raw.check_resolution.unwrap_or(false),
         })
     }
 
@@ -620,6 +627,8 @@ impl Plan {
             Control::Load => text,
             Control::Approach => format!("{text}\ncontrol approach"),
         };
+        // A row with the resolution check holds more than one without.
+        let text = if self.check_resolution { format!("{text}\ncheck resolution") } else { text };
         let text = match self.options.restart {
             Restart::Never => text,
             other => format!("{text}\nrestart {}", other.name()),
@@ -674,6 +683,18 @@ mod tests {
             let e = plan(d.path(), &text(loads)).unwrap_err().to_string();
             assert!(e.contains(needle), "{loads}: {e}");
         }
+    }
+
+    #[test]
+    fn check_resolution_is_a_top_level_key_with_keys_of_its_own() {
+        let d = with_files(&["a.txt"]);
+        let body = format!("{BASE}[[surface]]\npath = \"a.txt\"\n");
+        let checked = plan(d.path(), &format!("check_resolution = true\n{body}")).unwrap();
+        let plain = plan(d.path(), &body).unwrap();
+        assert!(checked.check_resolution && !plain.check_resolution);
+        assert_ne!(checked.case_key(&checked.surfaces[0], 1e9), plain.case_key(&plain.surfaces[0], 1e9));
+        let e = plan(d.path(), &format!("check_resolution = \"yes\"\n{body}")).unwrap_err().to_string();
+        assert!(e.contains("line 1") && e.contains("expected a boolean"), "{e}");
     }
 
     #[test]

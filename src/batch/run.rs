@@ -285,7 +285,11 @@ fn run_task(
     }
     let grid = prepared.grid;
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let needed = solve_bytes(grid, boundary);
+    let needed = if plan.check_resolution {
+        crate::memory::solve_with_resolution_check_bytes(grid, boundary)
+    } else {
+        solve_bytes(grid, boundary)
+    };
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
@@ -301,6 +305,7 @@ fn run_task(
             .options(plan.options)
             .holes(prepared.holes)
             .warm_start(plan.warm_start)
+            .check_resolution(plan.check_resolution)
             .build()
             .map_err(|e| {
                 let hint = match &e {

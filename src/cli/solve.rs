@@ -105,6 +105,12 @@ pub struct SolveArgs {
     /// Solve even when the estimated memory exceeds what the machine has.
     #[arg(long)]
     pub force: bool,
+    /// Solve every case again on every second point of the surface (same size, half the
+    /// resolution) and report its area and plastic fractions and their relative change
+    /// (area_fraction_half, plastic_fraction_half, ..._change): whether the scan resolves the
+    /// contact. The coarse grid has a quarter of the nodes: a quarter more work at most.
+    #[arg(long)]
+    pub check_resolution: bool,
     /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
     /// pressure.tiff (Pa), gap.tiff (m), displacement.tiff (the elastic deflection u = K p, m).
     #[arg(long, value_name = "DIR")]
@@ -242,7 +248,12 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     if !args.force {
-        asperity::memory::check_solve(grid, boundary).map_err(|e| {
+        let checked = if args.check_resolution {
+            asperity::memory::check_solve_with_resolution_check(grid, boundary)
+        } else {
+            asperity::memory::check_solve(grid, boundary)
+        };
+        checked.map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
@@ -252,6 +263,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         .boundary(boundary)
         .options(options)
         .holes(prepared.holes)
+        .check_resolution(args.check_resolution)
         .build()
         .with_context(|| args.surface.display().to_string())?;
     let setup_seconds = started.elapsed().as_secs_f64();
@@ -455,5 +467,20 @@ fn print_table(r: &Report) {
             if c.converged { "yes" } else { "NO" },
             c.seconds
         );
+    }
+    if r.cases.iter().any(|c| c.area_fraction_half.is_some()) {
+        println!();
+        println!("at half the resolution (every second point, pixel {}):", format_length(2.0 * r.pixel_size_m[0]));
+        for c in &r.cases {
+            let percent = |change: Option<f64>| change.map_or("-".to_string(), |x| format!("{:+.1} %", 100.0 * x));
+            println!(
+                "{:>14} area fraction {:.6} ({}), plastic fraction {:.6} ({})",
+                format_pressure(c.mean_pressure_pa),
+                c.area_fraction_half.unwrap_or(f64::NAN),
+                percent(c.area_fraction_half_change),
+                c.plastic_fraction_half.unwrap_or(f64::NAN),
+                percent(c.plastic_fraction_half_change)
+            );
+        }
     }
 }

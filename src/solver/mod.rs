@@ -335,6 +335,29 @@ impl Control {
     }
 }
 
+/// The same case solved on every second point of the surface, for the
+/// check of the discretisation ([`crate::contact::ContactBuilder::check_resolution`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfResolution {
+    /// Area fraction `|A| / |D|` at half the resolution.
+    pub area_fraction: f64,
+    /// Plastic fraction `|P| / |A|` at half the resolution.
+    pub plastic_fraction: f64,
+    /// Whether that solve converged.
+    pub converged: bool,
+}
+
+impl HalfResolution {
+    /// The fractions of `solution`, a solve of the coarser grid.
+    pub fn of(solution: &ContactSolution) -> Self {
+        HalfResolution {
+            area_fraction: solution.area_fraction(),
+            plastic_fraction: solution.plastic_fraction(),
+            converged: solution.converged,
+        }
+    }
+}
+
 /// The solution of one contact case.
 #[derive(Clone, Debug)]
 pub struct ContactSolution {
@@ -383,6 +406,10 @@ pub struct ContactSolution {
     pub load_error: f64,
     /// Where the time of the solve went.
     pub timings: Timings,
+    /// The same case at half the resolution, when a resolution check was
+    /// asked for (the solver leaves it `None`; [`crate::contact::Contact`]
+    /// fills it).
+    pub half_resolution: Option<HalfResolution>,
 }
 
 /// Wall-clock time of one solve and of the FFT convolutions in it.
@@ -852,6 +879,7 @@ impl Solver {
             edge_contact_nodes,
             load_error,
             timings: Timings::default(),
+            half_resolution: None,
         }
     }
 }

@@ -142,6 +142,14 @@ impl Surface {
         Ok(Surface { heights, dx, dy })
     }
 
+    /// Every second point of each row and column, from the first: the same
+    /// scan (of the same size for an even number of points) at half the
+    /// resolution, pixel sizes doubled.
+    pub fn every_second_point(&self) -> Result<Surface, SurfaceError> {
+        let heights = self.heights.slice(ndarray::s![..;2, ..;2]).to_owned();
+        Surface::new(heights, 2.0 * self.dx, 2.0 * self.dy)
+    }
+
     /// Heights (m), shape `(ny, nx)`; NaN at undefined points.
     pub fn heights(&self) -> &Array2<f64> {
         &self.heights

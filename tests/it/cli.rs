@@ -774,3 +774,42 @@ fn wrong_approaches_are_usage_errors() {
         assert!(err.contains(message), "{flags:?}: {err}");
     }
 }
+
+#[test]
+fn check_resolution_adds_the_half_resolution_fractions_and_null_without() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiff(dir.path(), "s.tiff", &rough());
+    let v = solve_json(&path, &["--pressure", "100MPa", "--pmax", "3GPa", "--check-resolution"]);
+    let c = &v["cases"][0];
+    let (full, half) = (c["area_fraction"].as_f64().unwrap(), c["area_fraction_half"].as_f64().unwrap());
+    assert!(half > 0.0, "{c}");
+    assert_eq!(c["area_fraction_half_change"].as_f64().unwrap(), half / full - 1.0);
+    assert!(c["plastic_fraction_half"].as_f64().is_some());
+    let plain = solve_json(&path, &["--pressure", "100MPa", "--pmax", "3GPa"]);
+    assert!(plain["cases"][0]["area_fraction_half"].is_null());
+    assert_eq!(plain["cases"][0]["area_fraction"], c["area_fraction"], "the check changes nothing else");
+    let p = path.to_str().unwrap();
+    let table = crate::common::ok(&run(&solve_args(p, &["--height-unit", "m", "--check-resolution"])));
+    assert!(table.contains("at half the resolution (every second point, pixel 2.000 um)"), "{table}");
+}
+
+#[test]
+fn the_memory_guard_counts_the_resolution_check() {
+    // 256^2 non-periodic: about 7.7 MiB for the solve, 9.6 MiB with the
+    // quarter-sized check beside it.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.tiff");
+    let p = path.to_str().unwrap();
+    crate::common::ok(&run(&["generate", "-o", p, "--grid", "256", "--pixel-size", "0.4um"]));
+    let solve = |extra: &[&str]| {
+        let mut args = vec!["solve", p, "--modulus", "100GPa", "--pressure", "100MPa"];
+        args.extend_from_slice(extra);
+        crate::common::asperity().args(&args).env("ASPERITY_MEMORY_LIMIT", "8.5MiB").output().unwrap()
+    };
+    let plain = solve(&[]);
+    assert!(plain.status.success(), "{}", String::from_utf8_lossy(&plain.stderr));
+    let checked = solve(&["--check-resolution"]);
+    let err = String::from_utf8_lossy(&checked.stderr);
+    assert_eq!(checked.status.code(), Some(1), "{err}");
+    assert!(err.contains("with its resolution check needs about"), "{err}");
+}

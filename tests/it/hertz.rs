@@ -117,3 +117,22 @@ fn elastic_energy_is_two_fifths_of_load_times_approach() {
     // And the same energy as the load times the solved approach would give.
     assert!(common::rel(energy, 0.4 * load * s.approach).abs() < 0.02, "approach {}", s.approach);
 }
+
+#[test]
+fn a_resolved_hertz_contact_moves_little_at_half_the_resolution() {
+    // 60 cells across the contact, 30 at half the resolution: the area
+    // fraction moves by a few per cent, within what the counted area's
+    // staircase gives (its edge is one cell wide).
+    use asperity::contact::Contact;
+    use asperity::surface::Surface;
+    let a = 30.0 * DX;
+    let surface = Surface::new(paraboloid(N + 1, N + 1, DX, DX, RADIUS), DX, DX).unwrap();
+    let mut c = Contact::new(&surface).modulus(MODULUS).check_resolution(true).build().unwrap();
+    let (lx, ly) = surface.size();
+    let s = c.solve(hertz_load(a) / (lx * ly)).unwrap();
+    let summary = c.summary(&s);
+    let change = summary.area_fraction_half_change.unwrap();
+    assert!(change.abs() < 0.05, "area moves by {change} at half the resolution");
+    assert_eq!(summary.plastic_fraction_half, Some(0.0));
+    assert_eq!(summary.plastic_fraction_half_change, None, "no plastic nodes: no relative change");
+}
