@@ -1,92 +1,68 @@
-"""Where the samples of `perf script --inline -F ip,sym` fall: FFT butterflies (rustfft,
-realfft), the convolution's own loops (the closures of ElasticOperator's three stages:
-forward rows, columns with the kernel product, inverse rows), the passes of the iteration
-(the closures of solver::iteration::iterate, numbered as in iteration.rs at the time of
-writing; a pass fused into a stage is counted as the pass), the load shift (solver::load),
-and the rest. `--layout 21cc668` (before issue 6) and `--layout 2f8320e` read profiles of
-those commits, whose convolution was one function (`apply`) and whose passes were closures
-0-5 and 1-6."""
+"""Where the samples of `perf script --inline -F ip,sym` of an `asperity solve` fall: the FFT
+butterflies (rustfft, realfft), the convolution's own loops (ElasticOperator's row and column
+stages), the passes of the iteration, the load shift, and the rest.
+
+A pass fused into a row stage of the operator runs in a closure of a `Workspace` method
+(src/solver/iteration.rs) that the stage calls on each row; the stage's generic frames name that
+closure (`direction_and_step::{closure_env#1}`), so a sample anywhere under it that is not in
+the butterflies counts for the pass. Inside a pass the kernels of src/solver/passes.rs decide
+where their names survive inlining.
+
+    python3 bench/perf_breakdown.py perf.txt
+"""
 import collections
 import re
 import sys
 
-LAYOUTS = {
-    "current": {
-        "elastic::operator::forward_rows closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::convolve_columns closure 0": "convolution: columns (gather, kernel product, scatter)",
-        "elastic::operator::inverse_rows closure 0": "convolution: inverse rows",
-        "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::apply closure 1": "convolution: inverse rows",
-        "solver::iteration::iterate closure 1": "pass A: copy p into the rows of K p (first iteration)",
-        "solver::iteration::iterate closure 2": "pass A: gap and its sums (fused, inverse rows of K p)",
-        "solver::iteration::iterate closure 3": "pass B: R (only when the fused R cancels)",
-        "solver::iteration::iterate closure 4": "pass C: direction, sum g d (fused, forward rows of K d)",
-        "solver::iteration::iterate closure 5": "pass E: step, candidates, linear gap update (fused, inverse rows of K d)",
-        "solver::iteration::iterate closure 6": "pass C without a step",
-        "solver::iteration::iterate closure 7": "pass E without a step",
-        "solver::iteration::step_rows closure 0": "pass E: step, candidates, linear gap update (fused, inverse rows of K d)",
-        "solver::iteration::iterate closure 8": "pass F: projection, set changes, error (fused, forward rows of the next K p)",
-    },
-    "2f8320e": {
-        "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::apply closure 1": "convolution: columns (gather, kernel product, scatter)",
-        "elastic::operator::apply closure 2": "convolution: inverse rows",
-        "solver::iteration::iterate closure 1": "pass A: gap and its sums",
-        "solver::iteration::iterate closure 2": "pass B: R (only when the fused R cancels)",
-        "solver::iteration::iterate closure 3": "pass C: direction, sum g d",
-        "solver::iteration::iterate closure 4": "pass D: sum t d",
-        "solver::iteration::iterate closure 5": "pass E: step, candidates, linear gap update",
-        "solver::iteration::iterate closure 6": "pass F: projection, set changes, error",
-    },
-    "21cc668": {
-        "elastic::operator::apply closure 0": "convolution: forward rows (copy in, zero fill)",
-        "elastic::operator::apply closure 1": "convolution: columns (gather, kernel product, scatter)",
-        "elastic::operator::apply closure 2": "convolution: inverse rows",
-        "solver::iteration::iterate closure 0": "pass A: gap and its sums",
-        "solver::iteration::iterate closure 1": "pass B: R",
-        "solver::iteration::iterate closure 2": "pass C: direction, sum g d",
-        "solver::iteration::iterate closure 3": "pass D: sum t d",
-        "solver::iteration::iterate closure 4": "pass E: step, candidates",
-        "solver::iteration::iterate closure 5": "pass F: projection, set changes, error",
-    },
+FFT = "FFT butterflies (rustfft, realfft)"
+# The kernels of src/solver/passes.rs, when a frame still names them.
+KERNELS = [
+    ("solver::passes::gap_row", "pass A: the gap and its sums"),
+    ("solver::passes::Direction::apply", "pass C: the direction"),
+    ("solver::passes::Step::apply", "pass E: the step, the window's sums, the linear gap update"),
+    ("solver::passes::Projection::apply", "pass F: the projection"),
+]
+# The closures of Workspace's methods that the operator's row stages run on each row.
+FUSED = {
+    ("transform_pressure_rows", "0"): "copy of p into the forward rows of K p (first iteration)",
+    ("convolve_gap", "0"): "pass A: the gap and its sums",
+    ("direction_and_step", "0"): "passes C and E without a step",
+    ("direction_and_step", "1"): "pass C: the direction",
+    ("direction_and_step", "2"): "pass E: the step, the window's sums, the linear gap update",
+    ("project", "0"): "pass F: the projection",
+    ("residual", "0"): "pass B: the residual (only when the sums of pass A cancel)",
+    ("complete_pressure", "0"): "the pressure completed from the states (end of a solve)",
 }
-PASSES = LAYOUTS["current"]
-CLOSURE = re.compile(r"asperity::(solver::iteration|elastic::operator|solver::load|solver)::"
-                     r"[^ ]*?([a-z_]+)::(?:\{closure#(\d+)\}::)?\{closure_env#(\d+)\}")
+METHOD = re.compile(r"solver::iteration::\{impl#\d+\}::([a-z_]+)::\{closure_env#(\d+)\}")
+STAGE = re.compile(r"elastic::operator::\{impl#\d+\}::(forward_rows|convolve_columns|inverse_rows|apply)")
 FUNCTION = re.compile(r"asperity::([a-z_:]+)::([a-z_]+)(<|$| )")
 
 
-INLINED = re.compile(r"^\{closure#(\d+)\} \(inlined\)")
-
-
 def classify(frames):
-    """Walks from the leaf outwards: the first FFT frame, or the first of asperity's closures,
-    decides. A closure the solver hands to a stage of the operator shows, when inlined, only as
-    `{closure#N} (inlined)` under the stage's closure: it is counted as iterate's closure N."""
-    inlined = None
+    """Leaf first: the butterflies, then a kernel of passes.rs, then the solver closure a stage
+    runs (anywhere in the stack), then the operator's own stages, the load shift, any other
+    function of asperity."""
     for f in frames:
         if "rustfft" in f or "realfft" in f:
-            return "FFT butterflies (rustfft, realfft)"
-        # The passes' node loops, when the compiler keeps them as functions.
-        if ("solver::iteration::Step::apply" in f or "solver::iteration::StepRows::row" in f) \
-                and PASSES is LAYOUTS["current"]:
-            return PASSES["solver::iteration::iterate closure 5"]
-        if "solver::iteration::Direction::apply" in f and PASSES is LAYOUTS["current"]:
-            return PASSES["solver::iteration::iterate closure 4"]
-        if "solver::iteration::Projection::apply" in f and PASSES is LAYOUTS["current"]:
-            return PASSES["solver::iteration::iterate closure 8"]
-        m = INLINED.match(f)
-        if m and inlined is None:
-            inlined = m.group(1)
-        m = CLOSURE.search(f)
+            return FFT
+    for f in frames:
+        for name, label in KERNELS:
+            if name in f:
+                return label
+        if "solver::load" in f:
+            return "load shift (root search passes)"
+    for f in frames:
+        for closure in METHOD.findall(f):
+            if closure in FUSED:
+                return FUSED[closure]
+    for f in frames:
+        m = STAGE.search(f)
         if m:
-            # A closure within a closure counts as the outer one.
-            key = f"{m.group(1)}::{m.group(2)} closure {m.group(3) or m.group(4)}"
-            if m.group(1) == "solver::load":
-                return "load shift (root search passes)"
-            if inlined is not None and m.group(2) in ("forward_rows", "inverse_rows") and PASSES is LAYOUTS["current"]:
-                key = f"solver::iteration::iterate closure {inlined}"
-            return PASSES.get(key, key)
+            stage = m.group(1)
+            if stage == "convolve_columns":
+                return "convolution: columns (gather, kernel product, scatter)"
+            return f"convolution: {stage.replace('_', ' ')} (copies, padding)"
+    for f in frames:
         m = FUNCTION.search(f)
         if m and "closure" not in f:
             return f"{m.group(1)}::{m.group(2)}"
@@ -94,14 +70,9 @@ def classify(frames):
 
 
 def main():
-    global PASSES
-    args = sys.argv[1:]
-    if args[:1] == ["--layout"]:
-        PASSES = LAYOUTS[args[1]]
-        args = args[2:]
     counts = collections.Counter()
     frames = []
-    for line in open(args[0], errors="replace"):
+    for line in open(sys.argv[1], errors="replace"):
         if not line.strip():
             if frames:
                 counts[classify(frames)] += 1
