@@ -27,7 +27,7 @@ use ndarray::Array2;
 use crate::elastic::Boundary;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::solver::{
-    ContactSolution, HalfResolution, InitialPressure, Restart, Solver, SolverError, SolverOptions, Termination,
+    ContactSolution, Control, HalfResolution, InitialPressure, Restart, Solver, SolverError, SolverOptions, Termination,
 };
 use crate::summary::{CaseSummary, SurfaceContext};
 use crate::surface::{HolePolicy, Surface, SurfaceError};
@@ -185,11 +185,6 @@ impl<'s> ContactBuilder<'s> {
     }
 }
 
-/// One solve of a [`Contact`] at a value (a load, an approach), with its
-/// observer: [`Contact::solve_observed`] or [`Contact::solve_approach_observed`].
-type SolveOne =
-    fn(&mut Contact, f64, &mut dyn FnMut(usize, f64) -> ControlFlow<()>) -> Result<ContactSolution, ContactError>;
-
 /// The contact of one surface against a flat, ready to solve loads one after
 /// another: the elastic operator is planned once, and each solve starts from
 /// the previous solution.
@@ -265,17 +260,7 @@ impl Contact {
         mean_pressure: f64,
         observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
     ) -> Result<ContactSolution, ContactError> {
-        let initial = match (&self.previous, self.warm_start) {
-            (Some(p), true) => InitialPressure::Given(p.view()),
-            _ => InitialPressure::Uniform,
-        };
-        let mut solution =
-            self.solver.solve_observed(mean_pressure, self.material.pmax, &self.options, initial, observer)?;
-        self.previous = Some(solution.pressure.clone());
-        if let Some(half) = self.half.as_deref_mut().filter(|_| solution.termination != Termination::Interrupted) {
-            solution.half_resolution = Some(HalfResolution::of(&half.solve_observed(mean_pressure, observer)?));
-        }
-        Ok(solution)
+        self.solve_controlled(Control::Load, mean_pressure, observer)
     }
 
     /// Solves the contact at the rigid approach `approach` (m; from the
@@ -294,15 +279,30 @@ impl Contact {
         approach: f64,
         observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
     ) -> Result<ContactSolution, ContactError> {
+        self.solve_controlled(Control::Approach, approach, observer)
+    }
+
+    /// One solve at `value`, the mean pressure (Pa) or the approach (m) as
+    /// `control` says, from the previous solution; then, with the
+    /// resolution check, the same on every second point.
+    fn solve_controlled(
+        &mut self,
+        control: Control,
+        value: f64,
+        observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
+    ) -> Result<ContactSolution, ContactError> {
         let initial = match (&self.previous, self.warm_start) {
             (Some(p), true) => InitialPressure::Given(p.view()),
             _ => InitialPressure::Uniform,
         };
-        let mut solution =
-            self.solver.solve_approach_observed(approach, self.material.pmax, &self.options, initial, observer)?;
+        let (pmax, options) = (self.material.pmax, &self.options);
+        let mut solution = match control {
+            Control::Load => self.solver.solve_observed(value, pmax, options, initial, observer)?,
+            Control::Approach => self.solver.solve_approach_observed(value, pmax, options, initial, observer)?,
+        };
         self.previous = Some(solution.pressure.clone());
         if let Some(half) = self.half.as_deref_mut().filter(|_| solution.termination != Termination::Interrupted) {
-            solution.half_resolution = Some(HalfResolution::of(&half.solve_approach_observed(approach, observer)?));
+            solution.half_resolution = Some(HalfResolution::of(&half.solve_controlled(control, value, observer)?));
         }
         Ok(solution)
     }
@@ -330,7 +330,7 @@ impl Contact {
         pressures: &[f64],
         observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
     ) -> Result<Vec<ContactSolution>, ContactError> {
-        self.in_increasing_order(pressures, observer, Contact::solve_observed)
+        self.in_increasing_order(Control::Load, pressures, observer)
     }
 
     /// As [`Contact::curve`] for the rigid approaches `approaches` (m).
@@ -345,23 +345,24 @@ impl Contact {
         approaches: &[f64],
         observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
     ) -> Result<Vec<ContactSolution>, ContactError> {
-        self.in_increasing_order(approaches, observer, Contact::solve_approach_observed)
+        self.in_increasing_order(Control::Approach, approaches, observer)
     }
 
-    /// Solves `values` by `solve` in increasing order, each from the
-    /// previous, and returns the solutions in the order given (those solved,
-    /// when the observer stops one).
+    /// Solves `values` (mean pressures or approaches, as `control` says)
+    /// in increasing order, each from the previous, and returns the
+    /// solutions in the order given (those solved, when the observer stops
+    /// one).
     fn in_increasing_order(
         &mut self,
+        control: Control,
         values: &[f64],
         observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
-        solve: SolveOne,
     ) -> Result<Vec<ContactSolution>, ContactError> {
         let mut order: Vec<usize> = (0..values.len()).collect();
         order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
         let mut solved: Vec<Option<ContactSolution>> = (0..values.len()).map(|_| None).collect();
         for &k in &order {
-            let solution = solve(self, values[k], &mut |it, e| observer(k, it, e))?;
+            let solution = self.solve_controlled(control, values[k], &mut |it, e| observer(k, it, e))?;
             let stop = solution.termination == Termination::Interrupted;
             solved[k] = Some(solution);
             if stop {
