@@ -22,8 +22,6 @@
 
 use std::ops::ControlFlow;
 
-use ndarray::Array2;
-
 use crate::elastic::Boundary;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::solver::{
@@ -178,7 +176,7 @@ impl<'s> ContactBuilder<'s> {
             material,
             options: self.options,
             warm_start: self.warm_start,
-            previous: None,
+            solved_before: false,
             context,
             half,
         })
@@ -193,8 +191,9 @@ pub struct Contact {
     material: Material,
     options: SolverOptions,
     warm_start: bool,
-    /// The pressure of the last solve, the next one's start.
-    previous: Option<Array2<f64>>,
+    /// Whether the solver holds a solution, the next solve's start (the
+    /// solver keeps the last pressure: no copy of it here).
+    solved_before: bool,
     /// The surface's Sq, Sdq and filled points, for the summaries.
     context: SurfaceContext,
     /// The same contact on every second point, for the resolution check.
@@ -291,16 +290,14 @@ impl Contact {
         value: f64,
         observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
     ) -> Result<ContactSolution, ContactError> {
-        let initial = match (&self.previous, self.warm_start) {
-            (Some(p), true) => InitialPressure::Given(p.view()),
-            _ => InitialPressure::Uniform,
-        };
+        let initial =
+            if self.solved_before && self.warm_start { InitialPressure::Last } else { InitialPressure::Uniform };
         let (pmax, options) = (self.material.pmax, &self.options);
         let mut solution = match control {
             Control::Load => self.solver.solve_observed(value, pmax, options, initial, observer)?,
             Control::Approach => self.solver.solve_approach_observed(value, pmax, options, initial, observer)?,
         };
-        self.previous = Some(solution.pressure.clone());
+        self.solved_before = true;
         if let Some(half) = self.half.as_deref_mut().filter(|_| solution.termination != Termination::Interrupted) {
             solution.half_resolution = Some(HalfResolution::of(&half.solve_controlled(control, value, observer)?));
         }
@@ -309,7 +306,7 @@ impl Contact {
 
     /// Forgets the previous solution: the next solve starts afresh.
     pub fn forget(&mut self) {
-        self.previous = None;
+        self.solved_before = false;
         if let Some(half) = self.half.as_deref_mut() {
             half.forget();
         }

@@ -9,17 +9,18 @@
 use crate::elastic::{Boundary, Grid};
 
 /// Memory a solve of `grid` holds at its peak (bytes): the operator's
-/// spectrum and kernel, the working arrays, the solution's copies, the
-/// previous solution of a warm start and the surface (an estimate that
-/// errs on the large side: about 123 bytes per node non-periodic, 95
-/// periodic).
+/// spectrum and kernel, the working arrays, the solution's copies and the
+/// surface (an estimate that errs on the large side: about 115 bytes per
+/// node non-periodic, 87 periodic).
 pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
     let nodes = grid.len() as u64;
-    // Per node: 3 working f64 arrays + state (25 B), the load shift's lists
-    // of near nodes (8 B per 8 nodes), separation (8), solution
-    // pressure, gap, deflection (24), previous solution (8), heights and mask
-    // (9); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the padded grid.
-    let per_node = 75 + if boundary == Boundary::Periodic { 20 } else { 48 };
+    // Per node: 3 working f64 arrays + state (25 B, the pressure of the last
+    // solve kept there for the warm start), the load shift's lists of near
+    // nodes (8 B per 8 nodes), separation (8), solution pressure, gap,
+    // deflection (24), heights and mask (9; a caller may hold them through
+    // the solve); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the
+    // padded grid.
+    let per_node = 67 + if boundary == Boundary::Periodic { 20 } else { 48 };
     nodes * per_node
 }
 
@@ -219,8 +220,8 @@ mod tests {
     #[test]
     fn the_4096_square_estimate_covers_the_measured_peak_and_stays_under_three_gib() {
         // `/usr/bin/time -v asperity solve` of a 4096^2 non-periodic capped
-        // case: 1,622,976 kB maximum resident (docs/benchmarks.md).
-        let measured = 1_622_976u64 * 1024;
+        // case: 1,360,948 kB maximum resident (docs/benchmarks.md).
+        let measured = 1_360_948u64 * 1024;
         let g = Grid { nx: 4096, ny: 4096, dx: 1e-6, dy: 1e-6 };
         let b = solve_bytes(g, Boundary::NonPeriodic);
         assert!(b > measured && b < 3 << 30, "{}", format_bytes(b));

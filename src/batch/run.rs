@@ -298,7 +298,8 @@ fn run_task(
     }
     let got = budget.acquire(needed);
     let result = (|| {
-        let mut contact = Contact::new(&prepared.surface)
+        let heights = prepared.surface;
+        let mut contact = Contact::new(&heights)
             .stiffness(plan.material.stiffness)
             .yielding(plan.material.yield_)
             .boundary(boundary)
@@ -316,6 +317,8 @@ fn run_task(
                 };
                 TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
             })?;
+        // The contact keeps what it needs of the surface: the heights go.
+        drop(heights);
         for (k, (&value, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             if !todo[k] {
                 // A load done before: the next starts afresh, as it did then.

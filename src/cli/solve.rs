@@ -257,7 +257,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    let mut contact = Contact::new(&prepared.surface)
+    let surface = prepared.surface;
+    let mut contact = Contact::new(&surface)
         .stiffness(material.stiffness)
         .yielding(material.yield_)
         .boundary(boundary)
@@ -266,6 +267,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         .check_resolution(args.check_resolution)
         .build()
         .with_context(|| args.surface.display().to_string())?;
+    // The contact keeps what it needs of the surface (its separation and
+    // statistics): the heights need not stay beside it through the solves.
+    drop(surface);
     let setup_seconds = started.elapsed().as_secs_f64();
 
     // Increasing loads, each warm-started from the previous solution, reported in the order given.

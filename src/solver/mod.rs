@@ -264,6 +264,9 @@ pub enum InitialPressure<'a> {
     Uniform,
     /// A previous solution (Pa), scaled to the new load (warm start).
     Given(ArrayView2<'a, f64>),
+    /// The solution of this solver's last solve, as `Given` takes it,
+    /// without a copy of it (uniform when there was none).
+    Last,
 }
 
 /// Complementarity residuals of a solution, relative to the height range of
@@ -735,6 +738,8 @@ impl Solver {
                     // The first iteration's re-entry step builds the contact.
                     InitialPressure::Uniform => p.fill(0.0),
                     InitialPressure::Given(prev) => Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = q.min(cap)),
+                    // The last solution is in `p` already (zero before the first).
+                    InitialPressure::Last => p.mapv_inplace(|q| q.min(cap)),
                 }
                 f64::NAN
             }
@@ -748,6 +753,15 @@ impl Solver {
                     if sum > 0.0 {
                         let scale = pressure_sum / sum;
                         Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
+                    } else {
+                        p.fill(uniform);
+                    }
+                }
+                InitialPressure::Last => {
+                    let sum: f64 = p.sum();
+                    if sum > 0.0 {
+                        let scale = pressure_sum / sum;
+                        p.mapv_inplace(|q| (q * scale).min(cap));
                     } else {
                         p.fill(uniform);
                     }

@@ -795,7 +795,7 @@ fn check_resolution_adds_the_half_resolution_fractions_and_null_without() {
 
 #[test]
 fn the_memory_guard_counts_the_resolution_check() {
-    // 256^2 non-periodic: about 7.7 MiB for the solve, 9.6 MiB with the
+    // 256^2 non-periodic: about 7.2 MiB for the solve, 9.0 MiB with the
     // quarter-sized check beside it.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.tiff");
