@@ -136,10 +136,13 @@ fn a_periodic_elastic_approach_at_the_mean_separation_is_refused_and_none_touche
     let e = solver.solve_approach(0.1e-6, None, &options(), InitialPressure::Uniform).unwrap_err();
     assert!(matches!(e, SolverError::ApproachBeyondFullContact { .. }), "{e}");
     assert!(e.to_string().contains("mean separation"), "{e}");
-    // Capped, the same approach has an answer: every node at the cap or
-    // nearly (the load p_max or below).
+    // Capped, the same approach has an answer, and it is the contact of the
+    // load it carries: that load, imposed, gives the approach back.
     let capped = solver.solve_approach(0.1e-6, Some(1e8), &options(), InitialPressure::Uniform).unwrap();
-    assert!(capped.converged && capped.mean_pressure <= 1e8 * (1.0 + 1e-12));
+    assert!(capped.converged && capped.residuals.max() < 1e-9, "{:?}", capped.residuals);
+    let back = solver.solve(capped.mean_pressure, Some(1e8), &options(), InitialPressure::Uniform).unwrap();
+    assert!(common::rel(back.approach, 0.1e-6).abs() < 1e-8, "approach {}", back.approach);
+    assert_eq!((back.contact_nodes, back.plastic_nodes), (capped.contact_nodes, capped.plastic_nodes));
     // No approach, no contact, no iterations.
     let none = solver.solve_approach(0.0, None, &options(), InitialPressure::Uniform).unwrap();
     assert!(none.converged && none.contact_nodes == 0 && none.iterations == 0 && none.mean_pressure == 0.0);
