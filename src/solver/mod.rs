@@ -487,6 +487,9 @@ pub struct Solver {
     separation: Array2<f64>,
     /// `max(hi) - min(hi)` (m).
     height_range: f64,
+    /// The mean of `hi` over the nodes that may touch (m): a periodic
+    /// surface's approach of full contact.
+    mean_separation: f64,
     /// Diagonal of the influence matrix (m/Pa): the step of last resort.
     self_compliance: f64,
     /// Nodes that never carry pressure (undefined points kept out of
@@ -547,10 +550,13 @@ impl Solver {
         delta[[0, 0]] = 1.0;
         let mut response = Array2::zeros(shape);
         op.apply(delta.view(), response.view_mut());
+        // Zero on the excluded nodes, so the plain sum is theirs alone.
+        let mean_separation = separation.sum() / contactable as f64;
         Ok(Solver {
             op,
             separation,
             height_range: top - bottom,
+            mean_separation,
             self_compliance: response[[0, 0]],
             excluded: excluded.cloned(),
             contactable,
@@ -645,21 +651,12 @@ impl Solver {
             check_positive("p_max", c)?;
         }
         if pmax.is_none() && self.op.boundary() == Boundary::Periodic {
-            let full_contact = self.mean_separation();
+            let full_contact = self.mean_separation;
             if approach >= full_contact {
                 return Err(SolverError::ApproachBeyondFullContact { approach, full_contact });
             }
         }
         self.run(Imposed::Approach(approach), pmax, options, initial, observer)
-    }
-
-    /// The mean of the initial separation over the nodes that may touch (m).
-    fn mean_separation(&self) -> f64 {
-        let sum: f64 = match &self.excluded {
-            Some(mask) => self.separation.iter().zip(mask).filter(|(_, out)| !**out).map(|(h, _)| h).sum(),
-            None => self.separation.sum(),
-        };
-        sum / self.contactable as f64
     }
 
     /// The iterations of one solve, whatever is held fixed.
@@ -681,12 +678,16 @@ impl Solver {
         let mut history = Vec::with_capacity(options.max_iter.min(1 << 12));
         let mut termination = Termination::IterationLimit;
         let iterating = Instant::now();
-        let touches = !matches!(imposed, Imposed::Approach(w) if w <= 0.0);
-        if !touches {
-            // Nothing penetrates: no pressure is the solution.
-            termination = Termination::Converged;
-        }
-        for _ in 0..if touches { options.max_iter } else { 0 } {
+        // An approach of zero or less touches nowhere: the zero start is
+        // the solution, and no iteration is needed.
+        let max_iter = match imposed {
+            Imposed::Approach(w) if w <= 0.0 => {
+                termination = Termination::Converged;
+                0
+            }
+            Imposed::Load { .. } | Imposed::Approach(_) => options.max_iter,
+        };
+        for _ in 0..max_iter {
             let error = self.work.iterate(&mut self.op, &self.separation, cap, imposed, &mut state);
             history.push(error);
             if error <= options.tol {
@@ -716,57 +717,44 @@ impl Solver {
     }
 
     /// Sets `p` to the initial pressure: feasible, and under load control
-    /// carrying the load.
+    /// carrying the load. A start from a solution (`Given`, or `Last`,
+    /// which is in `p` already) is scaled to the load under load control
+    /// and taken as it is under displacement control; with no pressure to
+    /// start from, the load control's start is uniform and the displacement
+    /// control's is zero (the first iteration's re-entry step builds the
+    /// contact), as it is for an approach that touches nowhere.
     fn initialise(&mut self, initial: InitialPressure, imposed: Imposed, cap: f64) -> Result<(), SolverError> {
         let p = &mut self.work.p;
-        if let InitialPressure::Given(prev) = initial {
-            if prev.dim() != p.dim() {
-                return Err(SolverError::InvalidInitialPressure(format!(
-                    "shape {:?}, expected {:?}",
-                    prev.dim(),
-                    p.dim()
-                )));
-            }
-            if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
-                return Err(SolverError::InvalidInitialPressure("negative or non-finite values".into()));
-            }
-        }
-        let pressure_sum = match imposed {
-            Imposed::Load { pressure_sum, .. } => pressure_sum,
-            Imposed::Approach(_) => {
-                match initial {
-                    // The first iteration's re-entry step builds the contact.
-                    InitialPressure::Uniform => p.fill(0.0),
-                    InitialPressure::Given(prev) => Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = q.min(cap)),
-                    // The last solution is in `p` already (zero before the first).
-                    InitialPressure::Last => p.mapv_inplace(|q| q.min(cap)),
+        let from_solution = match initial {
+            InitialPressure::Uniform => false,
+            InitialPressure::Given(prev) => {
+                if prev.dim() != p.dim() {
+                    return Err(SolverError::InvalidInitialPressure(format!(
+                        "shape {:?}, expected {:?}",
+                        prev.dim(),
+                        p.dim()
+                    )));
                 }
-                f64::NAN
+                if prev.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                    return Err(SolverError::InvalidInitialPressure("negative or non-finite values".into()));
+                }
+                p.assign(&prev);
+                true
             }
+            InitialPressure::Last => true,
         };
-        if let Imposed::Load { .. } = imposed {
-            let uniform = (pressure_sum / self.contactable as f64).min(cap);
-            match initial {
-                InitialPressure::Uniform => p.fill(uniform),
-                InitialPressure::Given(prev) => {
-                    let sum: f64 = prev.sum();
-                    if sum > 0.0 {
-                        let scale = pressure_sum / sum;
-                        Zip::from(&mut *p).and(&prev).for_each(|p, &q| *p = (q * scale).min(cap));
-                    } else {
-                        p.fill(uniform);
-                    }
-                }
-                InitialPressure::Last => {
-                    let sum: f64 = p.sum();
-                    if sum > 0.0 {
-                        let scale = pressure_sum / sum;
-                        p.mapv_inplace(|q| (q * scale).min(cap));
-                    } else {
-                        p.fill(uniform);
-                    }
+        match imposed {
+            Imposed::Load { pressure_sum, .. } => {
+                let sum: f64 = if from_solution { p.sum() } else { 0.0 };
+                if sum > 0.0 {
+                    let scale = pressure_sum / sum;
+                    p.mapv_inplace(|q| (q * scale).min(cap));
+                } else {
+                    p.fill((pressure_sum / self.contactable as f64).min(cap));
                 }
             }
+            Imposed::Approach(w) if from_solution && w > 0.0 => p.mapv_inplace(|q| q.min(cap)),
+            Imposed::Approach(_) => p.fill(0.0),
         }
         if let Some(mask) = &self.excluded {
             Zip::from(&mut *p).and(mask).for_each(|p, &out| {
@@ -776,7 +764,9 @@ impl Solver {
             });
         }
         let p = p.as_slice_mut().expect("standard layout");
-        if matches!(imposed, Imposed::Load { .. }) && !load::scale_to_load(p, pressure_sum, cap) {
+        if let Imposed::Load { pressure_sum, .. } = imposed
+            && !load::scale_to_load(p, pressure_sum, cap)
+        {
             let x = load::shift_to_load(p, &mut self.work.chunk_loads, pressure_sum, cap);
             p.iter_mut().for_each(|v| *v = (*v + x).clamp(0.0, cap));
         }

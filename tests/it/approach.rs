@@ -143,9 +143,11 @@ fn a_periodic_elastic_approach_at_the_mean_separation_is_refused_and_none_touche
     let back = solver.solve(capped.mean_pressure, Some(1e8), &options(), InitialPressure::Uniform).unwrap();
     assert!(common::rel(back.approach, 0.1e-6).abs() < 1e-8, "approach {}", back.approach);
     assert_eq!((back.contact_nodes, back.plastic_nodes), (capped.contact_nodes, capped.plastic_nodes));
-    // No approach, no contact, no iterations.
-    let none = solver.solve_approach(0.0, None, &options(), InitialPressure::Uniform).unwrap();
-    assert!(none.converged && none.contact_nodes == 0 && none.iterations == 0 && none.mean_pressure == 0.0);
+    // No approach, no contact, no iterations, whatever the start.
+    for initial in [InitialPressure::Uniform, InitialPressure::Given(capped.pressure.view()), InitialPressure::Last] {
+        let none = solver.solve_approach(0.0, None, &options(), initial).unwrap();
+        assert!(none.converged && none.contact_nodes == 0 && none.iterations == 0 && none.mean_pressure == 0.0);
+    }
     assert!(matches!(
         solver.solve_approach(f64::NAN, None, &options(), InitialPressure::Uniform),
         Err(SolverError::NonFinite { .. })
