@@ -121,7 +121,8 @@ pub struct CaseSummary {
     #[serde(default = "not_recorded", deserialize_with = "number_or_nan")]
     pub elastic_energy_j: f64,
     /// With a resolution check: the area fraction of the same case solved
-    /// on every second point of the surface (null without the check).
+    /// on every second point of the surface (null without the check, or
+    /// when that solve did not converge).
     #[serde(default)]
     pub area_fraction_half: Option<f64>,
     /// With a resolution check: the plastic fraction at half the
@@ -220,7 +221,9 @@ impl CaseSummary {
     pub fn new(solution: &ContactSolution, grid: Grid) -> Self {
         let (lx, ly) = grid.size();
         let r = &solution.residuals;
-        let half = solution.half_resolution;
+        // A coarse solve that did not converge checks nothing: its
+        // fractions are left out (null) rather than reported as the check's.
+        let half = solution.half_resolution.filter(|h| h.converged);
         // The relative change from `full` to `coarse`; none from zero.
         let change = |coarse: f64, full: f64| (full > 0.0).then(|| coarse / full - 1.0);
         CaseSummary {
@@ -326,6 +329,22 @@ impl CaseSummary {
 mod tests {
     use super::*;
     use crate::contact::Contact;
+
+    #[test]
+    fn a_half_resolution_solve_that_did_not_converge_checks_nothing() {
+        let dx = 1e-6;
+        let z = crate::surface::synthetic::paraboloid(32, 32, dx, dx, 1e-3);
+        let surface = Surface::new(z, dx, dx).unwrap();
+        let mut c = Contact::new(&surface).modulus(1e11).check_resolution(true).build().unwrap();
+        let mut s = c.solve(1e7).unwrap();
+        let grid = surface.grid();
+        let checked = CaseSummary::new(&s, grid);
+        assert!(checked.area_fraction_half.is_some() && checked.area_fraction_half_change.is_some());
+        s.half_resolution = s.half_resolution.map(|h| crate::solver::HalfResolution { converged: false, ..h });
+        let unchecked = CaseSummary::new(&s, grid);
+        assert_eq!((unchecked.area_fraction_half, unchecked.plastic_fraction_half), (None, None));
+        assert_eq!((unchecked.area_fraction_half_change, unchecked.plastic_fraction_half_change), (None, None));
+    }
 
     #[test]
     fn a_case_in_context_reports_the_surface_its_kappa_and_the_contact_on_filled_points() {

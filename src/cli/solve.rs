@@ -154,6 +154,8 @@ struct Report {
     restart: &'static str,
     /// What the solves held fixed: `load` (--pressure) or `approach` (--approach).
     control: &'static str,
+    /// Every case was solved again at half the resolution (--check-resolution).
+    check_resolution: bool,
     setup_seconds: f64,
     cases: Vec<CaseSummary>,
 }
@@ -355,6 +357,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         max_iter: args.max_iter,
         restart: args.restart.name(),
         control: control.name(),
+        check_resolution: args.check_resolution,
         setup_seconds,
         cases,
     };
@@ -472,19 +475,23 @@ fn print_table(r: &Report) {
             c.seconds
         );
     }
-    if r.cases.iter().any(|c| c.area_fraction_half.is_some()) {
+    if r.check_resolution {
         println!();
         println!("at half the resolution (every second point, pixel {}):", format_length(2.0 * r.pixel_size_m[0]));
         for c in &r.cases {
             let percent = |change: Option<f64>| change.map_or("-".to_string(), |x| format!("{:+.1} %", 100.0 * x));
-            println!(
-                "{:>14} area fraction {:.6} ({}), plastic fraction {:.6} ({})",
-                format_pressure(c.mean_pressure_pa),
-                c.area_fraction_half.unwrap_or(f64::NAN),
-                percent(c.area_fraction_half_change),
-                c.plastic_fraction_half.unwrap_or(f64::NAN),
-                percent(c.plastic_fraction_half_change)
-            );
+            match (c.area_fraction_half, c.plastic_fraction_half) {
+                (Some(area), Some(plastic)) => println!(
+                    "{:>14} area fraction {area:.6} ({}), plastic fraction {plastic:.6} ({})",
+                    format_pressure(c.mean_pressure_pa),
+                    percent(c.area_fraction_half_change),
+                    percent(c.plastic_fraction_half_change)
+                ),
+                _ => println!(
+                    "{:>14} not checked: the solve at half the resolution did not converge",
+                    format_pressure(c.mean_pressure_pa)
+                ),
+            }
         }
     }
 }
