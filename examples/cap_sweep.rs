@@ -35,6 +35,18 @@ struct Tally {
     worst_load_error: f64,
 }
 
+impl Tally {
+    /// Counts `other` in too.
+    fn absorb(&mut self, other: &Tally) {
+        self.cases += other.cases;
+        self.failures += other.failures;
+        self.iterations += other.iterations;
+        self.most_iterations = self.most_iterations.max(other.most_iterations);
+        self.worst_residual = self.worst_residual.max(other.worst_residual);
+        self.worst_load_error = self.worst_load_error.max(other.worst_load_error);
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).map_or(256, |s| s.parse().expect("N"));
@@ -91,12 +103,7 @@ fn main() {
             t.worst_residual,
             t.worst_load_error
         );
-        all.cases += t.cases;
-        all.failures += t.failures;
-        all.iterations += t.iterations;
-        all.most_iterations = all.most_iterations.max(t.most_iterations);
-        all.worst_residual = all.worst_residual.max(t.worst_residual);
-        all.worst_load_error = all.worst_load_error.max(t.worst_load_error);
+        all.absorb(t);
     }
     println!(
         "{} cases, {} failures, {} iterations (most {}), worst residual {:.2e}, worst load error {:.2e}",
