@@ -166,18 +166,19 @@ pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
     check(solve_bytes(grid, boundary), || format!("a solve of {} x {} nodes", grid.nx, grid.ny))
 }
 
-/// Memory a solve of `grid` with the resolution check holds (bytes): the
-/// solve's and that of the same contact on every second point, which lives
-/// beside it.
-pub fn solve_with_resolution_check_bytes(grid: Grid, boundary: Boundary) -> u64 {
+/// Memory a contact of `grid` holds through its solves (bytes): a solve's
+/// ([`solve_bytes`]) and, with the resolution check, that of the same
+/// contact on every second point, which lives beside it.
+pub fn contact_bytes(grid: Grid, boundary: Boundary, check_resolution: bool) -> u64 {
     let half = Grid { nx: grid.nx.div_ceil(2), ny: grid.ny.div_ceil(2), dx: 2.0 * grid.dx, dy: 2.0 * grid.dy };
-    solve_bytes(grid, boundary) + solve_bytes(half, boundary)
+    solve_bytes(grid, boundary) + if check_resolution { solve_bytes(half, boundary) } else { 0 }
 }
 
-/// As [`check_solve`], for a solve with the resolution check.
-pub fn check_solve_with_resolution_check(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
-    check(solve_with_resolution_check_bytes(grid, boundary), || {
-        format!("a solve of {} x {} nodes with its resolution check", grid.nx, grid.ny)
+/// As [`check_solve`], for a contact with or without the resolution check.
+pub fn check_contact(grid: Grid, boundary: Boundary, check_resolution: bool) -> Result<(), TooLarge> {
+    let with = if check_resolution { " with its resolution check" } else { "" };
+    check(contact_bytes(grid, boundary, check_resolution), || {
+        format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny)
     })
 }
 

@@ -660,12 +660,7 @@ impl Contact {
         };
         let grid = surface.inner.grid();
         if !force {
-            let checked = if check_resolution {
-                asperity::memory::check_solve_with_resolution_check(grid, boundary)
-            } else {
-                asperity::memory::check_solve(grid, boundary)
-            };
-            checked.map_err(|e| {
+            asperity::memory::check_contact(grid, boundary, check_resolution).map_err(|e| {
                 PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway"))
             })?;
         }

@@ -10,8 +10,8 @@ use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
-use crate::export::{CaseLabel, approach_folders, case_maps_exist, load_folders, write_case_maps};
-use crate::memory::{TooLarge, available_bytes, solve_bytes};
+use crate::export::{CaseLabel, case_folders, case_maps_exist, imposed_text, write_case_maps};
+use crate::memory::{TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
 use crate::surface::SurfaceError;
@@ -240,14 +240,8 @@ fn run_task(
     force: bool,
 ) -> Result<(), TaskError> {
     let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
-    let load_names = match plan.control {
-        Control::Load => load_folders(&plan.pressures),
-        Control::Approach => approach_folders(&plan.pressures),
-    };
-    let describe = |value: f64| match plan.control {
-        Control::Load => crate::units::format_pressure(value),
-        Control::Approach => format!("approach {}", crate::units::format_length(value)),
-    };
+    let load_names = case_folders(plan.control, &plan.pressures);
+    let describe = |value: f64| imposed_text(plan.control, value);
     let results = sink.lock().expect("sink lock").dir().to_path_buf();
     let maps_of =
         |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
@@ -285,11 +279,7 @@ fn run_task(
     }
     let grid = prepared.grid;
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let needed = if plan.check_resolution {
-        crate::memory::solve_with_resolution_check_bytes(grid, boundary)
-    } else {
-        solve_bytes(grid, boundary)
-    };
+    let needed = contact_bytes(grid, boundary, plan.check_resolution);
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {

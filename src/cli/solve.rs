@@ -17,7 +17,7 @@ use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length, format_pressure};
 
-use asperity::export::{CaseLabel, approach_folders, load_folders, write_case_maps};
+use asperity::export::{CaseLabel, case_folders, imposed_text, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 
 use super::input::{InputArgs, warn};
@@ -216,10 +216,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         Control::Load => &args.pressures,
         Control::Approach => &args.approaches,
     };
-    let describe = |value: f64| match control {
-        Control::Load => format_pressure(value),
-        Control::Approach => format!("approach {}", format_length(value)),
-    };
+
     let options = settings::solver_options(Some(args.tol), Some(args.max_iter), Some(args.restart)).map_err(|e| {
         let flag = match e.setting {
             Setting::Tol => "--tol",
@@ -250,12 +247,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     if !args.force {
-        let checked = if args.check_resolution {
-            asperity::memory::check_solve_with_resolution_check(grid, boundary)
-        } else {
-            asperity::memory::check_solve(grid, boundary)
-        };
-        checked.map_err(|e| {
+        asperity::memory::check_contact(grid, boundary, args.check_resolution).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
@@ -287,7 +279,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             current = Some(k);
             spinner.inc(1);
         }
-        spinner.set_message(format!("at {}: iteration {iteration}, error {error:.1e}", describe(imposed[k])));
+        spinner
+            .set_message(format!("at {}: iteration {iteration}, error {error:.1e}", imposed_text(control, imposed[k])));
         std::ops::ControlFlow::Continue(())
     };
     let results: Vec<ContactSolution> = match control {
@@ -322,10 +315,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .surface
             .file_name()
             .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
-        let folders = match control {
-            Control::Load => load_folders(imposed),
-            Control::Approach => approach_folders(imposed),
-        };
+        let folders = case_folders(control, imposed);
         for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
             let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
             write_case_maps(&dir.join(folder), s, grid, &label, args.map_size)?;

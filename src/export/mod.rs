@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use crate::elastic::Grid;
 use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
-use crate::solver::ContactSolution;
+use crate::solver::{ContactSolution, Control};
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
@@ -116,6 +116,25 @@ pub fn load_folders(pressures: &[f64]) -> Vec<String> {
 /// displacement-controlled solve, as [`load_folders`]: `approach-100nm`.
 pub fn approach_folders(approaches: &[f64]) -> Vec<String> {
     distinct_folders(approaches, "m", "approach-")
+}
+
+/// The folders of the cases of a curve: [`load_folders`] of the mean
+/// pressures (Pa) under load control, [`approach_folders`] of the
+/// approaches (m) under displacement control.
+pub fn case_folders(control: Control, values: &[f64]) -> Vec<String> {
+    match control {
+        Control::Load => load_folders(values),
+        Control::Approach => approach_folders(values),
+    }
+}
+
+/// What a case imposes, in words for messages: `100.000 MPa` (a mean
+/// pressure, Pa) or `approach 50.000 nm` (m).
+pub fn imposed_text(control: Control, value: f64) -> String {
+    match control {
+        Control::Load => crate::units::format_pressure(value),
+        Control::Approach => format!("approach {}", crate::units::format_length(value)),
+    }
 }
 
 /// `prefix` and each value in `unit` with SI prefixes, with as many digits
