@@ -355,18 +355,41 @@ impl Contact {
         values: &[f64],
         observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
     ) -> Result<Vec<ContactSolution>, ContactError> {
+        let mut solved: Vec<Option<ContactSolution>> = (0..values.len()).map(|_| None).collect();
+        self.solve_each(control, values, observer, |_, k, solution| {
+            solved[k] = Some(solution);
+            Ok::<(), ContactError>(())
+        })?;
+        Ok(solved.into_iter().flatten().collect())
+    }
+
+    /// Solves `values` (mean pressures in Pa or approaches in m, as
+    /// `control` says) in increasing order, each from the previous, and hands
+    /// each solution to `visit(contact, index in values, solution)` as soon
+    /// as it is solved (the contact for what needs it beside the solution,
+    /// such as [`Contact::summary`]). Nothing is kept between the calls, so a curve of large maps
+    /// holds one solution at a time. `observer` is as for
+    /// [`Contact::curve_observed`]; after an interrupted solve (handed to
+    /// `visit` too) the rest is not solved. The first error, of a solve or of
+    /// `visit`, ends the curve.
+    pub fn solve_each<E: From<ContactError>>(
+        &mut self,
+        control: Control,
+        values: &[f64],
+        observer: &mut dyn FnMut(usize, usize, f64) -> ControlFlow<()>,
+        mut visit: impl FnMut(&Self, usize, ContactSolution) -> Result<(), E>,
+    ) -> Result<(), E> {
         let mut order: Vec<usize> = (0..values.len()).collect();
         order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
-        let mut solved: Vec<Option<ContactSolution>> = (0..values.len()).map(|_| None).collect();
-        for &k in &order {
+        for k in order {
             let solution = self.solve_controlled(control, values[k], &mut |it, e| observer(k, it, e))?;
             let stop = solution.termination == Termination::Interrupted;
-            solved[k] = Some(solution);
+            visit(self, k, solution)?;
             if stop {
                 break;
             }
         }
-        Ok(solved.into_iter().flatten().collect())
+        Ok(())
     }
 }
 
@@ -379,6 +402,45 @@ mod tests {
     fn rough(n: usize) -> Surface {
         let dx = 1e-6;
         Surface::new(with_rms_slope(self_affine(&SelfAffine::square(n, 0.8, 3)), dx, dx, 0.1), dx, dx).unwrap()
+    }
+
+    #[test]
+    fn solve_each_hands_over_every_solution_in_increasing_order_with_its_index() {
+        let s = rough(32);
+        let loads = [1e9, 1e7, 1e8];
+        let mut c = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        let mut seen = Vec::new();
+        c.solve_each(Control::Load, &loads, &mut |_, _, _| ControlFlow::Continue(()), |_, k, solution| {
+            seen.push((k, solution.mean_pressure));
+            Ok::<(), ContactError>(())
+        })
+        .unwrap();
+        assert_eq!(seen, [(1, 1e7), (2, 1e8), (0, 1e9)]);
+        // The same solutions as the curve that keeps them.
+        let mut kept = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        let curve = kept.curve(&loads).unwrap();
+        let mut again = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        again
+            .solve_each(Control::Load, &loads, &mut |_, _, _| ControlFlow::Continue(()), |_, k, solution| {
+                assert_eq!(solution.pressure, curve[k].pressure);
+                assert_eq!(solution.gap, curve[k].gap);
+                Ok::<(), ContactError>(())
+            })
+            .unwrap();
+    }
+
+    #[test]
+    fn a_visit_that_fails_ends_the_curve_with_its_error() {
+        let s = rough(32);
+        let mut c = Contact::new(&s).modulus(100e9).pmax(3e9).build().unwrap();
+        let mut calls = 0;
+        let result = c.solve_each(Control::Load, &[1e7, 1e8], &mut |_, _, _| ControlFlow::Continue(()), |_, _, _| {
+            calls += 1;
+            // Any error will do; this one no solve of this contact gives.
+            Err(ContactError::NoModulus)
+        });
+        assert!(matches!(result, Err(ContactError::NoModulus)), "{result:?}");
+        assert_eq!(calls, 1);
     }
 
     #[test]

@@ -7,21 +7,19 @@
 //! here before it is allocated.
 
 use crate::elastic::{Boundary, Grid};
+use crate::solver::Solver;
 
-/// Memory a solve of `grid` holds at its peak (bytes): the operator's
-/// spectrum and kernel, the working arrays, the solution's copies and the
-/// surface (an estimate that errs on the large side: about 115 bytes per
-/// node non-periodic, 87 periodic).
+/// Resident memory of the process around a solve (bytes): its code, the
+/// thread pool's stacks and the allocator's own. Measured: `asperity solve`
+/// of a 16 x 16 surface peaks at 6.5 MiB.
+const PROCESS_BYTES: u64 = 6 << 20;
+
+/// Memory a solve of `grid` holds at its peak (bytes): what the solver
+/// allocates ([`Solver::bytes`]: about 52 bytes a node periodic, 66
+/// non-periodic) and the process around it. Within a few per cent of the
+/// peaks measured at 1024^2 to 16384^2 (docs/benchmarks.md, "Memory").
 pub fn solve_bytes(grid: Grid, boundary: Boundary) -> u64 {
-    let nodes = grid.len() as u64;
-    // Per node: 3 working f64 arrays + state (25 B, the pressure of the last
-    // solve kept there for the warm start), the load shift's lists of near
-    // nodes (8 B per 8 nodes), separation (8), solution pressure, gap,
-    // deflection (24), heights and mask (9; a caller may hold them through
-    // the solve); spectrum and kernel: 16 + 4 B periodic, 32 + 16 B on the
-    // padded grid.
-    let per_node = 67 + if boundary == Boundary::Periodic { 20 } else { 48 };
-    nodes * per_node
+    PROCESS_BYTES + Solver::bytes(grid, boundary)
 }
 
 /// Memory available to this process (bytes): `ASPERITY_MEMORY_LIMIT` if set
@@ -171,7 +169,7 @@ pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
 /// contact on every second point, which lives beside it.
 pub fn contact_bytes(grid: Grid, boundary: Boundary, check_resolution: bool) -> u64 {
     let half = Grid { nx: grid.nx.div_ceil(2), ny: grid.ny.div_ceil(2), dx: 2.0 * grid.dx, dy: 2.0 * grid.dy };
-    solve_bytes(grid, boundary) + if check_resolution { solve_bytes(half, boundary) } else { 0 }
+    solve_bytes(grid, boundary) + if check_resolution { Solver::bytes(half, boundary) } else { 0 }
 }
 
 /// As [`check_solve`], for a contact with or without the resolution check.
@@ -219,12 +217,13 @@ mod tests {
     }
 
     #[test]
-    fn the_4096_square_estimate_covers_the_measured_peak_and_stays_under_three_gib() {
-        // `/usr/bin/time -v asperity solve` of a 4096^2 non-periodic capped
-        // case: 1,360,948 kB maximum resident (docs/benchmarks.md).
-        let measured = 1_360_948u64 * 1024;
+    fn the_estimate_is_within_ten_per_cent_of_the_measured_4096_square_peaks() {
+        // `/usr/bin/time -f %M asperity solve` of 4096^2 capped cases, the
+        // kB of maximum resident memory (docs/benchmarks.md, "Memory").
         let g = Grid { nx: 4096, ny: 4096, dx: 1e-6, dy: 1e-6 };
-        let b = solve_bytes(g, Boundary::NonPeriodic);
-        assert!(b > measured && b < 3 << 30, "{}", format_bytes(b));
+        for (boundary, measured_kb) in [(Boundary::Periodic, 866_208u64), (Boundary::NonPeriodic, 1_098_608)] {
+            let (estimate, measured) = (solve_bytes(g, boundary) as f64, (measured_kb * 1024) as f64);
+            assert!((estimate / measured - 1.0).abs() < 0.10, "{boundary:?}: {estimate} against {measured}");
+        }
     }
 }

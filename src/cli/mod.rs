@@ -116,8 +116,25 @@ fn stop_quietly_on_closed_pipe() {
     }
 }
 
+/// Large arrays go back to the system as soon as they are freed. glibc's
+/// malloc raises its threshold for mapping a block of its own each time such
+/// a block is freed, up to 32 MiB, and serves later blocks below it from its
+/// heap, which it keeps: one solve of 1024^2 nodes then peaks 16 MiB (27 %)
+/// above what it holds, and the memory guard's estimate (what is held) would
+/// be short by that much. A fixed threshold of 128 KiB, glibc's default,
+/// keeps the mapping of every large block.
+fn return_large_blocks_to_the_system() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets a tuning parameter of the allocator; called
+    // at start-up before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+    }
+}
+
 pub fn main() -> ExitCode {
     stop_quietly_on_closed_pipe();
+    return_large_blocks_to_the_system();
     let cli = Cli::parse();
     exit_cleanly_on_signals();
     let result = match cli.command {

@@ -283,13 +283,28 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .set_message(format!("at {}: iteration {iteration}, error {error:.1e}", imposed_text(control, imposed[k])));
         std::ops::ControlFlow::Continue(())
     };
-    let results: Vec<ContactSolution> = match control {
-        Control::Load => contact.curve_observed(imposed, &mut observer),
-        Control::Approach => contact.approach_curve_observed(imposed, &mut observer),
-    }
-    .with_context(|| format!("{}: solving", args.surface.display()))?;
+    // Each solution is summarised and its maps written as soon as it is
+    // solved, then dropped: a curve holds one set of maps at a time.
+    let name = args
+        .surface
+        .file_name()
+        .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
+    let folders = case_folders(control, imposed);
+    let mut summaries: Vec<Option<CaseSummary>> = vec![None; imposed.len()];
+    let summarise = |contact: &Contact, k: usize, s: ContactSolution| -> anyhow::Result<()> {
+        let case = contact.summary(&s);
+        if let Some(dir) = &args.maps {
+            let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
+            write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
+        }
+        summaries[k] = Some(case);
+        Ok(())
+    };
+    contact
+        .solve_each(control, imposed, &mut observer, summarise)
+        .with_context(|| format!("{}: solving", args.surface.display()))?;
     spinner.finish_and_clear();
-    let cases: Vec<CaseSummary> = results.iter().map(|s| contact.summary(s)).collect();
+    let cases: Vec<CaseSummary> = summaries.into_iter().flatten().collect();
     for c in &cases {
         if c.edge_contact_nodes > 0 {
             eprintln!(
@@ -308,17 +323,6 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
                 format_pressure(c.mean_pressure_pa),
                 args.tol
             );
-        }
-    }
-    if let Some(dir) = &args.maps {
-        let name = args
-            .surface
-            .file_name()
-            .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
-        let folders = case_folders(control, imposed);
-        for ((s, case), folder) in results.iter().zip(&cases).zip(&folders) {
-            let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
-            write_case_maps(&dir.join(folder), s, grid, &label, args.map_size)?;
         }
     }
     let all_converged = cases.iter().all(|c| c.converged);

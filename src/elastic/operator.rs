@@ -238,6 +238,28 @@ impl ElasticOperator {
         Ok(op)
     }
 
+    /// Bytes an operator of `grid` and `boundary` holds: the row spectra
+    /// (`ny (nxf/2 + 1)` complex values), the kernel's half spectrum
+    /// (`(nxf/2 + 1)(nyf/2 + 1)` reals) and the threads' scratch, with
+    /// `nxf, nyf` the transform lengths (`nx, ny` periodic, `2nx, 2ny`
+    /// DC-FFT). Kept beside [`ElasticOperator::new`] so that the two change
+    /// together; the memory guard adds it up.
+    pub fn bytes(grid: Grid, boundary: Boundary) -> u64 {
+        let (nx, ny) = (grid.nx as u64, grid.ny as u64);
+        let (nxf, nyf) = match boundary {
+            Boundary::Periodic => (nx, ny),
+            Boundary::NonPeriodic => (2 * nx, 2 * ny),
+        };
+        let nxc = nxf / 2 + 1;
+        let complex = size_of::<Complex64>() as u64;
+        let spectra = ny * nxc * complex + nxc * (nyf / 2 + 1) * size_of::<f64>() as u64;
+        // A row block's real row and transform scratch (at most a row's
+        // spectrum each), a column chunk's group of columns and its scratch.
+        let tasks = if grid.len() < PARALLEL_MIN_NODES { 1 } else { 2 * rayon::current_num_threads() as u64 };
+        let scratch = tasks * (nxf * 8 + nxc * complex + 2 * COLUMN_GROUP as u64 * nyf * complex);
+        spectra + scratch
+    }
+
     /// The grid this operator was planned for.
     pub fn grid(&self) -> Grid {
         self.grid

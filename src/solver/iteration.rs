@@ -297,6 +297,44 @@ impl Workspace {
         }
     }
 
+    /// Bytes the arrays of [`Workspace::new`] hold for `shape`: pressure,
+    /// gap and direction (8 B a node each), the node states (1 B), the
+    /// near-bound lists (`nx / NEAR_BOUND_SHARE` reals a row) and the per-row
+    /// and per-chunk sums.
+    pub fn bytes(shape: (usize, usize)) -> u64 {
+        let (rows, nx) = shape;
+        let n = (rows * nx) as u64;
+        let per_row = size_of::<GapSums>()
+            + size_of::<f64>()
+            + size_of::<StepSums>()
+            + size_of::<ProjectionTally>()
+            + nx.div_ceil(NEAR_BOUND_SHARE) * size_of::<f64>();
+        let per_chunk = size_of::<LoadSum>() + size_of::<f64>();
+        n * (3 * size_of::<f64>() + size_of::<NodeState>()) as u64
+            + (rows * per_row) as u64
+            + (n.div_ceil(CHUNK as u64) * per_chunk as u64)
+    }
+
+    /// Gives away the gap and direction arrays (for a solution's maps; their
+    /// contents are left as they are) and leaves them empty until
+    /// [`Workspace::ready_scratch`] allocates them again.
+    pub fn hand_over_scratch(&mut self) -> (Array2<f64>, Array2<f64>) {
+        (std::mem::take(&mut self.gap), std::mem::take(&mut self.direction))
+    }
+
+    /// Allocates the gap and direction arrays if a solution took them. A
+    /// solve writes the gap before it reads it and starts the direction at
+    /// zero, so fresh arrays serve as well as kept ones.
+    pub fn ready_scratch(&mut self) {
+        let shape = self.p.dim();
+        if self.gap.dim() != shape {
+            self.gap = Array2::zeros(shape);
+        }
+        if self.direction.dim() != shape {
+            self.direction = Array2::zeros(shape);
+        }
+    }
+
     /// One iteration with the initial separation `hi` (m), the cap `p_max`
     /// (Pa) and what is held fixed, the load or the rigid approach; returns
     /// the relative error of eq. (17).

@@ -564,6 +564,16 @@ impl Solver {
         })
     }
 
+    /// Bytes a solver of `grid` and `boundary` holds at the peak of a solve:
+    /// the operator ([`ElasticOperator::bytes`]), the separation (8 B a
+    /// node), the working arrays and the solution's pressure (8 B a node;
+    /// its gap and deflection take two of the working arrays). Nodes kept out
+    /// of contact add a mask of 1 B a node.
+    pub fn bytes(grid: Grid, boundary: Boundary) -> u64 {
+        let n = grid.len() as u64;
+        ElasticOperator::bytes(grid, boundary) + 2 * 8 * n + Workspace::bytes((grid.ny, grid.nx))
+    }
+
     /// The grid.
     pub fn grid(&self) -> Grid {
         self.op.grid()
@@ -672,6 +682,7 @@ impl Solver {
         let started = Instant::now();
         let cap = pmax.unwrap_or(f64::INFINITY);
         self.initialise(initial, imposed, cap)?;
+        self.work.ready_scratch();
 
         let mut state = CgState::new(1.0 / self.self_compliance, options.restart);
         // Grows by doubling at most a few times; not once per iteration.
@@ -789,9 +800,13 @@ impl Solver {
         let cap = pmax.unwrap_or(f64::INFINITY);
         self.work.complete_pressure(cap);
         let pressure = self.work.p.clone();
-        let mut deflection = Array2::zeros(pressure.dim());
+        // The solution's deflection and gap take the workspace's gap and
+        // direction arrays, which the next solve allocates afresh: at the
+        // peak of a solve the maps cost one copy (the pressure, kept for a
+        // warm start), not three.
+        let (mut deflection, mut gap) = self.work.hand_over_scratch();
         self.op.apply(pressure.view(), deflection.view_mut());
-        let mut gap = &deflection + &self.separation;
+        Zip::from(&mut gap).and(&deflection).and(&self.separation).for_each(|g, &u, &h| *g = u + h);
         let (mut n_free, mut sum_free, mut max_capped) = (0usize, 0.0, f64::NEG_INFINITY);
         Zip::from(&gap).and(&pressure).for_each(|&g, &p| {
             if p > 0.0 && p < cap {

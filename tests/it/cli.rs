@@ -795,8 +795,12 @@ fn check_resolution_adds_the_half_resolution_fractions_and_null_without() {
 
 #[test]
 fn the_memory_guard_counts_the_resolution_check() {
-    // 256^2 non-periodic: about 7.2 MiB for the solve, 9.0 MiB with the
-    // quarter-sized check beside it.
+    // A limit halfway between the guard's estimates of the 256^2
+    // non-periodic solve and of the same with its quarter-sized check.
+    let grid = Grid { nx: 256, ny: 256, dx: 0.4e-6, dy: 0.4e-6 };
+    let plain_bytes = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, false);
+    let checked_bytes = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, true);
+    let limit = ((plain_bytes + checked_bytes) / 2).to_string();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.tiff");
     let p = path.to_str().unwrap();
@@ -804,7 +808,7 @@ fn the_memory_guard_counts_the_resolution_check() {
     let solve = |extra: &[&str]| {
         let mut args = vec!["solve", p, "--modulus", "100GPa", "--pressure", "100MPa"];
         args.extend_from_slice(extra);
-        crate::common::asperity().args(&args).env("ASPERITY_MEMORY_LIMIT", "8.5MiB").output().unwrap()
+        crate::common::asperity().args(&args).env("ASPERITY_MEMORY_LIMIT", &limit).output().unwrap()
     };
     let plain = solve(&[]);
     assert!(plain.status.success(), "{}", String::from_utf8_lossy(&plain.stderr));
