@@ -67,6 +67,7 @@ pub mod prepare;
 pub mod reference;
 pub mod settings;
 pub mod solver;
+pub mod stress;
 pub mod summary;
 pub mod surface;
 pub mod units;

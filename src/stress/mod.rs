@@ -1,0 +1,385 @@
+//! The elastic stresses below the surface produced by a solved contact
+//! pressure, on planes at chosen depths.
+//!
+//! The pressure `p` (Pa) on the grid loads one body's half-space; the
+//! stresses depend on that body's Poisson ratio `nu` alone (its Young's
+//! modulus scales the strains, not the stresses). Tension is positive and
+//! `z` (m) is the depth into the body, so `sigma_zz(z = 0) = -p`.
+//!
+//! * **Non-periodic**: each component on the plane at depth `z` is the
+//!   discrete convolution of the nodal pressures with the stress of a
+//!   uniform pressure on one cell (Love 1929; Johnson, *Contact Mechanics*,
+//!   ch. 3; the corner functions in [`kernels`]), zero-padded to `2nx x
+//!   2ny` as the solver's DC-FFT is, so that no wrapped-around load enters.
+//! * **Periodic**: each Fourier mode of the pressure carries the closed-form
+//!   stresses of one surface wave ([`kernels::wave`]).
+//!
+//! Two real components are convolved at once as the real and imaginary
+//! parts of one complex transform: three inverse transforms a depth
+//! periodic, three forward and three inverse non-periodic. The transforms
+//! are planned and the arrays allocated once, in [`HalfSpaceStress::new`].
+//!
+//! From the six components each plane gives the von Mises stress
+//! `sqrt(((s1 - s2)^2 + (s2 - s3)^2 + (s3 - s1)^2) / 2)` and the largest
+//! shear `(s1 - s3) / 2` of the principal stresses `s1 >= s2 >= s3`.
+
+pub mod kernels;
+mod transform;
+
+use ndarray::{Array2, ArrayView2};
+use rayon::prelude::*;
+use rustfft::num_complex::Complex64;
+
+use crate::elastic::{Boundary, Grid, wrapped};
+use kernels::Component;
+use transform::Fft2;
+
+/// The pairs of components convolved together, as the real and imaginary
+/// parts of one transform.
+const PAIRS: [(Component, Component); 3] =
+    [(Component::Xx, Component::Yy), (Component::Zz, Component::Xy), (Component::Xz, Component::Yz)];
+
+/// Why stresses could not be computed.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum StressError {
+    /// The pressure's shape is not the grid's.
+    #[error("the pressure has {got:?} rows and columns, the grid {expected:?}")]
+    ShapeMismatch {
+        /// The grid's (rows, columns).
+        expected: (usize, usize),
+        /// The pressure's.
+        got: (usize, usize),
+    },
+    /// A pressure that is not a finite number.
+    #[error("the pressure at row {row}, column {col} is {value}, not a finite number")]
+    NonFinitePressure {
+        /// Row.
+        row: usize,
+        /// Column.
+        col: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Poisson's ratio outside (-1, 0.5].
+    #[error("Poisson's ratio {0} is outside (-1, 0.5]")]
+    PoissonRatio(f64),
+    /// A depth that is not a positive finite length.
+    #[error("the depth {0} m is not a positive length (the surface itself is z = 0, where sigma_zz = -p)")]
+    Depth(f64),
+    /// A grid spacing that is not a positive finite length.
+    #[error("the grid spacing {0} m is not a positive length")]
+    Spacing(f64),
+}
+
+/// The six stress components (Pa) on the plane at one depth, each of the
+/// grid's shape `(ny, nx)`.
+#[derive(Clone, Debug)]
+pub struct StressPlane {
+    /// Depth below the surface (m).
+    pub depth: f64,
+    /// `sigma_xx`.
+    pub xx: Array2<f64>,
+    /// `sigma_yy`.
+    pub yy: Array2<f64>,
+    /// `sigma_zz`.
+    pub zz: Array2<f64>,
+    /// `sigma_yz`.
+    pub yz: Array2<f64>,
+    /// `sigma_xz`.
+    pub xz: Array2<f64>,
+    /// `sigma_xy`.
+    pub xy: Array2<f64>,
+}
+
+/// The stresses of one pressure field, plane by plane: plans and arrays are
+/// made once, and [`HalfSpaceStress::plane`] reuses them for every depth.
+pub struct HalfSpaceStress {
+    grid: Grid,
+    boundary: Boundary,
+    nu: f64,
+    fft: Fft2,
+    /// Transform lengths along y (rows) and x (columns).
+    nyf: usize,
+    nxf: usize,
+    /// The pressure's spectrum, transposed ([`Fft2::forward`]), divided by
+    /// `nxf nyf` so that the inverse needs no scaling.
+    pressure: Vec<Complex64>,
+    /// A kernel pair's values, then the stresses of the pair.
+    field: Vec<Complex64>,
+    /// A kernel pair's spectrum, then the product with the pressure's.
+    spectrum: Vec<Complex64>,
+}
+
+impl HalfSpaceStress {
+    /// Prepares the stresses of the nodal pressure `pressure` (Pa, shape
+    /// `(ny, nx)` of `grid`) on the half-space of Poisson's ratio `nu`, with
+    /// the boundary the contact was solved with.
+    pub fn new(pressure: ArrayView2<f64>, grid: Grid, boundary: Boundary, nu: f64) -> Result<Self, StressError> {
+        let shape = (grid.ny, grid.nx);
+        if pressure.dim() != shape {
+            return Err(StressError::ShapeMismatch { expected: shape, got: pressure.dim() });
+        }
+        if let Some(((row, col), &value)) = pressure.indexed_iter().find(|(_, v)| !v.is_finite()) {
+            return Err(StressError::NonFinitePressure { row, col, value });
+        }
+        if !(nu > -1.0 && nu <= 0.5) {
+            return Err(StressError::PoissonRatio(nu));
+        }
+        for d in [grid.dx, grid.dy] {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(StressError::Spacing(d));
+            }
+        }
+        let (nyf, nxf) = match boundary {
+            Boundary::Periodic => (grid.ny, grid.nx),
+            Boundary::NonPeriodic => (2 * grid.ny, 2 * grid.nx),
+        };
+        let fft = Fft2::new(nyf, nxf);
+        let mut field = vec![Complex64::default(); fft.len()];
+        let scale = 1.0 / (nxf * nyf) as f64;
+        for (row, values) in field.chunks_exact_mut(nxf).zip(pressure.rows()) {
+            for (f, &p) in row.iter_mut().zip(values) {
+                *f = Complex64::new(p * scale, 0.0);
+            }
+        }
+        let mut pressure_spectrum = vec![Complex64::default(); fft.len()];
+        fft.forward(&mut field, &mut pressure_spectrum);
+        let spectrum = vec![Complex64::default(); fft.len()];
+        Ok(HalfSpaceStress { grid, boundary, nu, fft, nyf, nxf, pressure: pressure_spectrum, field, spectrum })
+    }
+
+    /// Bytes the stresses of `grid` hold while a plane is computed: three
+    /// complex arrays of the transform size, the six components of the
+    /// plane and, non-periodic, two lattices of corner values (8 B a node
+    /// each).
+    pub fn bytes(grid: Grid, boundary: Boundary) -> u64 {
+        let n = grid.len() as u64;
+        let (transform, lattices) = match boundary {
+            Boundary::Periodic => (n, 0),
+            Boundary::NonPeriodic => (4 * n, 2 * 8 * n),
+        };
+        3 * 16 * transform + 6 * 8 * n + lattices
+    }
+
+    /// The six components on the plane at depth `depth` (m, > 0).
+    pub fn plane(&mut self, depth: f64) -> Result<StressPlane, StressError> {
+        if !(depth.is_finite() && depth > 0.0) {
+            return Err(StressError::Depth(depth));
+        }
+        let shape = (self.grid.ny, self.grid.nx);
+        let mut plane = StressPlane {
+            depth,
+            xx: Array2::zeros(shape),
+            yy: Array2::zeros(shape),
+            zz: Array2::zeros(shape),
+            yz: Array2::zeros(shape),
+            xz: Array2::zeros(shape),
+            xy: Array2::zeros(shape),
+        };
+        for (first, second) in PAIRS {
+            match self.boundary {
+                Boundary::Periodic => self.wave_product(first, second, depth),
+                Boundary::NonPeriodic => self.cell_product(first, second, depth),
+            }
+            self.fft.inverse(&mut self.spectrum, &mut self.field);
+            let (a, b) = plane.pair_mut(first, second);
+            for ((row, a), b) in self.field.chunks_exact(self.nxf).zip(a.rows_mut()).zip(b.rows_mut()) {
+                for ((v, a), b) in row.iter().zip(a).zip(b) {
+                    *a = v.re;
+                    *b = v.im;
+                }
+            }
+        }
+        Ok(plane)
+    }
+
+    /// `spectrum = P (T_first + i T_second)`, the periodic pair's product.
+    fn wave_product(&mut self, first: Component, second: Component, depth: f64) {
+        let (nyf, nxf, nu) = (self.nyf, self.nxf, self.nu);
+        let (lx, ly) = (self.grid.dx * nxf as f64, self.grid.dy * nyf as f64);
+        let tau = 2.0 * std::f64::consts::PI;
+        let i = Complex64::new(0.0, 1.0);
+        self.spectrum.par_chunks_mut(nyf).zip(self.pressure.par_chunks(nyf)).enumerate().for_each(
+            |(k, (out, pressure))| {
+                let mx = wrapped(k, nxf);
+                let kx = tau * mx as f64 / lx;
+                // The Nyquist column's odd part has no real counterpart.
+                let odd_x = if 2 * k == nxf { 0.0 } else { kx };
+                for (l, (o, &p)) in out.iter_mut().zip(pressure).enumerate() {
+                    let ky = tau * wrapped(l, nyf) as f64 / ly;
+                    let odd_y = if 2 * l == nyf { 0.0 } else { ky };
+                    let t = kernels::wave(first, (kx, ky), (odd_x, odd_y), depth, nu)
+                        + i * kernels::wave(second, (kx, ky), (odd_x, odd_y), depth, nu);
+                    *o = p * t;
+                }
+            },
+        );
+    }
+
+    /// `spectrum = P FFT(C_first + i C_second)`, the non-periodic pair's
+    /// product with the cell kernels `C` laid out by offset on the padded
+    /// grid (offset `-n` is no offset of the grid and stays zero).
+    fn cell_product(&mut self, first: Component, second: Component, depth: f64) {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let (nxf, nu) = (self.nxf, self.nu);
+        let (dx, dy) = (self.grid.dx, self.grid.dy);
+        // The corner functions on the lattice of cell edges (c - 1/2) d,
+        // c = 0..=n, for offsets 0..n; the other quadrants by parity.
+        let corners = |component: Component| -> Array2<f64> {
+            let mut lattice = Array2::zeros((ny + 1, nx + 1));
+            lattice.axis_iter_mut(ndarray::Axis(0)).into_par_iter().enumerate().for_each(|(cy, mut row)| {
+                let y = (cy as f64 - 0.5) * dy;
+                for (cx, v) in row.iter_mut().enumerate() {
+                    *v = kernels::corner(component, (cx as f64 - 0.5) * dx, y, depth, nu);
+                }
+            });
+            lattice
+        };
+        let (la, lb) = (corners(first), corners(second));
+        let (pa, pb) = (first.parity(), second.parity());
+        let field = &mut self.field;
+        field.par_chunks_mut(nxf).enumerate().for_each(|(r, row)| {
+            row.fill(Complex64::default());
+            let (j, sign_row) = if r < ny {
+                (r, false)
+            } else if r > ny {
+                (2 * ny - r, true)
+            } else {
+                return;
+            };
+            for (c, v) in row.iter_mut().enumerate() {
+                let (i, sign_col) = if c < nx {
+                    (c, false)
+                } else if c > nx {
+                    (2 * nx - c, true)
+                } else {
+                    continue;
+                };
+                let sum = |l: &Array2<f64>| l[[j + 1, i + 1]] - l[[j + 1, i]] - l[[j, i + 1]] + l[[j, i]];
+                let sign = |(sx, sy): (f64, f64)| (if sign_col { sx } else { 1.0 }) * (if sign_row { sy } else { 1.0 });
+                *v = Complex64::new(sign(pa) * sum(&la), sign(pb) * sum(&lb));
+            }
+        });
+        self.fft.forward(&mut self.field, &mut self.spectrum);
+        self.spectrum.par_iter_mut().zip(self.pressure.par_iter()).for_each(|(s, &p)| *s *= p);
+    }
+}
+
+impl StressPlane {
+    /// The arrays of two different components.
+    fn pair_mut(&mut self, a: Component, b: Component) -> (&mut Array2<f64>, &mut Array2<f64>) {
+        let [xx, yy, zz, yz, xz, xy] =
+            [&mut self.xx, &mut self.yy, &mut self.zz, &mut self.yz, &mut self.xz, &mut self.xy];
+        let mut slots = [Some(xx), Some(yy), Some(zz), Some(yz), Some(xz), Some(xy)];
+        let index = |c: Component| c as usize;
+        let first = slots[index(a)].take().expect("two different components");
+        let second = slots[index(b)].take().expect("two different components");
+        (first, second)
+    }
+
+    /// The stress tensor at row `i`, column `j`.
+    pub fn tensor(&self, i: usize, j: usize) -> [[f64; 3]; 3] {
+        let (xx, yy, zz) = (self.xx[[i, j]], self.yy[[i, j]], self.zz[[i, j]]);
+        let (yz, xz, xy) = (self.yz[[i, j]], self.xz[[i, j]], self.xy[[i, j]]);
+        [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+    }
+
+    /// The von Mises stress (Pa) on the plane.
+    pub fn von_mises(&self) -> Array2<f64> {
+        Array2::from_shape_fn(self.xx.dim(), |(i, j)| von_mises(&self.tensor(i, j)))
+    }
+
+    /// The largest shear stress (Pa), `(s1 - s3) / 2`, on the plane.
+    pub fn max_shear(&self) -> Array2<f64> {
+        Array2::from_shape_fn(self.xx.dim(), |(i, j)| {
+            let s = principal(&self.tensor(i, j));
+            0.5 * (s[0] - s[2])
+        })
+    }
+}
+
+/// The von Mises stress of a tensor (Pa).
+pub fn von_mises(s: &[[f64; 3]; 3]) -> f64 {
+    let d = (s[0][0] - s[1][1]).powi(2) + (s[1][1] - s[2][2]).powi(2) + (s[2][2] - s[0][0]).powi(2);
+    let shear = s[0][1].powi(2) + s[1][2].powi(2) + s[0][2].powi(2);
+    (0.5 * d + 3.0 * shear).sqrt()
+}
+
+/// The principal stresses of a symmetric tensor, largest first: the
+/// trigonometric solution of the characteristic cubic.
+pub fn principal(s: &[[f64; 3]; 3]) -> [f64; 3] {
+    let mean = (s[0][0] + s[1][1] + s[2][2]) / 3.0;
+    let off = s[0][1].powi(2) + s[1][2].powi(2) + s[0][2].powi(2);
+    let dev = [s[0][0] - mean, s[1][1] - mean, s[2][2] - mean];
+    let size2 = (dev[0].powi(2) + dev[1].powi(2) + dev[2].powi(2) + 2.0 * off) / 6.0;
+    if size2 <= f64::MIN_POSITIVE {
+        return [mean; 3];
+    }
+    let size = size2.sqrt();
+    // det((s - mean I) / size) / 2, clamped against round-off.
+    let b = |r: usize, c: usize| if r == c { dev[r] / size } else { s[r][c] / size };
+    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1)) - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let third = 2.0 * std::f64::consts::PI / 3.0;
+    let s1 = mean + 2.0 * size * phi.cos();
+    let s3 = mean + 2.0 * size * (phi + third).cos();
+    [s1, 3.0 * mean - s1 - s3, s3]
+}
+
+/// The largest von Mises stress over the planes given to
+/// [`StressSummary::add`], where it is, and the share of the sampled points
+/// (every node of every plane) above the yield strength.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StressSummary {
+    /// The yield strength compared with (Pa).
+    pub yield_strength: f64,
+    /// The largest von Mises stress (Pa; minus infinity before a plane).
+    pub max_von_mises: f64,
+    /// Its depth (m).
+    pub max_depth: f64,
+    /// Its position in the plane (m, from the centre of the first node).
+    pub max_at: (f64, f64),
+    /// The points above the yield strength.
+    pub yielded_points: usize,
+    /// The points sampled.
+    pub points: usize,
+}
+
+impl StressSummary {
+    /// An empty summary against `yield_strength` (Pa).
+    pub fn new(yield_strength: f64) -> Self {
+        StressSummary {
+            yield_strength,
+            max_von_mises: f64::NEG_INFINITY,
+            max_depth: f64::NAN,
+            max_at: (f64::NAN, f64::NAN),
+            yielded_points: 0,
+            points: 0,
+        }
+    }
+
+    /// Takes in the plane `plane` of the grid `grid` with its von Mises
+    /// stress `von_mises`.
+    pub fn add(&mut self, grid: Grid, plane: &StressPlane, von_mises: &Array2<f64>) {
+        for ((i, j), &v) in von_mises.indexed_iter() {
+            if v > self.max_von_mises {
+                self.max_von_mises = v;
+                self.max_depth = plane.depth;
+                self.max_at = (j as f64 * grid.dx, i as f64 * grid.dy);
+            }
+            if v > self.yield_strength {
+                self.yielded_points += 1;
+            }
+        }
+        self.points += von_mises.len();
+    }
+
+    /// The share of the sampled points above the yield strength.
+    pub fn yielded_fraction(&self) -> f64 {
+        if self.points == 0 { 0.0 } else { self.yielded_points as f64 / self.points as f64 }
+    }
+}
+
+#[cfg(test)]
+mod tests;
