@@ -1,10 +1,10 @@
 //! The cost of the stresses below the surface against the solve that gives
 //! their pressure: a rough case solved (cold start), then its stresses on
-//! three planes, at a quarter, a half and one times the mean contact
-//! patch's radius... simply at 0.25, 0.5 and 1 um. `asperity generate`'s
-//! surface (Hurst 0.8, rms slope 0.1, cut-off at N/8 waves, 100 um wide),
-//! E* = 100 GPa, 100 MPa, capped at 3 GPa, nu = 0.3, both boundaries; best
-//! of `rounds` alternating runs of each.
+//! three planes, 0.25, 0.5 and 1 um deep (`stress::below_surface`, the
+//! pressure's transform included). `asperity generate`'s surface (Hurst
+//! 0.8, rms slope 0.1, cut-off at N/8 waves, 100 um wide), E* = 100 GPa,
+//! 100 MPa, capped at 3 GPa, nu = 0.3, both boundaries; the best of
+//! `rounds` runs of each.
 //!
 //! `cargo run --release --example stress_cost -- [N] [rounds]` (default 1024 3)
 
@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use asperity::elastic::Boundary;
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
-use asperity::stress::{HalfSpaceStress, StressSummary};
+use asperity::stress::{self, StressError, StressSummary};
 use asperity::surface::Surface;
 use asperity::surface::synthetic::{SelfAffine, self_affine, with_rms_slope};
 
@@ -29,7 +29,7 @@ fn main() {
     );
     for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
         let (mut best_solve, mut best_stress) = (f64::INFINITY, f64::INFINITY);
-        let mut report = (0, StressSummary::new(1e9));
+        let mut report = (0, StressSummary::new(Some(1e9)));
         for _ in 0..rounds {
             let t = Instant::now();
             let mut solver = Solver::new(surface.heights().view(), surface.grid(), 1e11, boundary).expect("solver");
@@ -38,13 +38,11 @@ fn main() {
             best_solve = best_solve.min(t.elapsed().as_secs_f64());
             drop(solver);
             let t = Instant::now();
-            let mut stress =
-                HalfSpaceStress::new(solution.pressure.view(), surface.grid(), boundary, 0.3).expect("stress");
-            let mut summary = StressSummary::new(1e9);
-            for &z in &depths {
-                let plane = stress.plane(z).expect("plane");
-                summary.add(surface.grid(), &plane, &plane.von_mises());
-            }
+            let grid = surface.grid();
+            let summary = stress::below_surface(&solution.pressure, grid, boundary, 0.3, &depths, Some(1e9), |_, _| {
+                Ok::<(), StressError>(())
+            })
+            .expect("stresses");
             best_stress = best_stress.min(t.elapsed().as_secs_f64());
             report = (solution.iterations, summary);
         }

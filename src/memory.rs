@@ -8,6 +8,7 @@
 
 use crate::elastic::{Boundary, Grid};
 use crate::solver::Solver;
+use crate::stress::HalfSpaceStress;
 
 /// Resident memory of the process around a solve (bytes): its code, the
 /// thread pool's stacks and the allocator's own. Measured: `asperity solve`
@@ -170,6 +171,12 @@ pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
 pub fn contact_bytes(grid: Grid, boundary: Boundary, check_resolution: bool) -> u64 {
     let half = Grid { nx: grid.nx.div_ceil(2), ny: grid.ny.div_ceil(2), dx: 2.0 * grid.dx, dy: 2.0 * grid.dy };
     solve_bytes(grid, boundary) + if check_resolution { Solver::bytes(half, boundary) } else { 0 }
+}
+
+/// Memory the stresses below the surface of a solution on `grid` take
+/// beside the contact (bytes; [`HalfSpaceStress::bytes`]).
+pub fn stress_bytes(grid: Grid, boundary: Boundary) -> u64 {
+    HalfSpaceStress::bytes(grid, boundary)
 }
 
 /// As [`check_solve`], for a contact with or without the resolution check.

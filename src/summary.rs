@@ -31,6 +31,7 @@ use ndarray::{Array2, Zip};
 
 use crate::elastic::Grid;
 use crate::solver::{ContactSolution, Termination};
+use crate::stress::StressSummary;
 use crate::surface::{HolePolicy, Surface};
 
 /// The scalars of one solved case.
@@ -138,6 +139,27 @@ pub struct CaseSummary {
     /// check or without plastic nodes).
     #[serde(default)]
     pub plastic_fraction_half_change: Option<f64>,
+    /// With stresses below the surface: the largest von Mises stress on the
+    /// sampled planes (Pa; null without them).
+    #[serde(default)]
+    pub max_von_mises_pa: Option<f64>,
+    /// Its depth below the surface (m).
+    #[serde(default)]
+    pub max_von_mises_depth_m: Option<f64>,
+    /// Its position along x from the centre of the first node (m).
+    #[serde(default)]
+    pub max_von_mises_x_m: Option<f64>,
+    /// Its position along y (m).
+    #[serde(default)]
+    pub max_von_mises_y_m: Option<f64>,
+    /// The largest shear stress `(s1 - s3) / 2` on the sampled planes (Pa).
+    #[serde(default)]
+    pub max_shear_pa: Option<f64>,
+    /// The share of the sampled points (every node of every plane) whose
+    /// von Mises stress exceeds the yield strength (null without a yield
+    /// strength).
+    #[serde(default)]
+    pub yielded_volume_fraction: Option<f64>,
 }
 
 /// What a case's numbers are read against: the surface solved, its
@@ -266,7 +288,26 @@ impl CaseSummary {
             plastic_fraction_half: half.map(|h| h.plastic_fraction),
             area_fraction_half_change: half.and_then(|h| change(h.area_fraction, solution.area_fraction())),
             plastic_fraction_half_change: half.and_then(|h| change(h.plastic_fraction, solution.plastic_fraction())),
+            max_von_mises_pa: None,
+            max_von_mises_depth_m: None,
+            max_von_mises_x_m: None,
+            max_von_mises_y_m: None,
+            max_shear_pa: None,
+            yielded_volume_fraction: None,
         }
+    }
+
+    /// Adds the summary of the stresses below the surface.
+    pub fn with_stress(mut self, stress: &StressSummary) -> Self {
+        if stress.points > 0 {
+            self.max_von_mises_pa = Some(stress.max_von_mises);
+            self.max_von_mises_depth_m = Some(stress.max_depth);
+            self.max_von_mises_x_m = Some(stress.max_at.0);
+            self.max_von_mises_y_m = Some(stress.max_at.1);
+            self.max_shear_pa = Some(stress.max_shear);
+            self.yielded_volume_fraction = stress.yielded_fraction();
+        }
+        self
     }
 
     /// The summary of `solution` with the surface's context: its Sq and Sdq,

@@ -121,6 +121,8 @@ impl Meaning {
     pub const SCAN_SIZE: Meaning = Meaning::length("scan size", 1.0, "um");
     /// The rigid approach of a displacement-controlled solve.
     pub const APPROACH: Meaning = Meaning::length("approach", 1e-2, "um");
+    /// A depth below the surface (where stresses are sampled).
+    pub const DEPTH: Meaning = Meaning::length("depth", 1e-2, "um");
     /// Any other length of a surface (a radius, a wavelength, a height).
     pub const LENGTH: Meaning = Meaning::length("length", 1.0, "um");
 }

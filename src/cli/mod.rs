@@ -37,7 +37,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Solve the normal contact of a surface against a flat at one or more loads.
-    Solve(solve::SolveArgs),
+    Solve(Box<solve::SolveArgs>),
     /// Surface texture parameters (ISO 25178-2) and power spectral density.
     Stats(stats::StatsArgs),
     /// Many surfaces x many loads from a TOML manifest: tables, load-area curves, resumable.
@@ -138,7 +138,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     exit_cleanly_on_signals();
     let result = match cli.command {
-        Command::Solve(args) => solve::run(args),
+        Command::Solve(args) => solve::run(*args),
         Command::Stats(args) => stats::run(args),
         Command::Batch(args) => batch::run_batch(args),
         Command::Merge(args) => batch::run_merge(args),

@@ -17,8 +17,11 @@ use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length, format_pressure};
 
-use asperity::export::{CaseLabel, case_folders, imposed_text, write_case_maps};
+use asperity::export::{
+    CaseLabel, VonMisesPlane, case_folders, imposed_text, write_case_maps, write_von_mises_map, write_von_mises_section,
+};
 use asperity::prepare::{SurfaceSpec, prepare};
+use asperity::stress::{self, Depths, HalfSpaceStress, StressPlane};
 
 use super::input::{InputArgs, warn};
 use super::{Outcome, count, plausible, usage};
@@ -111,6 +114,22 @@ pub struct SolveArgs {
     /// contact. The coarse grid has a quarter of the nodes: a quarter more work at most.
     #[arg(long)]
     pub check_resolution: bool,
+    /// Stresses below the surface, in the body --stress-body names, on planes at these depths:
+    /// comma-separated lengths (0.1um,0.5um,1um), or auto (0.1, 0.25, 0.5, 1 and 2 times the
+    /// radius of the largest contact patch). Reports per case the largest von Mises stress, its
+    /// depth and position, the largest shear, and the share of the sampled points (every node of
+    /// every plane) above the yield strength (--yield-strength, or p_max / 3); with --maps, a von
+    /// Mises map per depth. Needs the body's Poisson's ratio: --nu with --modulus, or --nu1/--nu2.
+    #[arg(long, value_name = "DEPTHS|auto", value_parser = stress_depths, allow_hyphen_values = true)]
+    pub stress: Option<Depths>,
+    /// The body whose stresses --stress gives, 1 or 2 [default: 1], with --e1 --nu1 --e2 --nu2.
+    #[arg(long, value_name = "1|2", requires = "stress", value_parser = clap::value_parser!(u8).range(1..=2),
+          conflicts_with = "nu")]
+    pub stress_body: Option<u8>,
+    /// Poisson's ratio of the body whose stresses --stress gives, with --modulus (the stresses
+    /// depend on it alone, not on the Young's modulus).
+    #[arg(long, value_name = "X", requires = "stress", conflicts_with = "e1", allow_hyphen_values = true)]
+    pub nu: Option<f64>,
     /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
     /// pressure.tiff (Pa), gap.tiff (m), displacement.tiff (the elastic deflection u = K p, m).
     #[arg(long, value_name = "DIR")]
@@ -119,6 +138,53 @@ pub struct SolveArgs {
     /// factor: enlarged within 400 pixels, or reduced to within 1024].
     #[arg(long, value_name = "PIXELS", value_parser = super::map_size, requires = "maps")]
     pub map_size: Option<u32>,
+}
+
+/// clap value parser for `--stress`: `auto`, or comma-separated depths.
+fn stress_depths(text: &str) -> Result<Depths, String> {
+    if text.trim() == "auto" {
+        return Ok(Depths::Auto);
+    }
+    let depths = text
+        .split(',')
+        .map(|d| {
+            let depth = plausible(Meaning::DEPTH)(d)?;
+            if depth > 0.0 { Ok(depth) } else { Err(format!("the depth {} is not below the surface", d.trim())) }
+        })
+        .collect::<Result<Vec<f64>, String>>()?;
+    Ok(Depths::Given(depths))
+}
+
+/// What `--stress` asks for, with the body's Poisson's ratio.
+struct StressRequest {
+    depths: Depths,
+    body: u8,
+    nu: f64,
+    yield_strength: Option<f64>,
+}
+
+/// The stresses asked for, if any, with the Poisson's ratio of the body
+/// they are for; the yield strength is `--yield-strength` or p_max / 3.
+fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressRequest>> {
+    let Some(depths) = args.stress.clone() else { return Ok(None) };
+    let (body, nu) = match (args.nu, args.nu1, args.nu2) {
+        (Some(nu), ..) => (1, nu),
+        (None, Some(nu1), Some(nu2)) => match args.stress_body.unwrap_or(1) {
+            1 => (1, nu1),
+            _ => (2, nu2),
+        },
+        _ => {
+            return Err(usage(
+                "--stress needs the Poisson's ratio of the body: give --nu with --modulus, or --e1 --nu1 --e2 --nu2 \
+                 (and --stress-body 1|2)",
+            ));
+        }
+    };
+    if !(nu > -1.0 && nu <= 0.5) {
+        return Err(usage(format!("the Poisson's ratio of body {body} for --stress must lie in (-1, 0.5], got {nu}")));
+    }
+    let yield_strength = args.yield_strength.or(pmax.map(|p| p / 3.0));
+    Ok(Some(StressRequest { depths, body, nu, yield_strength }))
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
@@ -156,8 +222,24 @@ struct Report {
     control: &'static str,
     /// Every case was solved again at half the resolution (--check-resolution).
     check_resolution: bool,
+    /// The stresses below the surface (--stress), if asked for.
+    stress: Option<StressReport>,
     setup_seconds: f64,
     cases: Vec<CaseSummary>,
+}
+
+/// What `--stress` computed the stresses of.
+#[derive(Serialize)]
+struct StressReport {
+    /// The body (1 or 2).
+    body: u8,
+    poisson_ratio: f64,
+    /// The yield strength the yielded share is read against (Pa).
+    yield_strength_pa: Option<f64>,
+    /// `auto` or `given`.
+    depths: &'static str,
+    /// The depths of each case (m), in the order of `cases`.
+    depths_m: Vec<Vec<f64>>,
 }
 
 /// The two bodies' elastic constants, when given instead of E*.
@@ -200,6 +282,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     // Materials first: nothing is read before the parameters are known good.
     let material = material(&args)?;
     let (modulus, pmax) = (material.modulus, material.pmax);
+    let stress = stress_request(&args, pmax)?;
     let materials = match material.stiffness {
         Stiffness::Bodies { e1, nu1, e2, nu2 } => {
             Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 })
@@ -247,9 +330,29 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     if !args.force {
-        asperity::memory::check_contact(grid, boundary, args.check_resolution).map_err(|e| {
+        use asperity::memory::{check, contact_bytes, stress_bytes};
+        let needed = contact_bytes(grid, boundary, args.check_resolution)
+            + if stress.is_some() { stress_bytes(grid, boundary) } else { 0 };
+        let with = match (args.check_resolution, stress.is_some()) {
+            (false, false) => "",
+            (true, false) => " with its resolution check",
+            (false, true) => " with its stresses",
+            (true, true) => " with its resolution check and stresses",
+        };
+        check(needed, || format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny)).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
+    }
+    if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.depths) {
+        let pixel = grid.dx.max(grid.dy);
+        if let Some(&shallow) = depths.iter().find(|&&d| d < 0.5 * pixel) {
+            eprintln!(
+                "asperity: warning: --stress depth {} is less than half the pixel ({}): so near the surface the \
+                 stresses show the steps of the pressure from node to node",
+                format_length(shallow),
+                format_length(pixel)
+            );
+        }
     }
     let surface = prepared.surface;
     let mut contact = Contact::new(&surface)
@@ -291,11 +394,43 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
     let folders = case_folders(control, imposed);
     let mut summaries: Vec<Option<CaseSummary>> = vec![None; imposed.len()];
+    let mut stress_depths: Vec<Vec<f64>> = vec![Vec::new(); imposed.len()];
     let summarise = |contact: &Contact, k: usize, s: ContactSolution| -> anyhow::Result<()> {
-        let case = contact.summary(&s);
+        let mut case = contact.summary(&s);
+        let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
         if let Some(dir) = &args.maps {
-            let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
             write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
+        }
+        if let Some(request) = &stress {
+            let depths = request.depths.for_pressure(&s.pressure, grid, boundary);
+            let draw = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> anyhow::Result<()> {
+                if let Some(dir) = &args.maps {
+                    let picture =
+                        VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
+                    write_von_mises_map(&dir.join(&folders[k]), &picture, &s, grid, &label, args.map_size)?;
+                }
+                Ok(())
+            };
+            let below =
+                stress::below_surface(&s.pressure, grid, boundary, request.nu, &depths, request.yield_strength, draw)
+                    .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
+            if let Some(dir) = &args.maps
+                && below.points > 0
+            {
+                // The vertical section through the largest stress, down to
+                // the deepest plane.
+                let (row, column) = (
+                    ((below.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1),
+                    ((below.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1),
+                );
+                let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
+                let section = HalfSpaceStress::new(s.pressure.view(), grid, boundary, request.nu)
+                    .and_then(|mut st| st.section(row, &stress::section_depths(deepest)))
+                    .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
+                write_von_mises_section(&dir.join(&folders[k]), &section, column, &s, grid, &label, args.map_size)?;
+            }
+            case = case.with_stress(&below);
+            stress_depths[k] = depths;
         }
         summaries[k] = Some(case);
         Ok(())
@@ -352,6 +487,16 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         restart: args.restart.name(),
         control: control.name(),
         check_resolution: args.check_resolution,
+        stress: stress.map(|request| StressReport {
+            body: request.body,
+            poisson_ratio: request.nu,
+            yield_strength_pa: request.yield_strength,
+            depths: match request.depths {
+                Depths::Auto => "auto",
+                Depths::Given(_) => "given",
+            },
+            depths_m: stress_depths,
+        }),
         setup_seconds,
         cases,
     };
@@ -468,6 +613,30 @@ fn print_table(r: &Report) {
             if c.converged { "yes" } else { "NO" },
             c.seconds
         );
+    }
+    if let Some(st) = &r.stress {
+        println!();
+        let strength =
+            st.yield_strength_pa.map_or(String::new(), |y| format!(", yield strength {}", format_pressure(y)));
+        println!("below the surface (body {}, Poisson's ratio {}{strength}):", st.body, st.poisson_ratio);
+        for (c, depths) in r.cases.iter().zip(&st.depths_m) {
+            let depths: Vec<String> = depths.iter().map(|&d| format_length(d)).collect();
+            match (c.max_von_mises_pa, c.max_von_mises_depth_m, c.max_von_mises_x_m, c.max_von_mises_y_m) {
+                (Some(vm), Some(z), Some(x), Some(y)) => println!(
+                    "{:>14} largest von Mises {} at depth {} (x {}, y {}), largest shear {}, {} above the yield \
+                     strength; depths {}",
+                    format_pressure(c.mean_pressure_pa),
+                    format_pressure(vm),
+                    format_length(z),
+                    format_length(x),
+                    format_length(y),
+                    c.max_shear_pa.map_or("-".into(), format_pressure),
+                    c.yielded_volume_fraction.map_or("-".into(), |f| format!("{:.3} %", 100.0 * f)),
+                    depths.join(", ")
+                ),
+                _ => println!("{:>14} no stresses", format_pressure(c.mean_pressure_pa)),
+            }
+        }
     }
     if r.check_resolution {
         println!();

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use crate::elastic::Grid;
 use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
 use crate::solver::{ContactSolution, Control};
+use crate::stress::Section;
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
@@ -217,6 +218,122 @@ pub fn write_case_maps(
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
     write(&dir.join("displacement.tiff"), &tiff_bytes(&s.deflection, grid, Quantity::Displacement, s))?;
     Ok(())
+}
+
+/// The file stem of the von Mises map at `depth` (m): `von-mises-500nm`.
+pub fn von_mises_stem(depth: f64) -> String {
+    format!("von-mises-{}", si(depth, "m", "").replace('µ', "u"))
+}
+
+/// The von Mises stress on one plane below a case, to draw.
+pub struct VonMisesPlane<'a> {
+    /// Depth of the plane (m).
+    pub depth: f64,
+    /// The von Mises stress (Pa), of the grid's shape.
+    pub values: &'a ndarray::Array2<f64>,
+    /// The yield strength it is read against (Pa), named in the title.
+    pub yield_strength: Option<f64>,
+}
+
+/// Writes the von Mises stress of `plane` below the case `s` into `dir`:
+/// `von-mises-<depth>.png` (a map with its colour bar and scale bar) and
+/// `von-mises-<depth>.tiff` (float32, Pa).
+pub fn write_von_mises_map(
+    dir: &Path,
+    plane: &VonMisesPlane,
+    s: &ContactSolution,
+    grid: Grid,
+    label: &CaseLabel,
+    map_size: Option<u32>,
+) -> Result<(), ExportError> {
+    let (depth, von_mises, yield_strength) = (plane.depth, plane.values, plane.yield_strength);
+    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    let mut title = titles(&format!("von Mises stress at depth {}", si(depth, "m", " ")), label, s);
+    let largest = von_mises.iter().fold(0.0f64, |m, &v| m.max(v));
+    title.insert(
+        2,
+        match yield_strength {
+            Some(y) => format!("largest {}, yield strength {}", si(largest, "Pa", " "), si(y, "Pa", " ")),
+            None => format!("largest {}", si(largest, "Pa", " ")),
+        },
+    );
+    let picture = field_map(
+        von_mises,
+        grid.dx,
+        &FieldStyle {
+            colormap: Colormap::Inferno,
+            range: Some((0.0, largest.max(f64::MIN_POSITIVE))),
+            log: false,
+            unit: "Pa".into(),
+            title,
+            map_size,
+        },
+    );
+    let stem = von_mises_stem(depth);
+    write(&dir.join(format!("{stem}.png")), &picture.png())?;
+    write(&dir.join(format!("{stem}.tiff")), &tiff_bytes(von_mises, grid, Quantity::Pressure, s))
+}
+
+/// Writes `von-mises-section.png` into `dir`: the von Mises stress of
+/// `section` (Pa) below the case `s`, around grid column `column` (the
+/// largest stress), depth growing downwards to the deepest row. The
+/// picture's cells are square, the smaller of the pixel size and the depth
+/// step, each showing the nearest node and depth, so that the scale bar
+/// holds both ways; the window is four times the depth wide, or the scan.
+pub fn write_von_mises_section(
+    dir: &Path,
+    section: &Section,
+    column: usize,
+    s: &ContactSolution,
+    grid: Grid,
+    label: &CaseLabel,
+    map_size: Option<u32>,
+) -> Result<(), ExportError> {
+    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    let deepest = section.depths.iter().fold(0.0f64, |m, &d| m.max(d));
+    let step = deepest / section.depths.len().max(1) as f64;
+    let cell = grid.dx.min(step);
+    let width_m = (4.0 * deepest).min(grid.nx as f64 * grid.dx);
+    let (columns, rows) = (((width_m / cell).round() as usize).max(1), ((deepest / cell).round() as usize).max(1));
+    let left = column as f64 * grid.dx - 0.5 * width_m;
+    let left = left.clamp(0.0, ((grid.nx as f64 - 1.0) * grid.dx - width_m).max(0.0));
+    let nearest_depth = |z: f64| {
+        (0..section.depths.len())
+            .min_by(|&a, &b| (section.depths[a] - z).abs().total_cmp(&(section.depths[b] - z).abs()))
+            .unwrap_or(0)
+    };
+    let picture_values = ndarray::Array2::from_shape_fn((rows, columns), |(r, c)| {
+        let z = (r as f64 + 0.5) * cell;
+        let x = left + (c as f64 + 0.5) * cell;
+        let j = ((x / grid.dx).round() as usize).min(grid.nx - 1);
+        section.von_mises[[nearest_depth(z), j]]
+    });
+    let largest = section.von_mises.iter().fold(0.0f64, |m, &v| m.max(v));
+    let mut title = titles("von Mises stress, vertical section", label, s);
+    title.insert(
+        2,
+        format!(
+            "through y = {}, x from {} to {}, depth 0 to {} downwards; largest {}",
+            si(section.row as f64 * grid.dy, "m", " "),
+            si(left, "m", " "),
+            si(left + width_m, "m", " "),
+            si(deepest, "m", " "),
+            si(largest, "Pa", " ")
+        ),
+    );
+    let picture = field_map(
+        &picture_values,
+        cell,
+        &FieldStyle {
+            colormap: Colormap::Inferno,
+            range: Some((0.0, largest.max(f64::MIN_POSITIVE))),
+            log: false,
+            unit: "Pa".into(),
+            title,
+            map_size,
+        },
+    );
+    write(&dir.join("von-mises-section.png"), &picture.png())
 }
 
 /// One point of a load-area curve.

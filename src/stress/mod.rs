@@ -91,6 +91,18 @@ pub struct StressPlane {
     pub xy: Array2<f64>,
 }
 
+/// The von Mises stress (Pa) on a vertical section: one row per depth,
+/// one column per grid column.
+#[derive(Clone, Debug)]
+pub struct Section {
+    /// The grid row the section goes through.
+    pub row: usize,
+    /// The depths of its rows (m).
+    pub depths: Vec<f64>,
+    /// The von Mises stress, shape `(depths, nx)`.
+    pub von_mises: Array2<f64>,
+}
+
 /// The stresses of one pressure field, plane by plane: plans and arrays are
 /// made once, and [`HalfSpaceStress::plane`] reuses them for every depth.
 pub struct HalfSpaceStress {
@@ -191,6 +203,20 @@ impl HalfSpaceStress {
             }
         }
         Ok(plane)
+    }
+
+    /// The von Mises stress on the vertical section through grid row `row`
+    /// (the `x`-`z` plane at `y = row dy`) at each of `depths` (m): a plane
+    /// is computed for each depth and its row kept.
+    pub fn section(&mut self, row: usize, depths: &[f64]) -> Result<Section, StressError> {
+        let mut von_mises = Array2::zeros((depths.len(), self.grid.nx));
+        for (k, &depth) in depths.iter().enumerate() {
+            let plane = self.plane(depth)?;
+            for (j, v) in von_mises.row_mut(k).iter_mut().enumerate() {
+                *v = self::von_mises(&plane.tensor(row, j));
+            }
+        }
+        Ok(Section { row, depths: depths.to_vec(), von_mises })
     }
 
     /// `spectrum = P (T_first + i T_second)`, the periodic pair's product.
@@ -328,18 +354,20 @@ pub fn principal(s: &[[f64; 3]; 3]) -> [f64; 3] {
 }
 
 /// The largest von Mises stress over the planes given to
-/// [`StressSummary::add`], where it is, and the share of the sampled points
-/// (every node of every plane) above the yield strength.
+/// [`StressSummary::add`], where it is, the largest shear, and the share of
+/// the sampled points (every node of every plane) above the yield strength.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StressSummary {
-    /// The yield strength compared with (Pa).
-    pub yield_strength: f64,
+    /// The yield strength compared with (Pa), if any.
+    pub yield_strength: Option<f64>,
     /// The largest von Mises stress (Pa; minus infinity before a plane).
     pub max_von_mises: f64,
     /// Its depth (m).
     pub max_depth: f64,
     /// Its position in the plane (m, from the centre of the first node).
     pub max_at: (f64, f64),
+    /// The largest shear stress `(s1 - s3) / 2` (Pa).
+    pub max_shear: f64,
     /// The points above the yield strength.
     pub yielded_points: usize,
     /// The points sampled.
@@ -347,13 +375,15 @@ pub struct StressSummary {
 }
 
 impl StressSummary {
-    /// An empty summary against `yield_strength` (Pa).
-    pub fn new(yield_strength: f64) -> Self {
+    /// An empty summary against `yield_strength` (Pa; `None`: no share of
+    /// yielded points).
+    pub fn new(yield_strength: Option<f64>) -> Self {
         StressSummary {
             yield_strength,
             max_von_mises: f64::NEG_INFINITY,
             max_depth: f64::NAN,
             max_at: (f64::NAN, f64::NAN),
+            max_shear: f64::NEG_INFINITY,
             yielded_points: 0,
             points: 0,
         }
@@ -362,23 +392,128 @@ impl StressSummary {
     /// Takes in the plane `plane` of the grid `grid` with its von Mises
     /// stress `von_mises`.
     pub fn add(&mut self, grid: Grid, plane: &StressPlane, von_mises: &Array2<f64>) {
+        let limit = self.yield_strength.unwrap_or(f64::INFINITY);
         for ((i, j), &v) in von_mises.indexed_iter() {
             if v > self.max_von_mises {
                 self.max_von_mises = v;
                 self.max_depth = plane.depth;
                 self.max_at = (j as f64 * grid.dx, i as f64 * grid.dy);
             }
-            if v > self.yield_strength {
+            if v > limit {
                 self.yielded_points += 1;
             }
         }
+        self.max_shear = plane.max_shear().iter().fold(self.max_shear, |m, &t| m.max(t));
         self.points += von_mises.len();
     }
 
-    /// The share of the sampled points above the yield strength.
-    pub fn yielded_fraction(&self) -> f64 {
-        if self.points == 0 { 0.0 } else { self.yielded_points as f64 / self.points as f64 }
+    /// The share of the sampled points above the yield strength (`None`
+    /// without one, or before a plane).
+    pub fn yielded_fraction(&self) -> Option<f64> {
+        self.yield_strength.filter(|_| self.points > 0).map(|_| self.yielded_points as f64 / self.points as f64)
     }
+}
+
+/// The depths to sample: given, or picked from the contact.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Depths {
+    /// These depths (m).
+    Given(Vec<f64>),
+    /// [`AUTO_DEPTHS`] times the radius of the largest contact patch.
+    Auto,
+}
+
+/// The depths of [`Depths::Auto`], in radii `a` of the disc with the area
+/// of the largest contact patch (at least two pixels): Hertz's largest shear
+/// lies at 0.48 a, and at 2 a the stresses of one patch have spread to its
+/// neighbours'.
+pub const AUTO_DEPTHS: [f64; 5] = [0.1, 0.25, 0.5, 1.0, 2.0];
+
+impl Depths {
+    /// The depths (m) for the pressure `pressure` on `grid`.
+    pub fn for_pressure(&self, pressure: &Array2<f64>, grid: Grid, boundary: Boundary) -> Vec<f64> {
+        match self {
+            Depths::Given(d) => d.clone(),
+            Depths::Auto => {
+                let nodes = largest_patch(pressure, boundary);
+                let radius = (nodes as f64 * grid.dx * grid.dy / std::f64::consts::PI).sqrt();
+                let radius = radius.max(2.0 * grid.dx.max(grid.dy));
+                AUTO_DEPTHS.iter().map(|f| f * radius).collect()
+            }
+        }
+    }
+}
+
+/// Depths of a vertical section down to `deepest` (m): [`SECTION_ROWS`]
+/// equal steps, the last at `deepest`.
+pub fn section_depths(deepest: f64) -> Vec<f64> {
+    (1..=SECTION_ROWS).map(|k| deepest * k as f64 / SECTION_ROWS as f64).collect()
+}
+
+/// Rows of depth a vertical section samples (each one plane's work).
+pub const SECTION_ROWS: usize = 24;
+
+/// Nodes of the largest contact patch of `pressure` (4-connected nodes with
+/// `p > 0`; across the edges too when periodic).
+pub fn largest_patch(pressure: &Array2<f64>, boundary: Boundary) -> usize {
+    let (ny, nx) = pressure.dim();
+    let mut seen = Array2::from_elem((ny, nx), false);
+    let mut stack = Vec::new();
+    let mut largest = 0;
+    let wrap = boundary == Boundary::Periodic;
+    for start in 0..ny * nx {
+        let (i0, j0) = (start / nx, start % nx);
+        if seen[[i0, j0]] || pressure[[i0, j0]] <= 0.0 {
+            continue;
+        }
+        seen[[i0, j0]] = true;
+        stack.push((i0, j0));
+        let mut size = 0;
+        while let Some((i, j)) = stack.pop() {
+            size += 1;
+            let neighbours = [
+                (i.checked_sub(1).or(wrap.then(|| ny - 1)), Some(j)),
+                ((i + 1 < ny).then_some(i + 1).or(wrap.then_some(0)), Some(j)),
+                (Some(i), j.checked_sub(1).or(wrap.then(|| nx - 1))),
+                (Some(i), (j + 1 < nx).then_some(j + 1).or(wrap.then_some(0))),
+            ];
+            for (a, b) in neighbours {
+                if let (Some(a), Some(b)) = (a, b)
+                    && !seen[[a, b]]
+                    && pressure[[a, b]] > 0.0
+                {
+                    seen[[a, b]] = true;
+                    stack.push((a, b));
+                }
+            }
+        }
+        largest = largest.max(size);
+    }
+    largest
+}
+
+/// The stresses of `pressure` (Pa, on `grid` with `boundary`) in the body
+/// of Poisson's ratio `nu`, on the planes at `depths` (m), one at a time:
+/// each plane and its von Mises stress go to `on_plane` (to draw or keep)
+/// and into the returned summary against `yield_strength` (Pa).
+pub fn below_surface<E: From<StressError>>(
+    pressure: &Array2<f64>,
+    grid: Grid,
+    boundary: Boundary,
+    nu: f64,
+    depths: &[f64],
+    yield_strength: Option<f64>,
+    mut on_plane: impl FnMut(&StressPlane, &Array2<f64>) -> Result<(), E>,
+) -> Result<StressSummary, E> {
+    let mut stress = HalfSpaceStress::new(pressure.view(), grid, boundary, nu)?;
+    let mut summary = StressSummary::new(yield_strength);
+    for &depth in depths {
+        let plane = stress.plane(depth)?;
+        let von_mises = plane.von_mises();
+        summary.add(grid, &plane, &von_mises);
+        on_plane(&plane, &von_mises)?;
+    }
+    Ok(summary)
 }
 
 #[cfg(test)]

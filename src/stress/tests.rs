@@ -163,7 +163,7 @@ fn the_summary_finds_the_largest_von_mises_stress_and_counts_the_yielded_points(
     let p = hertz(n, a, p0);
     let g = grid(n, n, 1.0);
     let mut stress = HalfSpaceStress::new(p.view(), g, Boundary::NonPeriodic, nu).unwrap();
-    let mut summary = StressSummary::new(0.5 * p0);
+    let mut summary = StressSummary::new(Some(0.5 * p0));
     for z in [0.25 * a, 0.5 * a, a] {
         let plane = stress.plane(z).unwrap();
         let vm = plane.von_mises();
@@ -173,7 +173,10 @@ fn the_summary_finds_the_largest_von_mises_stress_and_counts_the_yielded_points(
     assert_eq!(summary.max_depth, 0.5 * a);
     assert_eq!(summary.max_at, (32.0, 32.0));
     assert!(summary.max_von_mises > 0.55 * p0 && summary.max_von_mises < 0.65 * p0);
-    assert!(summary.yielded_points > 0 && summary.yielded_fraction() < 0.1);
+    assert!(summary.yielded_points > 0 && summary.yielded_fraction().unwrap() < 0.1);
+    // Hertz: the largest shear is about half the largest von Mises stress.
+    assert!((summary.max_shear / summary.max_von_mises - 0.5).abs() < 0.05, "{summary:?}");
+    assert_eq!(StressSummary { yield_strength: None, ..summary }.yielded_fraction(), None);
 }
 
 #[test]
@@ -193,4 +196,43 @@ fn bad_numbers_are_refused_with_what_is_wrong() {
         HalfSpaceStress::new(bad.view(), g, Boundary::Periodic, 0.3),
         Err(StressError::NonFinitePressure { row: 1, col: 2, .. })
     ));
+}
+
+#[test]
+fn the_largest_patch_counts_connected_contact_nodes_across_periodic_edges() {
+    let mut p = Array2::zeros((6, 8));
+    for (i, j) in [(0, 0), (0, 1), (5, 0), (3, 3), (3, 4), (4, 4), (2, 7)] {
+        p[[i, j]] = 1.0;
+    }
+    // Non-periodic: {(3,3), (3,4), (4,4)} is the largest, and (0,7) added
+    // stays alone; periodic, (0,0) joins (5,0) across the bottom edge and
+    // (0,7) across the right one: four nodes.
+    assert_eq!(largest_patch(&p, Boundary::NonPeriodic), 3);
+    p[[0, 7]] = 1.0;
+    assert_eq!(largest_patch(&p, Boundary::NonPeriodic), 3);
+    assert_eq!(largest_patch(&p, Boundary::Periodic), 4);
+}
+
+#[test]
+fn auto_depths_scale_with_the_largest_patch() {
+    let (n, a) = (64, 10.0);
+    let p = hertz(n, a, 1e9);
+    let depths = Depths::Auto.for_pressure(&p, grid(n, n, 1.0), Boundary::NonPeriodic);
+    let radius = (largest_patch(&p, Boundary::NonPeriodic) as f64 / PI).sqrt();
+    assert!((radius - a).abs() < 0.5, "{radius}");
+    assert_eq!(depths, AUTO_DEPTHS.map(|f| f * radius).to_vec());
+}
+
+#[test]
+fn a_section_is_the_row_of_each_plane() {
+    let (n, a, p0, nu) = (48, 8.0, 1e9, 0.3);
+    let p = hertz(n, a, p0);
+    let mut stress = HalfSpaceStress::new(p.view(), grid(n, n, 1.0), Boundary::NonPeriodic, nu).unwrap();
+    let depths = [2.0, 4.0, 8.0];
+    let section = stress.section(24, &depths).unwrap();
+    assert_eq!(section.von_mises.dim(), (3, n));
+    for (k, &z) in depths.iter().enumerate() {
+        let vm = stress.plane(z).unwrap().von_mises();
+        assert_eq!(section.von_mises.row(k), vm.row(24));
+    }
 }

@@ -15,4 +15,5 @@ mod reference;
 mod reliability;
 mod robustness;
 mod samples;
+mod stress;
 mod westergaard;
