@@ -4,7 +4,9 @@
 //! maps = false          # true: maps of every case under OUTDIR/maps/<surface>/<load>/
 //! map_size = 1024       # longer side of each map (px, 16 to 8192); default: the grid scaled by a whole factor
 //! check_resolution = false  # true: every case again at half the resolution (area_fraction_half, ...)
-//! [material]            # modulus, or e1, nu1, e2, nu2; pmax, or yield_strength
+//! stress = ["0.5um", "1um"] # or "auto": stresses below the surface (max_von_mises_pa, ...)
+//! stress_body = 1       # whose stresses, with e1, nu1, e2, nu2 (with modulus: [material] nu)
+//! [material]            # modulus (and nu for stress), or e1, nu1, e2, nu2; pmax, or yield_strength
 //! modulus = "100GPa"
 //! pmax = "3GPa"
 //! [solver]              # periodic = false, tol = 1e-8, max_iter = 5000, restart = "never", warm_start = true
@@ -16,7 +18,7 @@
 //! pixel_size = "0.39um"
 //! ```
 //!
-//! `maps`, `map_size` and `check_resolution` are the keys outside the tables, so they come before the first
+//! `maps`, `map_size`, `check_resolution`, `stress` and `stress_body` are the keys outside the tables, so they come before the first
 //! of them (in TOML a key after `[loads]` belongs to `[loads]`). Unknown
 //! keys are errors naming the key and its line; relative paths are taken
 //! from the manifest's folder.
@@ -35,6 +37,7 @@ use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::prepare::SurfaceSpec;
 use crate::settings;
 use crate::solver::{Control, Restart, SolverOptions};
+use crate::stress::{Depths, StressRequest};
 use crate::surface::{HolePolicy, Level};
 use crate::units::{Dimension, Meaning, UnitError, length_unit_factor, parse_plausible};
 
@@ -66,7 +69,7 @@ pub enum ManifestError {
 struct Quantity<const M: usize>(f64);
 
 /// What each kind of quantity key stands for (the index is `Quantity`'s `M`).
-const MEANINGS: [Meaning; 8] = [
+const MEANINGS: [Meaning; 9] = [
     Meaning::CONTACT_MODULUS,
     Meaning::YOUNGS_MODULUS,
     Meaning::PRESSURE,
@@ -75,8 +78,9 @@ const MEANINGS: [Meaning; 8] = [
     Meaning::PIXEL_SIZE,
     Meaning::HEIGHT_SCALE,
     Meaning::APPROACH,
+    Meaning::DEPTH,
 ];
-const SCAN_SIDE: usize = 8;
+const SCAN_SIDE: usize = 9;
 
 impl<const M: usize> Quantity<M> {
     fn meaning() -> Meaning {
@@ -136,7 +140,38 @@ type YieldStrength = Quantity<4>;
 type PixelSize = Quantity<5>;
 type HeightScale = Quantity<6>;
 type Approach = Quantity<7>;
+type Depth = Quantity<8>;
 type ScanSide = Quantity<SCAN_SIDE>;
+
+/// `stress = "auto"` or `stress = ["0.5um", ...]`.
+#[derive(Debug)]
+enum RawDepths {
+    Auto,
+    Given(Vec<Depth>),
+}
+
+impl<'de> Deserialize<'de> for RawDepths {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawDepths;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("\"auto\" or a list of depths such as [\"0.5um\", \"1um\"]")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                if v == "auto" { Ok(RawDepths::Auto) } else { Err(E::invalid_value(de::Unexpected::Str(v), &self)) }
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut list = Vec::new();
+                while let Some(depth) = seq.next_element::<Depth>()? {
+                    list.push(depth);
+                }
+                Ok(RawDepths::Given(list))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
 
 /// A channel in the manifest: its name (`"ZSensor"`) or its index (`2`).
 #[derive(Clone, Debug, PartialEq)]
@@ -176,6 +211,10 @@ struct RawManifest {
     map_size: Option<i64>,
     /// Solve every case again at half the resolution.
     check_resolution: Option<bool>,
+    /// Depths of the stresses below the surface.
+    stress: Option<RawDepths>,
+    /// Whose stresses (1 or 2).
+    stress_body: Option<u8>,
     material: RawMaterial,
     #[serde(default)]
     solver: RawSolver,
@@ -191,6 +230,9 @@ struct RawMaterial {
     nu1: Option<f64>,
     e2: Option<YoungsModulus>,
     nu2: Option<f64>,
+    /// Poisson's ratio of the body whose stresses `stress` asks for, with
+    /// `modulus`.
+    nu: Option<f64>,
     pmax: Option<YieldPressure>,
     yield_strength: Option<YieldStrength>,
 }
@@ -322,6 +364,10 @@ pub struct Plan {
     /// Solve every case again on every second point of its surface and
     /// report the fractions there (`ContactBuilder::check_resolution`).
     pub check_resolution: bool,
+    /// The stresses below the surface of every case, if asked for.
+    pub stress: Option<StressRequest>,
+    /// Whose stresses they are (1 or 2; 1 with a contact modulus).
+    pub stress_body: u8,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -575,6 +621,58 @@ impl Plan {
                 });
             }
         }
+        let stress_body = raw.stress_body.unwrap_or(1);
+        let stress = match &raw.stress {
+            None => {
+                if raw.stress_body.is_some() || raw.material.nu.is_some() {
+                    return Err(invalid("stress_body and [material] nu go with stress = [...] or \"auto\"".into()));
+                }
+                None
+            }
+            Some(depths) => {
+                let depths = match depths {
+                    RawDepths::Auto => Depths::Auto,
+                    RawDepths::Given(list) if list.is_empty() => {
+                        return Err(invalid("stress lists no depth".into()));
+                    }
+                    RawDepths::Given(list) => {
+                        if let Some(d) = list.iter().find(|d| d.0 <= 0.0) {
+                            return Err(invalid(format!("stress: the depth {} m is not below the surface", d.0)));
+                        }
+                        Depths::Given(list.iter().map(|d| d.0).collect())
+                    }
+                };
+                let m = &raw.material;
+                let nu = match (m.nu, m.nu1, m.nu2, stress_body) {
+                    (Some(nu), None, None, 1) => nu,
+                    (None, Some(nu1), Some(_), 1) => nu1,
+                    (None, Some(_), Some(nu2), 2) => nu2,
+                    (_, _, _, b) if b != 1 && b != 2 => {
+                        return Err(invalid(format!("stress_body = {b}: the bodies are 1 and 2")));
+                    }
+                    (Some(_), ..) => {
+                        return Err(invalid(
+                            "[material] nu goes with modulus; with e1, nu1, e2, nu2 stress_body picks the body".into(),
+                        ));
+                    }
+                    _ => {
+                        return Err(invalid(
+                            "stress needs the body's Poisson's ratio: [material] nu with modulus, or e1, nu1, e2, nu2"
+                                .into(),
+                        ));
+                    }
+                };
+                if !(nu > -1.0 && nu <= 0.5) {
+                    return Err(invalid(format!("stress: Poisson's ratio {nu} is outside (-1, 0.5]")));
+                }
+                let yield_strength = match material.yield_ {
+                    Yield::Strength(s) => Some(s),
+                    Yield::Pmax(c) => Some(c / 3.0),
+                    Yield::Elastic => None,
+                };
+                Some(StressRequest { depths, nu, yield_strength })
+            }
+        };
         Ok(Plan {
             manifest: path.to_path_buf(),
             material,
@@ -587,6 +685,8 @@ impl Plan {
             maps: raw.maps.unwrap_or(false),
             map_size,
             check_resolution: raw.check_resolution.unwrap_or(false),
+            stress,
+            stress_body,
         })
     }
 
@@ -629,6 +729,17 @@ impl Plan {
         };
         // A row with the resolution check holds more than one without.
         let text = if self.check_resolution { format!("{text}\ncheck resolution") } else { text };
+        // So does a row with stresses, which depend on their depths and body.
+        let text = match &self.stress {
+            None => text,
+            Some(r) => {
+                let depths = match &r.depths {
+                    Depths::Auto => "auto".to_string(),
+                    Depths::Given(d) => d.iter().map(|&z| bits(Some(z))).collect::<Vec<_>>().join(" "),
+                };
+                format!("{text}\nstress {depths} nu {} yield {}", bits(Some(r.nu)), bits(r.yield_strength))
+            }
+        };
         let text = match self.options.restart {
             Restart::Never => text,
             other => format!("{text}\nrestart {}", other.name()),
@@ -682,6 +793,40 @@ mod tests {
         ] {
             let e = plan(d.path(), &text(loads)).unwrap_err().to_string();
             assert!(e.contains(needle), "{loads}: {e}");
+        }
+    }
+
+    #[test]
+    fn stress_takes_depths_or_auto_and_the_body_s_poisson_ratio_with_keys_of_its_own() {
+        let d = with_files(&["a.txt"]);
+        let text = |top: &str, material: &str| {
+            format!(
+                "{top}[material]\n{material}pmax = \"3GPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"a.txt\"\n"
+            )
+        };
+        let given =
+            plan(d.path(), &text("stress = [\"0.5um\", \"1um\"]\n", "modulus = \"100GPa\"\nnu = 0.3\n")).unwrap();
+        let request = given.stress.clone().unwrap();
+        assert_eq!(request.depths, Depths::Given(vec![0.5e-6, 1e-6]));
+        assert_eq!((request.nu, request.yield_strength), (0.3, Some(1e9)));
+        let bodies = "e1 = \"200GPa\"\nnu1 = 0.3\ne2 = \"70GPa\"\nnu2 = 0.22\n";
+        let second = plan(d.path(), &text("stress = \"auto\"\nstress_body = 2\n", bodies)).unwrap();
+        assert_eq!(second.stress.as_ref().map(|r| (&r.depths, r.nu)), Some((&Depths::Auto, 0.22)));
+        let plain = plan(d.path(), &text("", "modulus = \"100GPa\"\n")).unwrap();
+        let key = |p: &Plan| p.case_key(&p.surfaces[0], 1e7);
+        assert_ne!(key(&given), key(&plain));
+        assert!(plain.stress.is_none());
+        for (top, material, expected) in [
+            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\n", "needs the body's Poisson's ratio"),
+            ("stress = [\"0um\"]\n", "modulus = \"100GPa\"\nnu = 0.3\n", "not below the surface"),
+            ("stress = []\n", "modulus = \"100GPa\"\nnu = 0.3\n", "no depth"),
+            ("stress = \"deep\"\n", "modulus = \"100GPa\"\nnu = 0.3\n", "\"auto\" or a list of depths"),
+            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\nnu = 0.6\n", "outside (-1, 0.5]"),
+            ("stress = [\"1um\"]\nstress_body = 3\n", bodies, "the bodies are 1 and 2"),
+            ("", "modulus = \"100GPa\"\nnu = 0.3\n", "go with stress"),
+        ] {
+            let e = plan(d.path(), &text(top, material)).unwrap_err().to_string();
+            assert!(e.contains(expected), "{top} {material}: {e}");
         }
     }
 

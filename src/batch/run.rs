@@ -10,8 +10,11 @@ use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
-use crate::export::{CaseLabel, case_folders, case_maps_exist, imposed_text, write_case_maps};
-use crate::memory::{TooLarge, available_bytes, contact_bytes};
+use crate::export::{
+    CaseLabel, StressMaps, StressMapsError, case_folders, case_maps_exist, imposed_text, stresses_below,
+    write_case_maps,
+};
+use crate::memory::{TooLarge, available_bytes, contact_bytes, stress_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
 use crate::surface::SurfaceError;
@@ -279,7 +282,8 @@ fn run_task(
     }
     let grid = prepared.grid;
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let needed = contact_bytes(grid, boundary, plan.check_resolution);
+    let needed = contact_bytes(grid, boundary, plan.check_resolution)
+        + if plan.stress.is_some() { stress_bytes(grid, boundary) } else { 0 };
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
@@ -329,6 +333,39 @@ fn run_task(
                 TaskError::Case(format!("{} at {at}: {e}", surface.name), lost(done))
             })?;
             let pressure = solution.mean_pressure;
+            let label = CaseLabel {
+                surface: surface.name.clone(),
+                mean_pressure: pressure,
+                load: solution.mean_pressure * grid.size().0 * grid.size().1,
+                pmax: plan.material.pmax,
+            };
+            let mut case = contact.summary(&solution);
+            if let Some(request) = &plan.stress {
+                let below = |maps: Option<&StressMaps>| stresses_below(request, &solution, grid, boundary, maps);
+                let folder =
+                    if plan.maps { crate::files::create_folder_within(&results, &maps_of(k)).ok() } else { None };
+                let maps = folder.as_deref().map(|dir| StressMaps { dir, label: &label, map_size: plan.map_size });
+                let fail = |e: StressMapsError| {
+                    let done = todo[..k].iter().filter(|t| **t).count();
+                    TaskError::Case(format!("{} at {at}: stresses below the surface: {e}", surface.name), lost(done))
+                };
+                let stresses = match below(maps.as_ref()) {
+                    Ok((stresses, _)) => stresses,
+                    Err(StressMapsError::Export(e)) => {
+                        // The numbers do not need the pictures: the row is
+                        // written, the maps come on the next run.
+                        observer.warning(&format!(
+                            "stress maps of {} at {} not written: {e}; they are drawn on the next run",
+                            surface.name,
+                            describe(value)
+                        ));
+                        summary.lock().expect("lock").maps_failed += 1;
+                        below(None).map_err(fail)?.0
+                    }
+                    Err(e) => return Err(fail(e)),
+                };
+                case = case.with_stress(&stresses);
+            }
             let row = ResultRow {
                 surface: surface.name.clone(),
                 second: surface.second_name.clone(),
@@ -338,7 +375,7 @@ fn run_task(
                 modulus_pa: plan.material.modulus,
                 pmax_pa: plan.material.pmax,
                 periodic: plan.periodic,
-                case: contact.summary(&solution),
+                case,
                 levelling: surface.spec.level.name().to_string(),
                 holes: surface.spec.holes.name().to_string(),
                 undefined_points: prepared.undefined_points,
@@ -349,12 +386,6 @@ fn run_task(
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
-                let label = CaseLabel {
-                    surface: surface.name.clone(),
-                    mean_pressure: pressure,
-                    load: row.case.load_n,
-                    pmax: plan.material.pmax,
-                };
                 let written =
                     crate::files::create_folder_within(&results, &maps_of(k)).map_err(|e| e.to_string()).and_then(
                         |dir| write_case_maps(&dir, &solution, grid, &label, plan.map_size).map_err(|e| e.to_string()),

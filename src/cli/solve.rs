@@ -17,11 +17,9 @@ use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length, format_pressure};
 
-use asperity::export::{
-    CaseLabel, VonMisesPlane, case_folders, imposed_text, write_case_maps, write_von_mises_map, write_von_mises_section,
-};
+use asperity::export::{CaseLabel, StressMaps, case_folders, imposed_text, stresses_below, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
-use asperity::stress::{self, Depths, HalfSpaceStress, StressPlane};
+use asperity::stress::{Depths, StressRequest};
 
 use super::input::{InputArgs, warn};
 use super::{Outcome, count, plausible, usage};
@@ -155,17 +153,15 @@ fn stress_depths(text: &str) -> Result<Depths, String> {
     Ok(Depths::Given(depths))
 }
 
-/// What `--stress` asks for, with the body's Poisson's ratio.
-struct StressRequest {
-    depths: Depths,
+/// What `--stress` asks for, and of which body.
+struct StressFlags {
+    physics: StressRequest,
     body: u8,
-    nu: f64,
-    yield_strength: Option<f64>,
 }
 
 /// The stresses asked for, if any, with the Poisson's ratio of the body
 /// they are for; the yield strength is `--yield-strength` or p_max / 3.
-fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressRequest>> {
+fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressFlags>> {
     let Some(depths) = args.stress.clone() else { return Ok(None) };
     let (body, nu) = match (args.nu, args.nu1, args.nu2) {
         (Some(nu), ..) => (1, nu),
@@ -184,7 +180,7 @@ fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressRe
         return Err(usage(format!("the Poisson's ratio of body {body} for --stress must lie in (-1, 0.5], got {nu}")));
     }
     let yield_strength = args.yield_strength.or(pmax.map(|p| p / 3.0));
-    Ok(Some(StressRequest { depths, body, nu, yield_strength }))
+    Ok(Some(StressFlags { physics: StressRequest { depths, nu, yield_strength }, body }))
 }
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
@@ -343,7 +339,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.depths) {
+    if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.physics.depths) {
         let pixel = grid.dx.max(grid.dy);
         if let Some(&shallow) = depths.iter().find(|&&d| d < 0.5 * pixel) {
             eprintln!(
@@ -402,33 +398,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
         }
         if let Some(request) = &stress {
-            let depths = request.depths.for_pressure(&s.pressure, grid, boundary);
-            let draw = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> anyhow::Result<()> {
-                if let Some(dir) = &args.maps {
-                    let picture =
-                        VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
-                    write_von_mises_map(&dir.join(&folders[k]), &picture, &s, grid, &label, args.map_size)?;
-                }
-                Ok(())
-            };
-            let below =
-                stress::below_surface(&s.pressure, grid, boundary, request.nu, &depths, request.yield_strength, draw)
-                    .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
-            if let Some(dir) = &args.maps
-                && below.points > 0
-            {
-                // The vertical section through the largest stress, down to
-                // the deepest plane.
-                let (row, column) = (
-                    ((below.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1),
-                    ((below.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1),
-                );
-                let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
-                let section = HalfSpaceStress::new(s.pressure.view(), grid, boundary, request.nu)
-                    .and_then(|mut st| st.section(row, &stress::section_depths(deepest)))
-                    .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
-                write_von_mises_section(&dir.join(&folders[k]), &section, column, &s, grid, &label, args.map_size)?;
-            }
+            let folder = args.maps.as_ref().map(|dir| dir.join(&folders[k]));
+            let maps = folder.as_deref().map(|dir| StressMaps { dir, label: &label, map_size: args.map_size });
+            let (below, depths) = stresses_below(&request.physics, &s, grid, boundary, maps.as_ref())
+                .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
             case = case.with_stress(&below);
             stress_depths[k] = depths;
         }
@@ -489,9 +462,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         check_resolution: args.check_resolution,
         stress: stress.map(|request| StressReport {
             body: request.body,
-            poisson_ratio: request.nu,
-            yield_strength_pa: request.yield_strength,
-            depths: match request.depths {
+            poisson_ratio: request.physics.nu,
+            yield_strength_pa: request.physics.yield_strength,
+            depths: match request.physics.depths {
                 Depths::Auto => "auto",
                 Depths::Given(_) => "given",
             },

@@ -9,10 +9,11 @@ pub mod scale;
 
 use std::path::{Path, PathBuf};
 
+use crate::elastic::Boundary;
 use crate::elastic::Grid;
 use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
 use crate::solver::{ContactSolution, Control};
-use crate::stress::Section;
+use crate::stress::{HalfSpaceStress, Section, StressError, StressPlane, StressRequest, StressSummary};
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
@@ -334,6 +335,63 @@ pub fn write_von_mises_section(
         },
     );
     write(&dir.join("von-mises-section.png"), &picture.png())
+}
+
+/// An error computing or drawing the stresses below a case.
+#[derive(Debug, thiserror::Error)]
+pub enum StressMapsError {
+    /// The stresses could not be computed.
+    #[error(transparent)]
+    Stress(#[from] StressError),
+    /// A map could not be written.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+/// Where and how the stress maps of a case are drawn.
+pub struct StressMaps<'a> {
+    /// The case's folder.
+    pub dir: &'a Path,
+    /// Its label.
+    pub label: &'a CaseLabel,
+    /// Longer side of each map (px).
+    pub map_size: Option<u32>,
+}
+
+/// The stresses below the case `s` (solved on `grid` with `boundary`) that
+/// `request` asks for: their summary and the depths sampled (m). With
+/// `maps`, a von Mises map per depth ([`write_von_mises_map`]) and the
+/// vertical section through the largest stress down to the deepest plane
+/// ([`write_von_mises_section`]).
+pub fn stresses_below(
+    request: &StressRequest,
+    s: &ContactSolution,
+    grid: Grid,
+    boundary: Boundary,
+    maps: Option<&StressMaps>,
+) -> Result<(StressSummary, Vec<f64>), StressMapsError> {
+    let depths = request.depths.for_pressure(&s.pressure, grid, boundary);
+    let draw = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> Result<(), StressMapsError> {
+        if let Some(m) = maps {
+            let picture =
+                VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
+            write_von_mises_map(m.dir, &picture, s, grid, m.label, m.map_size)?;
+        }
+        Ok(())
+    };
+    let summary =
+        crate::stress::below_surface(&s.pressure, grid, boundary, request.nu, &depths, request.yield_strength, draw)?;
+    if let Some(m) = maps
+        && summary.points > 0
+    {
+        let row = ((summary.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1);
+        let column = ((summary.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1);
+        let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
+        let section = HalfSpaceStress::new(s.pressure.view(), grid, boundary, request.nu)?
+            .section(row, &crate::stress::section_depths(deepest))?;
+        write_von_mises_section(m.dir, &section, column, s, grid, m.label, m.map_size)?;
+    }
+    Ok((summary, depths))
 }
 
 /// One point of a load-area curve.

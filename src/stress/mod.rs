@@ -414,6 +414,18 @@ impl StressSummary {
     }
 }
 
+/// What stresses to compute below each solved case.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StressRequest {
+    /// The planes' depths.
+    pub depths: Depths,
+    /// Poisson's ratio of the body the stresses are in.
+    pub nu: f64,
+    /// The yield strength the share of yielded points is read against
+    /// (Pa), if any.
+    pub yield_strength: Option<f64>,
+}
+
 /// The depths to sample: given, or picked from the contact.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Depths {

@@ -573,3 +573,38 @@ fn a_batch_of_approaches_gives_the_rows_of_solve_approach_and_resumes() {
     assert_eq!(out.status.code(), Some(1), "a manifest is a file: {err}");
     assert!(err.contains("approaches = [...]: one of them"), "{err}");
 }
+
+#[test]
+fn a_batch_with_stress_reports_them_per_case_and_draws_their_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 1, 32);
+    let m = dir.path().join("batch.toml");
+    std::fs::write(
+        &m,
+        "maps = true\nstress = [\"1um\", \"3um\"]\n[material]\nmodulus = \"100GPa\"\nnu = 0.3\npmax = \"2GPa\"\n\
+         [loads]\npressures = [\"100MPa\"]\n[[surface]]\npath = \"s*.tiff\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
+    let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let row: serde_json::Value = serde_json::from_str(rows.lines().next().unwrap()).unwrap();
+    let vm = row["max_von_mises_pa"].as_f64().unwrap();
+    assert!(vm > 0.0 && vm < 2e9, "{row}");
+    assert!([1e-6, 3e-6].contains(&row["max_von_mises_depth_m"].as_f64().unwrap()));
+    assert!(row["yielded_volume_fraction"].as_f64().is_some());
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains("max_von_mises_pa"));
+    let maps: Vec<_> =
+        walk(&out.join("maps")).into_iter().filter(|p| p.to_string_lossy().contains("von-mises")).collect();
+    assert_eq!(maps.len(), 5, "{maps:?}");
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = entry.path();
+        if p.is_dir() { found.extend(walk(&p)) } else { found.push(p) }
+    }
+    found
+}
