@@ -95,28 +95,38 @@ fn plus_hypotenuse(a: f64, r: f64, c2: f64) -> f64 {
 /// its four-corner sum is the stress (Pa) of a unit pressure (1 Pa) on the
 /// cell.
 pub fn corner(component: Component, x: f64, y: f64, z: f64, nu: f64) -> f64 {
+    corner_pair((component, component), x, y, z, nu).0
+}
+
+/// The corner functions of two components at once, their common terms
+/// (the distance `r`, `A`) computed once.
+pub fn corner_pair(pair: (Component, Component), x: f64, y: f64, z: f64, nu: f64) -> (f64, f64) {
     let (x2, y2, z2) = (x * x, y * y, z * z);
     let r = (x2 + y2 + z2).sqrt();
-    let a = (x * y / (z * r)).atan();
     // r - z without cancellation when z dominates.
     let r_minus_z = (x2 + y2) / (r + z);
-    let s = match component {
-        Component::Xx => {
-            z * x / (r * plus_hypotenuse(y, r, x2 + z2))
-                + 2.0 * nu * a
-                + (1.0 - 2.0 * nu) * (x * y * r_minus_z / (x2 * r + z * y2)).atan()
-        }
-        Component::Yy => {
-            z * y / (r * plus_hypotenuse(x, r, y2 + z2))
-                + 2.0 * nu * a
-                + (1.0 - 2.0 * nu) * (x * y * r_minus_z / (y2 * r + z * x2)).atan()
-        }
-        Component::Zz => a + z * x * y * (x2 + y2 + 2.0 * z2) / (r * (x2 + z2) * (y2 + z2)),
-        Component::Xz => z2 / (r * plus_hypotenuse(y, r, x2 + z2)),
-        Component::Yz => z2 / (r * plus_hypotenuse(x, r, y2 + z2)),
-        Component::Xy => z / r + (1.0 - 2.0 * nu) * (r + z).ln(),
+    let value = |c: Component, a: &dyn Fn() -> f64| -> f64 {
+        let s = match c {
+            Component::Xx => {
+                z * x / (r * plus_hypotenuse(y, r, x2 + z2))
+                    + 2.0 * nu * a()
+                    + (1.0 - 2.0 * nu) * (x * y * r_minus_z / (x2 * r + z * y2)).atan()
+            }
+            Component::Yy => {
+                z * y / (r * plus_hypotenuse(x, r, y2 + z2))
+                    + 2.0 * nu * a()
+                    + (1.0 - 2.0 * nu) * (x * y * r_minus_z / (y2 * r + z * x2)).atan()
+            }
+            Component::Zz => a() + z * x * y * (x2 + y2 + 2.0 * z2) / (r * (x2 + z2) * (y2 + z2)),
+            Component::Xz => z2 / (r * plus_hypotenuse(y, r, x2 + z2)),
+            Component::Yz => z2 / (r * plus_hypotenuse(x, r, y2 + z2)),
+            Component::Xy => z / r + (1.0 - 2.0 * nu) * (r + z).ln(),
+        };
+        -s / (2.0 * PI)
     };
-    -s / (2.0 * PI)
+    let shared = std::cell::OnceCell::new();
+    let a = || *shared.get_or_init(|| (x * y / (z * r)).atan());
+    (value(pair.0, &a), value(pair.1, &a))
 }
 
 /// Stress (Pa) at `(x, y, z)` (m, `z > 0` the depth) of a unit pressure
@@ -127,33 +137,59 @@ pub fn cell(component: Component, x: f64, y: f64, z: f64, dx: f64, dy: f64, nu: 
     s(x + a, y + b) - s(x - a, y + b) - s(x + a, y - b) + s(x - a, y - b)
 }
 
-/// The transfer function `T(k, z)` of `component` (module docs) for the
-/// wave vector `(kx, ky)` (rad/m) at depth `z` (m) and Poisson's ratio
-/// `nu`. `odd_x` and `odd_y` are the wave numbers for the terms odd in
-/// `kx` and `ky`: a Nyquist mode passes 0 there, as its odd part has no
-/// real counterpart on the grid.
-pub fn wave(component: Component, k: (f64, f64), odd: (f64, f64), z: f64, nu: f64) -> Complex64 {
-    let (kx, ky) = k;
-    let q2 = kx * kx + ky * ky;
-    if q2 == 0.0 {
-        let lateral = -(1.0 + 2.0 * nu) / 2.0;
-        let value = match component {
-            Component::Xx | Component::Yy => lateral,
-            Component::Zz => -1.0,
-            Component::Yz | Component::Xz | Component::Xy => 0.0,
-        };
-        return Complex64::new(value, 0.0);
+/// The transfer functions `T(k, z)` (module docs) of one wave vector at one
+/// depth, with the exponential and the bending factor computed once for
+/// all components.
+pub struct Wave {
+    kx: f64,
+    ky: f64,
+    odd_x: f64,
+    odd_y: f64,
+    q2: f64,
+    qz: f64,
+    e: f64,
+    z: f64,
+    nu: f64,
+}
+
+impl Wave {
+    /// The wave vector `(kx, ky)` (rad/m) at depth `z` (m) with Poisson's
+    /// ratio `nu`. `odd` are the wave numbers for the terms odd in `kx` and
+    /// `ky`: a Nyquist mode passes 0 there, as its odd part has no real
+    /// counterpart on the grid.
+    pub fn new(k: (f64, f64), odd: (f64, f64), z: f64, nu: f64) -> Self {
+        let q = k.0.hypot(k.1);
+        Self::with_decay(k, odd, z, nu, (-q * z).exp())
     }
-    let q = q2.sqrt();
-    let e = (-q * z).exp();
-    let bend = 2.0 * nu - 1.0 + q * z;
-    match component {
-        Component::Xx => Complex64::new((kx * kx * bend - 2.0 * nu * q2) * e / q2, 0.0),
-        Component::Yy => Complex64::new((ky * ky * bend - 2.0 * nu * q2) * e / q2, 0.0),
-        Component::Zz => Complex64::new(-(1.0 + q * z) * e, 0.0),
-        Component::Xz => Complex64::new(0.0, odd.0 * z * e),
-        Component::Yz => Complex64::new(0.0, odd.1 * z * e),
-        Component::Xy => Complex64::new(odd.0 * odd.1 * bend * e / q2, 0.0),
+
+    /// As [`Wave::new`], with the decay `exp(-|k| z)` computed by the
+    /// caller (once for several components).
+    pub fn with_decay(k: (f64, f64), odd: (f64, f64), z: f64, nu: f64, decay: f64) -> Self {
+        let q2 = k.0 * k.0 + k.1 * k.1;
+        Wave { kx: k.0, ky: k.1, odd_x: odd.0, odd_y: odd.1, q2, qz: q2.sqrt() * z, e: decay, z, nu }
+    }
+
+    /// `T` of `component`.
+    pub fn stress(&self, component: Component) -> Complex64 {
+        let Wave { kx, ky, odd_x, odd_y, q2, qz, e, z, nu } = *self;
+        if q2 == 0.0 {
+            let lateral = -(1.0 + 2.0 * nu) / 2.0;
+            let value = match component {
+                Component::Xx | Component::Yy => lateral,
+                Component::Zz => -1.0,
+                Component::Yz | Component::Xz | Component::Xy => 0.0,
+            };
+            return Complex64::new(value, 0.0);
+        }
+        let bend = 2.0 * nu - 1.0 + qz;
+        match component {
+            Component::Xx => Complex64::new((kx * kx * bend - 2.0 * nu * q2) * e / q2, 0.0),
+            Component::Yy => Complex64::new((ky * ky * bend - 2.0 * nu * q2) * e / q2, 0.0),
+            Component::Zz => Complex64::new(-(1.0 + qz) * e, 0.0),
+            Component::Xz => Complex64::new(0.0, odd_x * z * e),
+            Component::Yz => Complex64::new(0.0, odd_y * z * e),
+            Component::Xy => Complex64::new(odd_x * odd_y * bend * e / q2, 0.0),
+        }
     }
 }
 
@@ -245,6 +281,16 @@ mod tests {
     }
 
     #[test]
+    fn a_pair_of_corner_functions_is_two_corner_functions() {
+        for (a, b) in [(Component::Xx, Component::Yy), (Component::Zz, Component::Xy), (Component::Xz, Component::Yz)] {
+            for (x, y, z) in [(0.3, -1.2, 0.7), (-4.0, 2.5, 0.1), (12.0, 30.0, 5.0)] {
+                let (va, vb) = corner_pair((a, b), x, y, z, 0.27);
+                assert_eq!((va, vb), (corner(a, x, y, z, 0.27), corner(b, x, y, z, 0.27)), "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn a_cell_is_symmetric_as_its_component_says() {
         for c in ALL {
             let (sx, sy) = c.parity();
@@ -260,7 +306,8 @@ mod tests {
         // sigma_yy = nu (sigma_xx + sigma_zz) = -2 nu e^(-kz).
         let (k, z, nu): (f64, f64, f64) = (3.0, 0.4, 0.3);
         let e = (-k * z).exp();
-        let t = |c| wave(c, (k, 0.0), (k, 0.0), z, nu);
+        let wave = Wave::new((k, 0.0), (k, 0.0), z, nu);
+        let t = |c| wave.stress(c);
         assert!((t(Component::Xx).re + (1.0 - k * z) * e).abs() < 1e-15);
         assert!((t(Component::Zz).re + (1.0 + k * z) * e).abs() < 1e-15);
         assert!((t(Component::Yy).re + 2.0 * nu * e).abs() < 1e-15);

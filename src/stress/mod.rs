@@ -12,7 +12,7 @@
 //!   ch. 3; the corner functions in [`kernels`]), zero-padded to `2nx x
 //!   2ny` as the solver's DC-FFT is, so that no wrapped-around load enters.
 //! * **Periodic**: each Fourier mode of the pressure carries the closed-form
-//!   stresses of one surface wave ([`kernels::wave`]).
+//!   stresses of one surface wave ([`kernels::Wave`]).
 //!
 //! Two real components are convolved at once as the real and imaginary
 //! parts of one complex transform: three inverse transforms a depth
@@ -91,6 +91,30 @@ pub struct StressPlane {
     pub xy: Array2<f64>,
 }
 
+/// The wave vectors of a periodic transform's modes.
+#[derive(Clone, Copy)]
+struct Modes {
+    nxf: usize,
+    nyf: usize,
+    /// The periods (m).
+    lx: f64,
+    ly: f64,
+}
+
+impl Modes {
+    /// The wave vector of mode `(k, l)` (column and row frequency indices,
+    /// rad/m) and its odd-term counterpart: 0 on a Nyquist mode, whose odd
+    /// part has no real counterpart on the grid.
+    fn at(self, k: usize, l: usize) -> ((f64, f64), (f64, f64)) {
+        let tau = 2.0 * std::f64::consts::PI;
+        let kx = tau * wrapped(k, self.nxf) as f64 / self.lx;
+        let ky = tau * wrapped(l, self.nyf) as f64 / self.ly;
+        let odd_x = if 2 * k == self.nxf { 0.0 } else { kx };
+        let odd_y = if 2 * l == self.nyf { 0.0 } else { ky };
+        ((kx, ky), (odd_x, odd_y))
+    }
+}
+
 /// The von Mises stress (Pa) on a vertical section: one row per depth,
 /// one column per grid column.
 #[derive(Clone, Debug)]
@@ -120,6 +144,9 @@ pub struct HalfSpaceStress {
     field: Vec<Complex64>,
     /// A kernel pair's spectrum, then the product with the pressure's.
     spectrum: Vec<Complex64>,
+    /// Periodic: `exp(-|k| z)` of each mode at the plane's depth, computed
+    /// once for the three pairs (empty non-periodic).
+    decay: Vec<f64>,
 }
 
 impl HalfSpaceStress {
@@ -157,17 +184,21 @@ impl HalfSpaceStress {
         let mut pressure_spectrum = vec![Complex64::default(); fft.len()];
         fft.forward(&mut field, &mut pressure_spectrum);
         let spectrum = vec![Complex64::default(); fft.len()];
-        Ok(HalfSpaceStress { grid, boundary, nu, fft, nyf, nxf, pressure: pressure_spectrum, field, spectrum })
+        let decay = match boundary {
+            Boundary::Periodic => vec![0.0; fft.len()],
+            Boundary::NonPeriodic => Vec::new(),
+        };
+        Ok(HalfSpaceStress { grid, boundary, nu, fft, nyf, nxf, pressure: pressure_spectrum, field, spectrum, decay })
     }
 
     /// Bytes the stresses of `grid` hold while a plane is computed: three
     /// complex arrays of the transform size, the six components of the
     /// plane and, non-periodic, two lattices of corner values (8 B a node
-    /// each).
+    /// each), periodic the decay of each mode (8 B).
     pub fn bytes(grid: Grid, boundary: Boundary) -> u64 {
         let n = grid.len() as u64;
         let (transform, lattices) = match boundary {
-            Boundary::Periodic => (n, 0),
+            Boundary::Periodic => (n, 8 * n),
             Boundary::NonPeriodic => (4 * n, 2 * 8 * n),
         };
         3 * 16 * transform + 6 * 8 * n + lattices
@@ -188,12 +219,15 @@ impl HalfSpaceStress {
             xz: Array2::zeros(shape),
             xy: Array2::zeros(shape),
         };
+        if self.boundary == Boundary::Periodic {
+            self.fill_decay(depth);
+        }
         for (first, second) in PAIRS {
             match self.boundary {
                 Boundary::Periodic => self.wave_product(first, second, depth),
                 Boundary::NonPeriodic => self.cell_product(first, second, depth),
             }
-            self.fft.inverse(&mut self.spectrum, &mut self.field);
+            self.fft.inverse_rows(&mut self.spectrum, &mut self.field, self.grid.ny);
             let (a, b) = plane.pair_mut(first, second);
             for ((row, a), b) in self.field.chunks_exact(self.nxf).zip(a.rows_mut()).zip(b.rows_mut()) {
                 for ((v, a), b) in row.iter().zip(a).zip(b) {
@@ -219,27 +253,39 @@ impl HalfSpaceStress {
         Ok(Section { row, depths: depths.to_vec(), von_mises })
     }
 
+    /// The modes of the periodic transform.
+    fn modes(&self) -> Modes {
+        Modes { nxf: self.nxf, nyf: self.nyf, lx: self.grid.dx * self.nxf as f64, ly: self.grid.dy * self.nyf as f64 }
+    }
+
+    /// `decay = exp(-|k| depth)` of every mode.
+    fn fill_decay(&mut self, depth: f64) {
+        let modes = self.modes();
+        self.decay.par_chunks_mut(modes.nyf).enumerate().for_each(|(k, column)| {
+            for (l, e) in column.iter_mut().enumerate() {
+                let ((kx, ky), _) = modes.at(k, l);
+                *e = (-kx.hypot(ky) * depth).exp();
+            }
+        });
+    }
+
     /// `spectrum = P (T_first + i T_second)`, the periodic pair's product.
     fn wave_product(&mut self, first: Component, second: Component, depth: f64) {
-        let (nyf, nxf, nu) = (self.nyf, self.nxf, self.nu);
-        let (lx, ly) = (self.grid.dx * nxf as f64, self.grid.dy * nyf as f64);
-        let tau = 2.0 * std::f64::consts::PI;
+        let (modes, nu) = (self.modes(), self.nu);
         let i = Complex64::new(0.0, 1.0);
-        self.spectrum.par_chunks_mut(nyf).zip(self.pressure.par_chunks(nyf)).enumerate().for_each(
-            |(k, (out, pressure))| {
-                let mx = wrapped(k, nxf);
-                let kx = tau * mx as f64 / lx;
-                // The Nyquist column's odd part has no real counterpart.
-                let odd_x = if 2 * k == nxf { 0.0 } else { kx };
-                for (l, (o, &p)) in out.iter_mut().zip(pressure).enumerate() {
-                    let ky = tau * wrapped(l, nyf) as f64 / ly;
-                    let odd_y = if 2 * l == nyf { 0.0 } else { ky };
-                    let t = kernels::wave(first, (kx, ky), (odd_x, odd_y), depth, nu)
-                        + i * kernels::wave(second, (kx, ky), (odd_x, odd_y), depth, nu);
-                    *o = p * t;
+        let (pressure, decay) = (&self.pressure, &self.decay);
+        self.spectrum
+            .par_chunks_mut(modes.nyf)
+            .zip(pressure.par_chunks(modes.nyf))
+            .zip(decay.par_chunks(modes.nyf))
+            .enumerate()
+            .for_each(|(k, ((out, pressure), decay))| {
+                for (l, ((o, &p), &e)) in out.iter_mut().zip(pressure).zip(decay).enumerate() {
+                    let (k_vec, odd) = modes.at(k, l);
+                    let wave = kernels::Wave::with_decay(k_vec, odd, depth, nu, e);
+                    *o = p * (wave.stress(first) + i * wave.stress(second));
                 }
-            },
-        );
+            });
     }
 
     /// `spectrum = P FFT(C_first + i C_second)`, the non-periodic pair's
@@ -251,39 +297,33 @@ impl HalfSpaceStress {
         let (dx, dy) = (self.grid.dx, self.grid.dy);
         // The corner functions on the lattice of cell edges (c - 1/2) d,
         // c = 0..=n, for offsets 0..n; the other quadrants by parity.
-        let corners = |component: Component| -> Array2<f64> {
-            let mut lattice = Array2::zeros((ny + 1, nx + 1));
-            lattice.axis_iter_mut(ndarray::Axis(0)).into_par_iter().enumerate().for_each(|(cy, mut row)| {
-                let y = (cy as f64 - 0.5) * dy;
-                for (cx, v) in row.iter_mut().enumerate() {
-                    *v = kernels::corner(component, (cx as f64 - 0.5) * dx, y, depth, nu);
-                }
-            });
-            lattice
-        };
-        let (la, lb) = (corners(first), corners(second));
+        let mut lattice = Array2::from_elem((ny + 1, nx + 1), (0.0, 0.0));
+        lattice.axis_iter_mut(ndarray::Axis(0)).into_par_iter().enumerate().for_each(|(cy, mut row)| {
+            let y = (cy as f64 - 0.5) * dy;
+            for (cx, v) in row.iter_mut().enumerate() {
+                *v = kernels::corner_pair((first, second), (cx as f64 - 0.5) * dx, y, depth, nu);
+            }
+        });
         let (pa, pb) = (first.parity(), second.parity());
-        let field = &mut self.field;
-        field.par_chunks_mut(nxf).enumerate().for_each(|(r, row)| {
+        let lattice = &lattice;
+        self.field.par_chunks_mut(nxf).enumerate().for_each(|(r, row)| {
             row.fill(Complex64::default());
-            let (j, sign_row) = if r < ny {
-                (r, false)
-            } else if r > ny {
-                (2 * ny - r, true)
-            } else {
-                return;
+            // Grid row r is the offset +r; padded row 2ny - j is -j.
+            let (j, flip_y) = match r.cmp(&ny) {
+                std::cmp::Ordering::Less => (r, false),
+                std::cmp::Ordering::Greater => (2 * ny - r, true),
+                std::cmp::Ordering::Equal => return,
             };
-            for (c, v) in row.iter_mut().enumerate() {
-                let (i, sign_col) = if c < nx {
-                    (c, false)
-                } else if c > nx {
-                    (2 * nx - c, true)
-                } else {
-                    continue;
-                };
-                let sum = |l: &Array2<f64>| l[[j + 1, i + 1]] - l[[j + 1, i]] - l[[j, i + 1]] + l[[j, i]];
-                let sign = |(sx, sy): (f64, f64)| (if sign_col { sx } else { 1.0 }) * (if sign_row { sy } else { 1.0 });
-                *v = Complex64::new(sign(pa) * sum(&la), sign(pb) * sum(&lb));
+            let (low, high) = (lattice.row(j), lattice.row(j + 1));
+            let (ya, yb) = if flip_y { (pa.1, pb.1) } else { (1.0, 1.0) };
+            // Offsets 0..nx in the first half, -1..-(nx-1) mirrored at the end.
+            for i in 0..nx {
+                let a = high[i + 1].0 - high[i].0 - low[i + 1].0 + low[i].0;
+                let b = high[i + 1].1 - high[i].1 - low[i + 1].1 + low[i].1;
+                row[i] = Complex64::new(ya * a, yb * b);
+                if i > 0 {
+                    row[nxf - i] = Complex64::new(ya * pa.0 * a, yb * pb.0 * b);
+                }
             }
         });
         self.fft.forward(&mut self.field, &mut self.spectrum);
@@ -312,15 +352,26 @@ impl StressPlane {
 
     /// The von Mises stress (Pa) on the plane.
     pub fn von_mises(&self) -> Array2<f64> {
-        Array2::from_shape_fn(self.xx.dim(), |(i, j)| von_mises(&self.tensor(i, j)))
+        self.map_tensors(von_mises)
     }
 
     /// The largest shear stress (Pa), `(s1 - s3) / 2`, on the plane.
     pub fn max_shear(&self) -> Array2<f64> {
-        Array2::from_shape_fn(self.xx.dim(), |(i, j)| {
-            let s = principal(&self.tensor(i, j));
+        self.map_tensors(|t| {
+            let s = principal(t);
             0.5 * (s[0] - s[2])
         })
+    }
+
+    /// `f` of the stress tensor at every node, rows in parallel.
+    fn map_tensors(&self, f: impl Fn(&[[f64; 3]; 3]) -> f64 + Sync) -> Array2<f64> {
+        let mut out = Array2::zeros(self.xx.dim());
+        out.axis_iter_mut(ndarray::Axis(0)).into_par_iter().enumerate().for_each(|(i, mut row)| {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = f(&self.tensor(i, j));
+            }
+        });
+        out
     }
 }
 
@@ -402,8 +453,14 @@ impl StressSummary {
             if v > limit {
                 self.yielded_points += 1;
             }
+            // The largest shear is at most von Mises / sqrt 3 (pure shear):
+            // the principal stresses are needed only where that could beat
+            // the largest so far.
+            if v > self.max_shear * 3f64.sqrt() {
+                let s = principal(&plane.tensor(i, j));
+                self.max_shear = self.max_shear.max(0.5 * (s[0] - s[2]));
+            }
         }
-        self.max_shear = plane.max_shear().iter().fold(self.max_shear, |m, &t| m.max(t));
         self.points += von_mises.len();
     }
 

@@ -51,13 +51,16 @@ impl Fft2 {
         transform_rows(&self.along_cols, spectrum, self.rows);
     }
 
-    /// The inverse of [`Fft2::forward`]: `spectrum` (transposed; left as
-    /// scratch) into `data` (row-major), unscaled (a forward and an inverse
-    /// multiply by `rows * cols`).
-    pub fn inverse(&self, spectrum: &mut [Complex64], data: &mut [Complex64]) {
+    /// The inverse of [`Fft2::forward`] for the first `keep` rows of `data`
+    /// (row-major; the other rows are left as they were: a zero-padded
+    /// transform needs only the grid's): `spectrum` (transposed) is left as
+    /// scratch. Unscaled: a forward and an inverse multiply by `rows *
+    /// cols`.
+    pub fn inverse_rows(&self, spectrum: &mut [Complex64], data: &mut [Complex64], keep: usize) {
         transform_rows(&self.along_cols_inverse, spectrum, self.rows);
-        transpose(spectrum, data, self.cols, self.rows);
-        transform_rows(&self.along_rows_inverse, data, self.cols);
+        let kept = &mut data[..keep * self.cols];
+        transpose(spectrum, kept, self.cols, self.rows);
+        transform_rows(&self.along_rows_inverse, kept, self.cols);
     }
 }
 
@@ -114,9 +117,15 @@ mod tests {
             })
             .sum();
         assert!((spectrum[k * rows + l] - direct).norm() < 1e-12);
-        fft.inverse(&mut spectrum, &mut data);
+        let mut again = spectrum.clone();
+        fft.inverse_rows(&mut spectrum, &mut data, rows);
         for (a, b) in data.iter().zip(&original) {
             assert!((a / (rows * cols) as f64 - b).norm() < 1e-14);
         }
+        // The first rows alone, the others untouched.
+        let mut part = vec![Complex64::new(7.0, 0.0); fft.len()];
+        fft.inverse_rows(&mut again, &mut part, 2);
+        assert_eq!(&part[..2 * cols], &data[..2 * cols]);
+        assert!(part[2 * cols..].iter().all(|&v| v == Complex64::new(7.0, 0.0)));
     }
 }
