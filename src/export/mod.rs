@@ -13,7 +13,7 @@ use crate::elastic::Boundary;
 use crate::elastic::Grid;
 use crate::io::{Quantity, write_atomically, write_float_tiff_annotated};
 use crate::solver::{ContactSolution, Control};
-use crate::stress::{HalfSpaceStress, Section, StressError, StressPlane, StressRequest, StressSummary};
+use crate::stress::{Section, SectionVisitor, StressError, StressPlane, StressRequest, StressSummary};
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
@@ -359,10 +359,10 @@ pub struct StressMaps<'a> {
 }
 
 /// The stresses below the case `s` (solved on `grid` with `boundary`) that
-/// `request` asks for: their summary and the depths sampled (m). With
-/// `maps`, a von Mises map per depth ([`write_von_mises_map`]) and the
-/// vertical section through the largest stress down to the deepest plane
-/// ([`write_von_mises_section`]).
+/// `request` asks for ([`crate::stress::below_case`]): their summary and
+/// the depths sampled (m). With `maps`, each plane drawn as it comes
+/// ([`write_von_mises_map`]) and the vertical section through the largest
+/// stress ([`write_von_mises_section`]).
 pub fn stresses_below(
     request: &StressRequest,
     s: &ContactSolution,
@@ -370,28 +370,22 @@ pub fn stresses_below(
     boundary: Boundary,
     maps: Option<&StressMaps>,
 ) -> Result<(StressSummary, Vec<f64>), StressMapsError> {
-    let depths = request.depths.for_pressure(&s.pressure, grid, boundary);
-    let draw = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> Result<(), StressMapsError> {
+    let draw_plane = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> Result<(), StressMapsError> {
         if let Some(m) = maps {
-            let picture =
-                VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
+            let picture = VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
             write_von_mises_map(m.dir, &picture, s, grid, m.label, m.map_size)?;
         }
         Ok(())
     };
-    let summary =
-        crate::stress::below_surface(&s.pressure, grid, boundary, request.nu, &depths, request.yield_strength, draw)?;
-    if let Some(m) = maps
-        && summary.points > 0
-    {
-        let row = ((summary.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1);
-        let column = ((summary.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1);
-        let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
-        let section = HalfSpaceStress::new(s.pressure.view(), grid, boundary, request.nu)?
-            .section(row, &crate::stress::section_depths(deepest))?;
-        write_von_mises_section(m.dir, &section, column, s, grid, m.label, m.map_size)?;
-    }
-    Ok((summary, depths))
+    let mut draw_section = |section: &Section, column: usize| -> Result<(), StressMapsError> {
+        if let Some(m) = maps {
+            write_von_mises_section(m.dir, section, column, s, grid, m.label, m.map_size)?;
+        }
+        Ok(())
+    };
+    let section: Option<&mut SectionVisitor<StressMapsError>> =
+        if maps.is_some() { Some(&mut draw_section) } else { None };
+    crate::stress::below_case(request, &s.pressure, grid, boundary, draw_plane, section)
 }
 
 /// One point of a load-area curve.

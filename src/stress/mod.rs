@@ -522,6 +522,39 @@ pub fn section_depths(deepest: f64) -> Vec<f64> {
 /// Rows of depth a vertical section samples (each one plane's work).
 pub const SECTION_ROWS: usize = 24;
 
+/// What [`below_case`] hands a vertical section to: the section and the
+/// grid column of the largest stress.
+pub type SectionVisitor<'a, E> = dyn FnMut(&Section, usize) -> Result<(), E> + 'a;
+
+/// The stresses below one solved case that `request` asks for, from its
+/// pressure `pressure` (Pa) on `grid` with `boundary`: the summary and the
+/// depths sampled (m). Each plane and its von Mises stress go to
+/// `on_plane`; with `on_section`, the vertical section through the largest
+/// von Mises stress down to the deepest plane ([`section_depths`]) goes to
+/// it with the grid column of that stress.
+pub fn below_case<E: From<StressError>>(
+    request: &StressRequest,
+    pressure: &Array2<f64>,
+    grid: Grid,
+    boundary: Boundary,
+    on_plane: impl FnMut(&StressPlane, &Array2<f64>) -> Result<(), E>,
+    on_section: Option<&mut SectionVisitor<E>>,
+) -> Result<(StressSummary, Vec<f64>), E> {
+    let depths = request.depths.for_pressure(pressure, grid, boundary);
+    let summary = below_surface(pressure, grid, boundary, request.nu, &depths, request.yield_strength, on_plane)?;
+    if let Some(draw) = on_section
+        && summary.points > 0
+    {
+        let row = ((summary.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1);
+        let column = ((summary.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1);
+        let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
+        let section = HalfSpaceStress::new(pressure.view(), grid, boundary, request.nu)?
+            .section(row, &section_depths(deepest))?;
+        draw(&section, column)?;
+    }
+    Ok((summary, depths))
+}
+
 /// Nodes of the largest contact patch of `pressure` (4-connected nodes with
 /// `p > 0`; across the edges too when periodic).
 pub fn largest_patch(pressure: &Array2<f64>, boundary: Boundary) -> usize {
