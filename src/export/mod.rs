@@ -372,7 +372,8 @@ pub fn stresses_below(
 ) -> Result<(StressSummary, Vec<f64>), StressMapsError> {
     let draw_plane = |plane: &StressPlane, von_mises: &ndarray::Array2<f64>| -> Result<(), StressMapsError> {
         if let Some(m) = maps {
-            let picture = VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
+            let picture =
+                VonMisesPlane { depth: plane.depth, values: von_mises, yield_strength: request.yield_strength };
             write_von_mises_map(m.dir, &picture, s, grid, m.label, m.map_size)?;
         }
         Ok(())

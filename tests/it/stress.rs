@@ -144,3 +144,25 @@ fn the_body_s_poisson_ratio_is_needed_and_taken_from_the_body_named() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("(-1, 0.5]"));
 }
+
+#[test]
+fn the_memory_guard_counts_the_stresses() {
+    // A limit between the guard's estimates of the solve alone and of the
+    // solve with its stresses.
+    use asperity::elastic::{Boundary, Grid};
+    let grid = Grid { nx: 128, ny: 128, dx: 0.5e-6, dy: 0.5e-6 };
+    let plain = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, false);
+    let limit = (plain + asperity::memory::stress_bytes(grid, Boundary::NonPeriodic) / 2).to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let p = sphere(dir.path());
+    let solve = |extra: &[&str]| {
+        let mut args = vec!["solve", &p, "--modulus", "100GPa", "--pressure", "50MPa"];
+        args.extend_from_slice(extra);
+        crate::common::asperity().args(&args).env("ASPERITY_MEMORY_LIMIT", &limit).output().unwrap()
+    };
+    ok(&solve(&[]));
+    let refused = solve(&["--nu", "0.3", "--stress", "1um"]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{err}");
+    assert!(err.contains("with its stresses needs about") && err.contains("--force"), "{err}");
+}
