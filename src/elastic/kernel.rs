@@ -17,6 +17,10 @@
 //! * **periodic**: in Fourier space `u_hat(q) = 2 / (E* |q|) p_hat(q)` with
 //!   `q = 2 pi (k/Lx, l/Ly)`; the `q = 0` mode is set to zero, so the
 //!   deflection has zero mean (the rigid approach absorbs the constant).
+//! * **profiles** (a grid of one row): the plane-strain line contact of a
+//!   surface that does not vary along y. Periodic, the same kernel
+//!   `2 / (E* |q|)` with `q = 2 pi k / Lx`; non-periodic, the deflection of a
+//!   uniformly loaded strip ([`strip`]), zero-padded to `2 nx` along x.
 
 use std::f64::consts::PI;
 
@@ -42,6 +46,23 @@ pub fn love_rectangle(x: f64, y: f64, dx: f64, dy: f64, modulus: f64) -> f64 {
     let s = love_antiderivative(x + a, y + b) - love_antiderivative(x + a, y - b) - love_antiderivative(x - a, y + b)
         + love_antiderivative(x - a, y - b);
     s / (PI * modulus)
+}
+
+/// Deflection (m) at `x` (m) of a plane-strain half-plane of contact
+/// modulus `modulus` (Pa) under a unit pressure (1 Pa) on the strip
+/// `|x'| <= dx/2` (per unit length along the strip; Johnson, *Contact
+/// Mechanics*, ch. 2):
+///
+/// `u(x) = -(2 / (pi E*)) [G(x + b) - G(x - b)]`, `G(t) = t ln(|t| / c)`,
+/// `b = dx/2`.
+///
+/// The half-plane's deflection is defined up to a constant: it is measured
+/// here from a datum at the distance `datum` (`c`, m), where a distant load
+/// deflects the surface by zero; a rigid approach absorbs any other choice.
+pub fn strip(x: f64, dx: f64, modulus: f64, datum: f64) -> f64 {
+    let g = |t: f64| if t == 0.0 { 0.0 } else { t * (t.abs() / datum).ln() };
+    let b = 0.5 * dx;
+    -2.0 * (g(x + b) - g(x - b)) / (PI * modulus)
 }
 
 /// Signed index on a wrapped FFT axis of length `n`: `i` for `i <= n/2`,

@@ -6,7 +6,7 @@
 mod kernel;
 mod operator;
 
-pub use kernel::{love_rectangle, periodic_fourier, wrapped};
+pub use kernel::{love_rectangle, periodic_fourier, strip, wrapped};
 pub use operator::{Boundary, ElasticOperator, Grid};
 pub(crate) use operator::{RowBlocks, Stage};
 
@@ -48,7 +48,7 @@ mod tests {
     }
 
     #[test]
-    fn dcfft_equals_direct_linear_convolution_with_love_coefficients() {
+    fn dcfft_equals_direct_linear_convolution_with_love_coefficients_or_the_strip_s_for_a_profile() {
         for &(nx, ny) in &[(5usize, 4usize), (12, 7), (1, 6), (9, 1)] {
             let grid = Grid { nx, ny, dx: 1.3e-6, dy: 0.7e-6 };
             let e = 1.7e11;
@@ -62,7 +62,13 @@ mod tests {
                     for l in 0..nx {
                         let x = (j as f64 - l as f64) * grid.dx;
                         let y = (i as f64 - k as f64) * grid.dy;
-                        s += love_rectangle(x, y, grid.dx, grid.dy, e) * p[[k, l]];
+                        // A grid of one row is a profile: the plane-strain strip.
+                        let k_xy = if ny == 1 {
+                            strip(x, grid.dx, e, nx as f64 * grid.dx)
+                        } else {
+                            love_rectangle(x, y, grid.dx, grid.dy, e)
+                        };
+                        s += k_xy * p[[k, l]];
                     }
                 }
                 s

@@ -28,7 +28,7 @@ use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
 use super::ElasticError;
-use super::kernel::{love_rectangle, periodic_fourier, wrapped};
+use super::kernel::{love_rectangle, periodic_fourier, strip, wrapped};
 
 /// Columns transformed together in one column task (one contiguous buffer).
 const COLUMN_GROUP: usize = 8;
@@ -67,6 +67,13 @@ impl Grid {
     /// True for a grid without nodes.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// True for a grid of one row: a profile, whose contact is the
+    /// plane-strain line contact of a surface that does not vary along y
+    /// (per unit length of it).
+    pub fn is_profile(&self) -> bool {
+        self.ny == 1
     }
 
     /// Cell area `dx dy` (m^2).
@@ -173,6 +180,17 @@ pub struct ElasticOperator {
     column_energy: Vec<f64>,
 }
 
+/// Transform lengths along x and y: the grid's, periodic; doubled for
+/// DC-FFT (zero padding), except along y for a profile, whose plane-strain
+/// kernel acts along x alone.
+fn transform_lengths(grid: Grid, boundary: Boundary) -> (usize, usize) {
+    match (boundary, grid.is_profile()) {
+        (Boundary::Periodic, _) => (grid.nx, grid.ny),
+        (Boundary::NonPeriodic, false) => (2 * grid.nx, 2 * grid.ny),
+        (Boundary::NonPeriodic, true) => (2 * grid.nx, 1),
+    }
+}
+
 impl ElasticOperator {
     /// Plans the transforms and computes the kernel spectrum for `grid`, the
     /// contact modulus `modulus` (Pa) and the `boundary`.
@@ -185,10 +203,7 @@ impl ElasticOperator {
                 return Err(ElasticError::NonPositive { name, value: v });
             }
         }
-        let (nxf, nyf) = match boundary {
-            Boundary::Periodic => (grid.nx, grid.ny),
-            Boundary::NonPeriodic => (2 * grid.nx, 2 * grid.ny),
-        };
+        let (nxf, nyf) = transform_lengths(grid, boundary);
         let nxc = nxf / 2 + 1;
         let mut real_planner = RealFftPlanner::<f64>::new();
         let r2c = real_planner.plan_fft_forward(nxf);
@@ -231,9 +246,10 @@ impl ElasticOperator {
             col_scratch,
             column_energy: vec![0.0; nxc],
         };
-        op.kernel = match boundary {
-            Boundary::Periodic => op.periodic_spectrum(modulus),
-            Boundary::NonPeriodic => op.love_spectrum(modulus),
+        op.kernel = match (boundary, grid.is_profile()) {
+            (Boundary::Periodic, _) => op.periodic_spectrum(modulus),
+            (Boundary::NonPeriodic, false) => op.love_spectrum(modulus),
+            (Boundary::NonPeriodic, true) => op.strip_spectrum(modulus),
         };
         Ok(op)
     }
@@ -245,11 +261,9 @@ impl ElasticOperator {
     /// DC-FFT). Kept beside [`ElasticOperator::new`] so that the two change
     /// together; the memory guard adds it up.
     pub fn bytes(grid: Grid, boundary: Boundary) -> u64 {
-        let (nx, ny) = (grid.nx as u64, grid.ny as u64);
-        let (nxf, nyf) = match boundary {
-            Boundary::Periodic => (nx, ny),
-            Boundary::NonPeriodic => (2 * nx, 2 * ny),
-        };
+        let ny = grid.ny as u64;
+        let (nxf, nyf) = transform_lengths(grid, boundary);
+        let (nxf, nyf) = (nxf as u64, nyf as u64);
         let nxc = nxf / 2 + 1;
         let complex = size_of::<Complex64>() as u64;
         let spectra = ny * nxc * complex + nxc * (nyf / 2 + 1) * size_of::<f64>() as u64;
@@ -278,6 +292,19 @@ impl ElasticOperator {
         Array2::from_shape_fn((self.nxc, self.nyf / 2 + 1), |(k, l)| {
             norm * periodic_fourier(k, l, nx, ny, lx, ly, modulus)
         })
+    }
+
+    /// Spectrum of the plane-strain strip coefficients ([`strip`]) on the
+    /// wrapped `2nx` line of a profile, times `1/nxf`, with the datum of the
+    /// deflection at the profile's length.
+    fn strip_spectrum(&self, modulus: f64) -> Array2<f64> {
+        let (nxf, nxc, dx) = (self.nxf, self.nxc, self.grid.dx);
+        let datum = self.grid.nx as f64 * dx;
+        let mut line: Vec<f64> = (0..nxf).map(|k| strip(wrapped(k, nxf) as f64 * dx, dx, modulus, datum)).collect();
+        let mut out = vec![Complex64::default(); nxc];
+        self.r2c.process(&mut line, &mut out).expect("kernel line length matches the plan");
+        let norm = 1.0 / nxf as f64;
+        Array2::from_shape_fn((nxc, 1), |(k, _)| norm * out[k].re)
     }
 
     /// Spectrum of Love's influence coefficients on the wrapped `2ny x 2nx`

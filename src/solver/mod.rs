@@ -92,8 +92,8 @@ pub enum SolverError {
     /// The elastic operator could not be built.
     #[error(transparent)]
     Elastic(#[from] ElasticError),
-    /// The grid is smaller than 2 x 2.
-    #[error("the grid must be at least 2 x 2 nodes, got {nx} x {ny}")]
+    /// The grid has fewer than 2 nodes along x, or no row.
+    #[error("the grid must have at least 2 nodes along x and one row (a profile), got {nx} x {ny}")]
     GridTooSmall {
         /// Nodes along x.
         nx: usize,
@@ -503,7 +503,11 @@ pub struct Solver {
 impl Solver {
     /// Prepares a solver for the composite surface `heights` (m, growing
     /// toward the counter-body, shape `(ny, nx)`) on `grid`, with contact
-    /// modulus `modulus` (Pa) and the given boundary.
+    /// modulus `modulus` (Pa) and the given boundary. A grid of one row is a
+    /// profile: its contact is the plane-strain line contact of a surface
+    /// that does not vary along y ([`Grid::is_profile`]); its pressures are
+    /// per unit area as a map's are, so the load per unit length is the mean
+    /// pressure times the profile's length.
     pub fn new(heights: ArrayView2<f64>, grid: Grid, modulus: f64, boundary: Boundary) -> Result<Self, SolverError> {
         Self::with_excluded(heights, None, grid, modulus, boundary)
     }
@@ -519,7 +523,7 @@ impl Solver {
         modulus: f64,
         boundary: Boundary,
     ) -> Result<Self, SolverError> {
-        if grid.nx < 2 || grid.ny < 2 {
+        if grid.nx < 2 || grid.ny < 1 {
             return Err(SolverError::GridTooSmall { nx: grid.nx, ny: grid.ny });
         }
         if heights.dim() != (grid.ny, grid.nx) {
@@ -866,11 +870,10 @@ impl Solver {
         let edge_contact_nodes = match self.op.boundary() {
             Boundary::Periodic => 0,
             Boundary::NonPeriodic => {
+                // A profile's edges are its two ends.
                 let (ny, nx) = pressure.dim();
-                pressure
-                    .indexed_iter()
-                    .filter(|&((i, j), &p)| p > 0.0 && (i == 0 || j == 0 || i == ny - 1 || j == nx - 1))
-                    .count()
+                let on_edge = |i: usize, j: usize| j == 0 || j == nx - 1 || (ny > 1 && (i == 0 || i == ny - 1));
+                pressure.indexed_iter().filter(|&((i, j), &p)| p > 0.0 && on_edge(i, j)).count()
             }
         };
         let (control, mean_pressure, load_error) = match imposed {

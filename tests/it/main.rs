@@ -10,6 +10,7 @@ mod cli;
 mod export;
 mod hard_cases;
 mod hertz;
+mod line_contact;
 mod paper_figures;
 mod reference;
 mod reliability;

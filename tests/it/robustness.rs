@@ -143,8 +143,9 @@ fn invalid_parameters_are_errors_not_panics() {
         solver.solve(1e6, None, &o, InitialPressure::Given(bad.view())),
         Err(SolverError::InvalidInitialPressure(_))
     ));
-    let small = Array2::zeros((1, 8));
-    let g1 = asperity::elastic::Grid { nx: 8, ny: 1, dx: 1e-6, dy: 1e-6 };
+    // One row is a profile; one column is nothing to solve.
+    let small = Array2::zeros((8, 1));
+    let g1 = asperity::elastic::Grid { nx: 1, ny: 8, dx: 1e-6, dy: 1e-6 };
     assert!(matches!(Solver::new(small.view(), g1, 1e11, Boundary::Periodic), Err(SolverError::GridTooSmall { .. })));
 }
 

@@ -1,0 +1,139 @@
+//! Profiles: the plane-strain line contact of a surface that does not vary
+//! along y, solved on a grid of one row, against Westergaard's wavy surface
+//! (periodic) and Hertz's cylinder (non-periodic), elastic and capped.
+
+use asperity::elastic::{Boundary, ElasticOperator, Grid, strip};
+use asperity::solver::{ContactSolution, InitialPressure, Solver, SolverOptions};
+use ndarray::Array2;
+use std::f64::consts::PI;
+
+const E: f64 = 1e11;
+
+fn profile(heights: Vec<f64>, dx: f64) -> (Array2<f64>, Grid) {
+    let nx = heights.len();
+    (Array2::from_shape_vec((1, nx), heights).unwrap(), Grid { nx, ny: 1, dx, dy: dx })
+}
+
+fn solve(h: &Array2<f64>, g: Grid, boundary: Boundary, p: f64, pmax: Option<f64>) -> ContactSolution {
+    let mut solver = Solver::new(h.view(), g, E, boundary).unwrap();
+    let options = SolverOptions { tol: 1e-10, ..Default::default() };
+    let s = solver.solve(p, pmax, &options, InitialPressure::Uniform).unwrap();
+    assert!(s.converged, "{:?} after {}", s.termination, s.iterations);
+    s
+}
+
+/// Half-width (m) of a symmetric contact centred at node `centre`: where
+/// `p^2`, linear in `x^2` for Hertz and nearly so at any edge, reaches zero,
+/// extrapolated from the two outermost contact nodes on the right.
+fn half_width(s: &ContactSolution, centre: usize, dx: f64) -> f64 {
+    let row = s.pressure.row(0);
+    let last = (centre..row.len()).take_while(|&j| row[j] > 0.0).last().unwrap();
+    let (x1, x2) = (((last - 1 - centre) as f64 * dx), ((last - centre) as f64 * dx));
+    let (q1, q2) = (row[last - 1].powi(2), row[last].powi(2));
+    (x2 * x2 + (x2 * x2 - x1 * x1) * q2 / (q1 - q2)).sqrt()
+}
+
+#[test]
+fn one_loaded_node_deflects_the_profile_as_a_strip_does() {
+    let (nx, dx) = (40, 1e-6);
+    let g = Grid { nx, ny: 1, dx, dy: dx };
+    let mut op = ElasticOperator::new(g, E, Boundary::NonPeriodic).unwrap();
+    let mut p = Array2::zeros((1, nx));
+    p[[0, 13]] = 1.0;
+    let mut u = Array2::zeros((1, nx));
+    op.apply(p.view(), u.view_mut());
+    for j in 0..nx {
+        let want = strip((j as f64 - 13.0) * dx, dx, E, nx as f64 * dx);
+        assert!((u[[0, j]] - want).abs() < 1e-12 * want.abs().max(1e-20), "{j}: {} against {want}", u[[0, j]]);
+    }
+}
+
+#[test]
+fn a_periodic_profile_is_the_map_of_a_surface_that_does_not_vary_along_y() {
+    let (nx, dx) = (128, 0.5e-6);
+    let z: Vec<f64> =
+        (0..nx).map(|j| 2e-7 * (2.0 * PI * 3.0 * j as f64 / nx as f64).sin() + 1e-7 * (j as f64 * 0.7).cos()).collect();
+    let (h, g) = profile(z.clone(), dx);
+    let line = solve(&h, g, Boundary::Periodic, 5e8, Some(2e9));
+    let map = Array2::from_shape_fn((4, nx), |(_, j)| z[j]);
+    let plane = solve(&map, Grid { nx, ny: 4, dx, dy: dx }, Boundary::Periodic, 5e8, Some(2e9));
+    for j in 0..nx {
+        assert!((line.pressure[[0, j]] - plane.pressure[[2, j]]).abs() < 1e-6 * 2e9, "{j}");
+    }
+    assert_eq!(line.contact_nodes * 4, plane.contact_nodes);
+    assert!((line.approach - plane.approach).abs() < 1e-9 * 2e-7);
+}
+
+/// Westergaard's surface `h cos(2 pi x / lambda)` on `nx` nodes of one
+/// wavelength, its crest at node 0.
+fn westergaard(nx: usize, lambda: f64, amplitude: f64) -> (Array2<f64>, Grid) {
+    let dx = lambda / nx as f64;
+    profile((0..nx).map(|j| amplitude * (2.0 * PI * j as f64 / nx as f64).cos()).collect(), dx)
+}
+
+#[test]
+fn westergaard_s_contact_width_and_peak_follow_the_closed_form() {
+    // p = p* sin^2(pi a / lambda), p* = pi E* h / lambda; the peak
+    // 2 p / sin(pi a / lambda). a = lambda / 8: 256 nodes across the contact.
+    let (nx, lambda, h) = (1024, 100e-6, 1e-6);
+    let full = PI * E * h / lambda;
+    let (z, g) = westergaard(nx, lambda, h);
+    // Shift the crest to the middle so that the contact is one run.
+    let z = Array2::from_shape_fn((1, nx), |(_, j)| z[[0, (j + nx / 2) % nx]]);
+    for fraction in [1.0 / 8.0, 0.3] {
+        let p = full * (PI * fraction).sin().powi(2);
+        let s = solve(&z, g, Boundary::Periodic, p, None);
+        let a = half_width(&s, nx / 2, g.dx);
+        assert!((a / (fraction * lambda) - 1.0).abs() < 0.01, "a/lambda = {} against {fraction}", a / lambda);
+        let peak = 2.0 * p / (PI * fraction).sin();
+        assert!((s.max_pressure() / peak - 1.0).abs() < 0.01, "{} against {peak}", s.max_pressure());
+    }
+    // Full contact at p*: just above it every node touches, below it not.
+    assert_eq!(solve(&z, g, Boundary::Periodic, 1.01 * full, None).contact_nodes, nx);
+    assert!(solve(&z, g, Boundary::Periodic, 0.97 * full, None).contact_nodes < nx);
+}
+
+#[test]
+fn hertz_s_cylinder_has_its_half_width_and_peak_at_sixty_nodes_across() {
+    // z = -x^2 / (2R); W per unit length: a = sqrt(4 W R / (pi E*)),
+    // p0 = 2 W / (pi a) (Johnson 4.2). a = 30 nodes, the profile 8 a long.
+    let (radius, dx, a_nodes) = (5e-3, 0.1e-6, 30.0);
+    let a = a_nodes * dx;
+    let w = PI * E * a * a / (4.0 * radius);
+    let nx = (8.0 * a_nodes) as usize + 1;
+    let c = nx / 2;
+    let (h, g) = profile((0..nx).map(|j| -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius)).collect(), dx);
+    let s = solve(&h, g, Boundary::NonPeriodic, w / (nx as f64 * dx), None);
+    let p0 = 2.0 * w / (PI * a);
+    assert!((half_width(&s, c, dx) / a - 1.0).abs() < 0.01, "{}", half_width(&s, c, dx) / a);
+    assert!((s.max_pressure() / p0 - 1.0).abs() < 0.01, "{} against {p0}", s.max_pressure());
+    assert_eq!(s.edge_contact_nodes, 0);
+}
+
+#[test]
+fn capped_line_contacts_keep_the_cap_the_load_and_complementarity() {
+    // Hertz's cylinder capped at 0.7 p0 and Westergaard's surface capped
+    // below its full-contact pressure: the load is carried, no node is above
+    // the cap, a plastic core forms, and the complementarity residuals are
+    // round-off.
+    let (radius, dx, nx) = (5e-3, 0.1e-6, 241);
+    let c = nx / 2;
+    let a = 30.0 * dx;
+    let w = PI * E * a * a / (4.0 * radius);
+    let p0 = 2.0 * w / (PI * a);
+    let (h, g) = profile((0..nx).map(|j| -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius)).collect(), dx);
+    let (z, gw) = westergaard(512, 100e-6, 1e-6);
+    let full = PI * E * 1e-6 / 100e-6;
+    for (h, g, boundary, p, cap) in [
+        (&h, g, Boundary::NonPeriodic, w / (nx as f64 * dx), 0.7 * p0),
+        (&z, gw, Boundary::Periodic, 0.3 * full, 0.5 * full),
+    ] {
+        let s = solve(h, g, boundary, p, Some(cap));
+        assert!(s.load_error.abs() < 1e-12, "{}", s.load_error);
+        assert!(s.max_pressure() <= cap && s.plastic_nodes > 0);
+        assert!(s.residuals.max() < 1e-8, "{:?}", s.residuals);
+        // Wider than the elastic contact at the same load.
+        let elastic = solve(h, g, boundary, p, None);
+        assert!(s.contact_nodes > elastic.contact_nodes);
+    }
+}
