@@ -25,6 +25,7 @@ use asperity::io::{Overrides, ReadOptions, ReadProblem};
 use asperity::material::{Stiffness, Yield};
 use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
+use asperity::stress::{Depths, StressError, StressRequest};
 use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level, Profile as LibProfile, Surface as LibSurface};
 use asperity::units::{Dimension, length_unit_factor, parse_quantity};
@@ -718,7 +719,7 @@ impl Contact {
         let solution =
             interruptible(py, pool, |check| inner.solve_observed(p, &mut |_, _| check()))?.map_err(contact_error)?;
         let summary = self.inner.summary(&solution);
-        Ok(Solution { inner: solution, grid: self.grid, summary })
+        Ok(Solution { inner: solution, grid: self.grid, boundary: self.inner.solver().boundary(), summary })
     }
 
     /// curve(mean_pressures=None, *, loads=None) -> list[Solution]
@@ -745,7 +746,11 @@ impl Contact {
         let solutions = interruptible(py, pool, |check| inner.curve_observed(&pressures, &mut |_, _, _| check()))?
             .map_err(contact_error)?;
         let (grid, contact) = (self.grid, &self.inner);
-        Ok(solutions.into_iter().map(|inner| Solution { summary: contact.summary(&inner), inner, grid }).collect())
+        let boundary = contact.solver().boundary();
+        Ok(solutions
+            .into_iter()
+            .map(|inner| Solution { summary: contact.summary(&inner), inner, grid, boundary })
+            .collect())
     }
 
     /// solve_approach(approach) -> Solution
@@ -762,7 +767,7 @@ impl Contact {
         let solution = interruptible(py, pool, |check| inner.solve_approach_observed(w, &mut |_, _| check()))?
             .map_err(contact_error)?;
         let summary = self.inner.summary(&solution);
-        Ok(Solution { inner: solution, grid: self.grid, summary })
+        Ok(Solution { inner: solution, grid: self.grid, boundary: self.inner.solver().boundary(), summary })
     }
 
     /// approach_curve(approaches) -> list[Solution]
@@ -778,7 +783,11 @@ impl Contact {
             interruptible(py, pool, |check| inner.approach_curve_observed(&values, &mut |_, _, _| check()))?
                 .map_err(contact_error)?;
         let (grid, contact) = (self.grid, &self.inner);
-        Ok(solutions.into_iter().map(|inner| Solution { summary: contact.summary(&inner), inner, grid }).collect())
+        let boundary = contact.solver().boundary();
+        Ok(solutions
+            .into_iter()
+            .map(|inner| Solution { summary: contact.summary(&inner), inner, grid, boundary })
+            .collect())
     }
 
     /// forget() -> None
@@ -894,6 +903,8 @@ impl Contact {
 struct Solution {
     inner: ContactSolution,
     grid: Grid,
+    /// The boundary it was solved with (for its stresses).
+    boundary: Boundary,
     /// The case summary in the surface's context (Sq, Sdq, kappa, ...).
     summary: CaseSummary,
 }
@@ -1101,6 +1112,66 @@ impl Solution {
     /// contact_on_filled_nodes).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         report(py, &self.summary)
+    }
+
+    /// stresses(depths, nu, yield_strength=None) -> dict
+    ///
+    /// The elastic stresses of this solution's pressure below the surface, in
+    /// the body of Poisson's ratio nu, on the planes at depths (m: a list of
+    /// floats or strings such as "0.5um", or "auto": 0.1, 0.25, 0.5, 1 and 2
+    /// times the radius of the largest contact patch), computed as the solve
+    /// was, periodic or not. A dict: max_von_mises_pa, max_von_mises_depth_m,
+    /// max_von_mises_x_m, max_von_mises_y_m, max_shear_pa,
+    /// yielded_volume_fraction (the share of the sampled points above
+    /// yield_strength, Pa; None without it), depths_m, and von_mises: one
+    /// numpy array (Pa) of shape (ny, nx) per depth. The GIL is released.
+    #[pyo3(signature = (depths, nu, yield_strength=None))]
+    fn stresses<'py>(
+        &self,
+        py: Python<'py>,
+        depths: &Bound<'py, PyAny>,
+        nu: f64,
+        yield_strength: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let depths = match depths.extract::<String>() {
+            Ok(text) if text == "auto" => Depths::Auto,
+            Ok(text) => return Err(PyValueError::new_err(format!("depths: '{text}' is not \"auto\" or a list"))),
+            Err(_) => Depths::Given(
+                depths
+                    .try_iter()?
+                    .map(|d| quantity(&d?, Dimension::Length, "depth"))
+                    .collect::<PyResult<Vec<f64>>>()?,
+            ),
+        };
+        let request = StressRequest { depths, nu, yield_strength };
+        let (s, grid, boundary) = (&self.inner, self.grid, self.boundary);
+        let mut planes = Vec::new();
+        let result = py.detach(|| {
+            asperity::stress::below_case(
+                &request,
+                &s.pressure,
+                grid,
+                boundary,
+                |_, von_mises| {
+                    planes.push(von_mises.clone());
+                    Ok::<(), StressError>(())
+                },
+                None,
+            )
+        });
+        let (summary, depths) = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let case = self.summary.clone().with_stress(&summary);
+        let out = PyDict::new(py);
+        out.set_item("max_von_mises_pa", case.max_von_mises_pa)?;
+        out.set_item("max_von_mises_depth_m", case.max_von_mises_depth_m)?;
+        out.set_item("max_von_mises_x_m", case.max_von_mises_x_m)?;
+        out.set_item("max_von_mises_y_m", case.max_von_mises_y_m)?;
+        out.set_item("max_shear_pa", case.max_shear_pa)?;
+        out.set_item("yielded_volume_fraction", case.yielded_volume_fraction)?;
+        out.set_item("depths_m", depths)?;
+        let maps: Vec<Bound<'py, PyArray2<f64>>> = planes.iter().map(|v| PyArray2::from_array(py, v)).collect();
+        out.set_item("von_mises", maps)?;
+        Ok(out)
     }
 
     fn __repr__(&self) -> String {

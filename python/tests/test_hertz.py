@@ -115,3 +115,24 @@ def test_check_resolution_reports_the_fractions_at_half_the_resolution():
     assert s.to_dict()["area_fraction_half"] == s.area_fraction_half
     plain = asperity.Contact(sphere(), modulus=MODULUS, level="none").solve(load=LOAD)
     assert plain.area_fraction_half is None and plain.plastic_fraction_half is None
+
+
+def test_hertz_stresses_below_the_surface_peak_at_half_the_contact_radius():
+    # Hertz, nu = 0.3: von Mises peaks at 0.62 p0 near 0.48 a on the axis;
+    # "auto" samples 0.5 a, a being the radius of the contact patch.
+    s = solve(LOAD)
+    st = s.stresses("auto", nu=0.3)
+    p0 = s.max_pressure
+    assert abs(st["max_von_mises_pa"] / p0 - 0.62) < 0.02 * 0.62
+    a = math.sqrt(s.contact_nodes * DX * DX / math.pi)
+    assert st["max_von_mises_depth_m"] == pytest.approx(0.5 * a, rel=1e-9)
+    assert len(st["von_mises"]) == len(st["depths_m"]) == 5
+    assert st["von_mises"][0].shape == (N, N)
+    assert st["yielded_volume_fraction"] is None
+    given = s.stresses(["1um", 20e-6], nu=0.3, yield_strength=0.3 * p0)
+    assert given["depths_m"] == [1e-6, 20e-6]
+    assert 0 < given["yielded_volume_fraction"] < 1
+    with pytest.raises(ValueError, match=r"\(-1, 0.5\]"):
+        s.stresses(["1um"], nu=0.7)
+    with pytest.raises(ValueError, match="not a positive length"):
+        s.stresses([0.0], nu=0.3)
