@@ -207,6 +207,13 @@ class Solution:
         """p at pmax, [y, x]."""
     def to_dict(self) -> Dict[str, Any]:
         """The scalars with their units in their names, as a case of `asperity solve --json`."""
+    def stresses(
+        self,
+        depths: Union[str, Sequence[Union[float, str]]],
+        nu: float,
+        yield_strength: Optional[float] = None,
+    ) -> Dict[str, Any]:
+        """The stresses below the surface at depths (m, or "auto") in the body of Poisson's ratio nu."""
 
 class Contact:
     """The contact of a surface against a flat: set up once, solve loads one after another."""
