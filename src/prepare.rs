@@ -302,23 +302,42 @@ pub fn load_levelled(
     }
 }
 
-/// What a contact solve says of a profile.
-const PROFILE_SOLVE: &str = "solving the contact of a profile (plane-strain line contact) is not supported yet";
+/// Reads a map, or a profile as a surface of one row (pixel `dy = dx`,
+/// which its line contact does not use), levelled as `level` says.
+fn load_surface(path: &Path, spec: &SurfaceSpec, read: &ReadOptions) -> Result<Loaded, PrepareError> {
+    match load(path, &spec.overrides, read, spec.level, spec.force)? {
+        LoadedAny::Map(map) => Ok(map),
+        LoadedAny::Profile(p) => {
+            let dx = p.profile.dx();
+            let heights = p.profile.heights().clone().insert_axis(ndarray::Axis(0));
+            let surface = Surface::new(heights, dx, dx)
+                .map_err(|problem| PrepareError::Surface { path: path.to_path_buf(), problem })?;
+            Ok(Loaded {
+                surface,
+                format: p.format,
+                pixel_source: p.pixel_source,
+                height_source: p.height_source,
+                warnings: p.warnings,
+                quantity: p.quantity,
+                channel: p.channel,
+                unit: p.unit,
+                channel_list: String::new(),
+            })
+        }
+    }
+}
 
-/// Reads and prepares the surface of `spec`.
+/// Reads and prepares the surface of `spec`: a map, or a profile as a
+/// surface of one row (solved as a plane-strain line contact).
 pub fn prepare(spec: &SurfaceSpec) -> Result<Prepared, PrepareError> {
     let read = ReadOptions { page: spec.page, channel: spec.channel.clone() };
-    let first = load_levelled(&spec.path, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?
-        .heights(&spec.path)?
-        .with_stated_unit(&spec.path)?;
+    let first = load_surface(&spec.path, spec, &read)?.heights(&spec.path)?.with_stated_unit(&spec.path)?;
     let channel = first.channel.clone();
     let mut warnings = first.warnings;
     let mut surface = first.surface;
     let mut second_format = None;
     if let Some(second) = &spec.second {
-        let other = load_levelled(second, &spec.overrides, &read, spec.level, PROFILE_SOLVE, spec.force)?
-            .heights(second)?
-            .with_stated_unit(second)?;
+        let other = load_surface(second, spec, &read)?.heights(second)?.with_stated_unit(second)?;
         warnings.extend(other.warnings);
         second_format = Some(other.format);
         surface = surface.composite(&other.surface).map_err(|problem| PrepareError::Surface {

@@ -44,7 +44,8 @@ use crate::surface::{HolePolicy, Surface};
 pub struct CaseSummary {
     /// Mean nominal pressure `W / (Lx Ly)` (Pa).
     pub mean_pressure_pa: f64,
-    /// Load `W = p Lx Ly` (N).
+    /// Load `W = p Lx Ly` (N); for a profile, on a strip one pixel wide
+    /// (see `load_n_per_m`).
     pub load_n: f64,
     /// Real contact area fraction `|A| / |D|`.
     pub area_fraction: f64,
@@ -139,6 +140,11 @@ pub struct CaseSummary {
     /// check or without plastic nodes).
     #[serde(default)]
     pub plastic_fraction_half_change: Option<f64>,
+    /// For a profile (a line contact): the load per unit length along the
+    /// surface's uniform direction, the mean pressure times the profile's
+    /// length (N/m; null for a map, whose `load_n` is the load).
+    #[serde(default)]
+    pub load_n_per_m: Option<f64>,
     /// With stresses below the surface: the largest von Mises stress on the
     /// sampled planes (Pa; null without them).
     #[serde(default)]
@@ -288,6 +294,7 @@ impl CaseSummary {
             plastic_fraction_half: half.map(|h| h.plastic_fraction),
             area_fraction_half_change: half.and_then(|h| change(h.area_fraction, solution.area_fraction())),
             plastic_fraction_half_change: half.and_then(|h| change(h.plastic_fraction, solution.plastic_fraction())),
+            load_n_per_m: grid.is_profile().then_some(solution.mean_pressure * lx),
             max_von_mises_pa: None,
             max_von_mises_depth_m: None,
             max_von_mises_x_m: None,

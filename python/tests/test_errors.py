@@ -89,8 +89,8 @@ def test_bad_materials_and_loads_are_value_errors(surface):
 def test_bad_arrays_are_refused(surface):
     with pytest.raises(ValueError, match="2-D"):
         asperity.Surface(np.zeros(5), pixel_size=1e-6)
-    with pytest.raises(ValueError, match="at least 2 x 2"):
-        asperity.Surface(np.zeros((1, 5)), pixel_size=1e-6)
+    with pytest.raises(ValueError, match="at least 2 points along x"):
+        asperity.Surface(np.zeros((5, 1)), pixel_size=1e-6)
     with pytest.raises(ValueError, match="infinite"):
         asperity.Surface(np.array([[0.0, np.inf], [0.0, 0.0]]), pixel_size=1e-6)
     with pytest.raises(ValueError, match="no point of the surface is defined"):

@@ -578,6 +578,7 @@ mod tests {
                 plastic_fraction_half: None,
                 area_fraction_half_change: None,
                 plastic_fraction_half_change: None,
+                load_n_per_m: None,
                 max_von_mises_pa: None,
                 max_von_mises_depth_m: None,
                 max_von_mises_x_m: None,

@@ -339,6 +339,13 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
+    if stress.is_some() && grid.is_profile() {
+        return Err(usage(format!(
+            "{} is a profile: --stress computes the stresses below a map (those of a line contact are not \
+             supported yet)",
+            args.surface.display()
+        )));
+    }
     if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.physics.depths) {
         let pixel = grid.dx.max(grid.dy);
         if let Some(&shallow) = depths.iter().find(|&&d| d < 0.5 * pixel) {

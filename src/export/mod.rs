@@ -182,6 +182,9 @@ pub fn write_case_maps(
     map_size: Option<u32>,
 ) -> Result<(), ExportError> {
     std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    if grid.is_profile() {
+        return write_profile_plots(dir, s, grid, label);
+    }
     let undefined = s.gap.mapv(f64::is_nan);
     let pressure = field_map(
         &s.pressure,
@@ -219,6 +222,56 @@ pub fn write_case_maps(
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
     write(&dir.join("displacement.tiff"), &tiff_bytes(&s.deflection, grid, Quantity::Displacement, s))?;
     Ok(())
+}
+
+/// The case `s` of a profile drawn along it into `dir`: `profile.svg` and
+/// `profile.png`, the pressure (Pa) in the upper panel and the gap (m, the
+/// open gap, 0 on contact) in the lower one, against x; and the data as
+/// `pressure.tiff` and `gap.tiff` (one row).
+fn write_profile_plots(dir: &Path, s: &ContactSolution, grid: Grid, label: &CaseLabel) -> Result<(), ExportError> {
+    let along = |values: ndarray::ArrayView1<f64>| -> Vec<(f64, f64)> {
+        values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(j, &v)| (j as f64 * grid.dx, v)).collect()
+    };
+    let line = |label: &str, points, k| Series {
+        label: label.into(),
+        points,
+        colour: palette(k),
+        dashed: false,
+        markers: false,
+    };
+    let axis = |quantity: &str, unit: &str| Axis {
+        quantity: quantity.into(),
+        unit: Unit::Prefixed(unit.into()),
+        log: false,
+        range: None,
+    };
+    let open = s.gap.row(0).mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
+    let cap = label.pmax.map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
+    let per_length = si(label.mean_pressure * grid.size().0, "N", " ");
+    let mut title = format!("{}: p = {}, W = {per_length}/m, {cap}", label.surface, si(label.mean_pressure, "Pa", " "));
+    if !s.converged {
+        title.push_str(&format!("; NOT CONVERGED (error {:.1e})", s.error));
+    }
+    let plot = Plot {
+        title,
+        x: axis("x", "m"),
+        panels: vec![
+            Panel {
+                y: axis("pressure", "Pa"),
+                series: vec![line("pressure", along(s.pressure.row(0)), 0)],
+                height: plots::PANEL_HEIGHT,
+            },
+            Panel {
+                y: axis("gap", "m"),
+                series: vec![line("gap", along(open.view()), 1)],
+                height: plots::PANEL_HEIGHT,
+            },
+        ],
+    };
+    write(&dir.join("profile.svg"), plots::to_svg(&plot).as_bytes())?;
+    write(&dir.join("profile.png"), &plots::to_canvas(&plot).png())?;
+    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))
 }
 
 /// The file stem of the von Mises map at `depth` (m): `von-mises-500nm`.

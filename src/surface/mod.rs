@@ -19,8 +19,8 @@ use crate::elastic::Grid;
 /// Errors in building or combining surfaces.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SurfaceError {
-    /// Fewer than 2 x 2 points.
-    #[error("the surface must have at least 2 x 2 points, got {nx} x {ny}")]
+    /// Fewer than 2 points along x, or no row.
+    #[error("the surface must have at least 2 points along x and one row (a profile), got {nx} x {ny}")]
     TooSmall {
         /// Points along x (columns).
         nx: usize,
@@ -123,9 +123,11 @@ impl Surface {
     /// Builds a surface from heights (m; NaN marks undefined points) and
     /// pixel sizes (m); refuses grids smaller than 2 x 2, infinite heights,
     /// surfaces without a defined point and non-positive pixel sizes.
+    /// A surface of one row is a profile: its contact is the plane-strain
+    /// line contact of a surface that does not vary along y.
     pub fn new(heights: Array2<f64>, dx: f64, dy: f64) -> Result<Self, SurfaceError> {
         let (ny, nx) = heights.dim();
-        if nx < 2 || ny < 2 {
+        if nx < 2 || ny < 1 {
             return Err(SurfaceError::TooSmall { nx, ny });
         }
         for d in [dx, dy] {
@@ -244,7 +246,9 @@ mod tests {
 
     #[test]
     fn surface_refuses_small_grids_infinities_empty_maps_and_bad_pixels() {
-        assert_eq!(Surface::new(Array2::zeros((1, 5)), 1.0, 1.0).unwrap_err(), SurfaceError::TooSmall { nx: 5, ny: 1 });
+        assert_eq!(Surface::new(Array2::zeros((5, 1)), 1.0, 1.0).unwrap_err(), SurfaceError::TooSmall { nx: 1, ny: 5 });
+        // One row is a profile.
+        assert!(Surface::new(Array2::zeros((1, 5)), 1.0, 1.0).is_ok());
         let mut h = Array2::zeros((3, 3));
         h[[1, 2]] = f64::INFINITY;
         assert_eq!(Surface::new(h, 1.0, 1.0).unwrap_err(), SurfaceError::Infinite { row: 1, col: 2 });

@@ -79,10 +79,28 @@ pub struct Slopes {
     pub sdr: f64,
 }
 
-/// `Sdq` and `Sdr` of `h` with pixel sizes `dx`, `dy` (m).
+/// `Sdq` and `Sdr` of `h` with pixel sizes `dx`, `dy` (m); of a profile
+/// (one row), its slope along x alone (ISO 4287's `Rdq`) and the developed
+/// length ratio.
 pub fn slopes(h: &Array2<f64>, dx: f64, dy: f64) -> Slopes {
     let (ny, nx) = h.dim();
     let (mut pairs, mut g2, mut area) = (0usize, 0.0, 0.0);
+    if ny == 1 {
+        for w in h.row(0).as_slice().expect("standard layout").windows(2) {
+            if w[0].is_nan() || w[1].is_nan() {
+                continue;
+            }
+            let s = ((w[1] - w[0]) / dx).powi(2);
+            g2 += s;
+            area += s / ((1.0 + s).sqrt() + 1.0);
+            pairs += 1;
+        }
+        return if pairs == 0 {
+            Slopes::default()
+        } else {
+            Slopes { pairs, sdq: (g2 / pairs as f64).sqrt(), sdr: area / pairs as f64 }
+        };
+    }
     for i in 0..ny.saturating_sub(1) {
         for j in 0..nx.saturating_sub(1) {
             let (z, zx, zy) = (h[[i, j]], h[[i, j + 1]], h[[i + 1, j]]);

@@ -529,9 +529,10 @@ fn malformed_ascii_names_the_line() {
     );
     let all = write_text(dir.path(), "all.txt", "nan NaN\nbad inf\n");
     expect_error(&solve_args(all.to_str().unwrap(), &[]), &["all.txt", "no point of the surface is defined"]);
-    // One row of heights is a profile, which a contact solve does not take yet.
+    // One row of heights is a profile, whose heights need their unit as a
+    // map's do.
     let line = write_text(dir.path(), "line.txt", "0 1e-7 0 0\n");
-    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "profile (a line scan of 4 points)"]);
+    expect_error(&solve_args(line.to_str().unwrap(), &[]), &["line.txt", "--height-unit"]);
     let header = write_text(dir.path(), "header.txt", "# Width: 10 um\n# Height: 10 um\n");
     expect_error(&solve_args(header.to_str().unwrap(), &[]), &["header.txt", "no data"]);
 }
@@ -641,13 +642,17 @@ fn stats_of_a_profile_gives_the_iso_4287_parameters() {
 }
 
 #[test]
-fn solve_refuses_a_profile_with_the_reason() {
+fn solve_takes_a_profile_as_a_line_contact() {
+    // Units from the column headers: x in um, z in nm.
     let dir = tempfile::tempdir().unwrap();
     let path = write_text(dir.path(), "profile.csv", &profile_text());
-    expect_error(
-        &["solve", path.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa"],
-        &["profile.csv", "profile (a line scan of 200 points)", "not supported yet"],
-    );
+    let out = run(&["solve", path.to_str().unwrap(), "--modulus", "100GPa", "--pressure", "10MPa", "--json"]);
+    let d: Value = serde_json::from_str(&crate::common::ok(&out)).unwrap();
+    assert_eq!((d["nx"].as_u64(), d["ny"].as_u64()), (Some(200), Some(1)));
+    assert_eq!(d["pixel_size_m"][0].as_f64(), Some(0.05e-6));
+    let c = &d["cases"][0];
+    assert_eq!(c["converged"], true);
+    assert!((c["load_n_per_m"].as_f64().unwrap() - 10e6 * 200.0 * 0.05e-6).abs() < 1e-9);
 }
 
 #[test]

@@ -137,3 +137,111 @@ fn capped_line_contacts_keep_the_cap_the_load_and_complementarity() {
         assert!(s.contact_nodes > elastic.contact_nodes);
     }
 }
+
+/// Hertz's cylinder as a one-column text profile (heights in m, 0.1 um
+/// pixels), 241 points, `R` = 5 mm.
+fn cylinder_file(dir: &std::path::Path) -> String {
+    let (radius, dx, nx) = (5e-3, 0.1e-6, 241usize);
+    let c = nx / 2;
+    let text: String =
+        (0..nx).map(|j| format!("{:.15e}\n", -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius))).collect();
+    let path = dir.join("cylinder.txt");
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn solve_takes_a_profile_file_and_reports_the_load_per_unit_length() {
+    // W per unit length for a = 95 nodes: a = sqrt(4 W R / (pi E*)).
+    let dir = tempfile::tempdir().unwrap();
+    let p = cylinder_file(dir.path());
+    let (radius, dx) = (5e-3, 0.1e-6);
+    let a = 95.0 * dx;
+    let w = PI * E * a * a / (4.0 * radius);
+    let mean = w / (241.0 * dx);
+    let maps = dir.path().join("maps");
+    let out = crate::common::ok(&crate::common::run(&[
+        "solve",
+        &p,
+        "--pixel-size",
+        "0.1um",
+        "--height-unit",
+        "m",
+        "--level",
+        "none",
+        "--modulus",
+        "100GPa",
+        "--pressure",
+        &format!("{mean}Pa"),
+        "--maps",
+        maps.to_str().unwrap(),
+        "--json",
+    ]));
+    let d: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!((d["nx"].as_u64(), d["ny"].as_u64()), (Some(241), Some(1)));
+    let c = &d["cases"][0];
+    assert!((c["load_n_per_m"].as_f64().unwrap() / w - 1.0).abs() < 1e-12);
+    // The contact fraction is of the length: 2a over the profile, to a node.
+    let contact = c["contact_nodes"].as_f64().unwrap();
+    assert!((contact - 2.0 * 95.0).abs() <= 2.0, "{contact}");
+    assert!((c["area_fraction"].as_f64().unwrap() - contact / 241.0).abs() < 1e-15);
+    let p0 = 2.0 * w / (PI * a);
+    assert!((c["max_pressure_pa"].as_f64().unwrap() / p0 - 1.0).abs() < 0.01);
+    // Its Rdq: the slope along x alone.
+    assert!(c["sdq"].as_f64().unwrap() > 0.0);
+    let folder = std::fs::read_dir(&maps).unwrap().next().unwrap().unwrap().path();
+    for f in ["profile.png", "profile.svg", "pressure.tiff", "gap.tiff"] {
+        assert!(folder.join(f).is_file(), "{f}");
+    }
+    // Stresses below a line contact are refused, not computed as a map's.
+    let refused = crate::common::run(&[
+        "solve",
+        &p,
+        "--pixel-size",
+        "0.1um",
+        "--height-unit",
+        "m",
+        "--modulus",
+        "100GPa",
+        "--nu",
+        "0.3",
+        "--pressure",
+        "10MPa",
+        "--stress",
+        "1um",
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("is a profile"));
+}
+
+#[test]
+#[ignore = "needs ../shared/samples; run with --include-ignored"]
+fn a_measured_profile_is_solved_periodic_and_not() {
+    // SurfaceTopography's xy-4.txt: x and heights in mm, no unit stated.
+    let path = crate::common::samples_dir().join("ST__xy-4.txt").to_string_lossy().into_owned();
+    for boundary in [&[][..], &["--periodic"][..]] {
+        let mut args = vec![
+            "solve",
+            &path,
+            "--height-unit",
+            "mm",
+            "--pixel-size",
+            "99.56131nm",
+            "--modulus",
+            "100GPa",
+            "--pmax",
+            "3GPa",
+            "--pressure",
+            "100MPa",
+            "--json",
+        ];
+        args.extend_from_slice(boundary);
+        let d: serde_json::Value = serde_json::from_str(&crate::common::ok(&crate::common::run(&args))).unwrap();
+        let c = &d["cases"][0];
+        assert_eq!(c["converged"], true, "{boundary:?}");
+        let fraction = c["area_fraction"].as_f64().unwrap();
+        assert!(fraction > 0.01 && fraction < 0.1, "{boundary:?}: {fraction}");
+        assert!(c["plastic_fraction"].as_f64().unwrap() > 0.0);
+        assert!(c["residual"].as_f64().unwrap() < 1e-6);
+    }
+}

@@ -257,13 +257,15 @@ fn ascii_grids_that_are_empty_ragged_textual_or_all_missing_are_refused() {
 }
 
 #[test]
-fn one_row_or_one_column_of_heights_is_a_profile_that_solve_refuses_naming_its_points() {
+fn one_row_or_one_column_of_heights_is_a_profile_solved_as_a_line_contact() {
     let dir = tempfile::tempdir().unwrap();
     for (name, text, points) in [("row.txt", "1 2 3 4 5 6 7 8\n", 8), ("column.txt", "1\n2\n3\n4\n5\n", 5)] {
         let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
-        let needle = format!("is a profile (a line scan of {points} points)");
-        refused(&solve(&path, &["--height-unit", "um"]), 1, &[name, &needle, "not supported yet"]);
+        let o = solve(&path, &["--height-unit", "um", "--json"]);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let d: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!((d["nx"].as_u64(), d["ny"].as_u64()), (Some(points), Some(1)), "{name}");
     }
 }
 
