@@ -150,6 +150,11 @@ pub(super) struct CgState {
 }
 
 impl CgState {
+    /// Makes the next direction the steepest descent (a restart).
+    pub fn restart_direction(&mut self) {
+        self.next_direction = NextDirection::SteepestDescent;
+    }
+
     /// A fresh start; `first_step` (Pa/m) is the re-entry step until the
     /// first CG step is known.
     pub fn new(first_step: f64, restart: Restart) -> Self {

@@ -702,12 +702,16 @@ impl Solver {
             }
             Imposed::Load { .. } | Imposed::Approach(_) => options.max_iter,
         };
+        let mut stall = Stall::default();
         for _ in 0..max_iter {
             let error = self.work.iterate(&mut self.op, &self.separation, cap, imposed, &mut state);
             history.push(error);
             if error <= options.tol {
                 termination = Termination::Converged;
                 break;
+            }
+            if stall.after(error) {
+                state.restart_direction();
             }
             if observer(history.len(), error).is_break() {
                 termination = Termination::Interrupted;
@@ -903,6 +907,41 @@ impl Solver {
             timings: Timings::default(),
             half_resolution: None,
         }
+    }
+}
+
+/// Iterations without a new smallest error after which the conjugate
+/// direction restarts from the steepest descent. A converging solve makes a
+/// new smallest error every few iterations; a capped solve whose few free
+/// nodes trade places with capped ones can cycle instead, the conjugate
+/// direction carrying the cycle on (seen on a measured profile, whose error
+/// stayed at 6e-8 for 5000 iterations; with this restart it converges in
+/// 215). On the certified references, the data/ scans and the cap sweep it
+/// never fires.
+const STALL_ITERATIONS: usize = 100;
+
+/// Counts the iterations since the smallest error so far.
+#[derive(Default)]
+struct Stall {
+    smallest: Option<f64>,
+    since: usize,
+}
+
+impl Stall {
+    /// Takes in an iteration's error; true when the direction should
+    /// restart (then the count starts again).
+    fn after(&mut self, error: f64) -> bool {
+        if self.smallest.is_none_or(|s| error < s) {
+            self.smallest = Some(error);
+            self.since = 0;
+            return false;
+        }
+        self.since += 1;
+        if self.since == STALL_ITERATIONS {
+            self.since = 0;
+            return true;
+        }
+        false
     }
 }
 

@@ -385,3 +385,17 @@ fn restart_rules_parse_from_their_names_and_nothing_else() {
     }
     assert!("always".parse::<Restart>().unwrap_err().contains("never or entry"));
 }
+
+#[test]
+fn a_stall_restarts_the_direction_after_its_iterations_without_progress_and_only_then() {
+    let mut stall = super::Stall::default();
+    // Progress every few iterations never restarts.
+    for k in 0..1000 {
+        let error = 1.0 / (1.0 + (k / 3) as f64);
+        assert!(!stall.after(error), "{k}");
+    }
+    // No progress: a restart at the 100th iteration, then again 100 later.
+    let restarts: Vec<usize> = (0..250).filter(|_| stall.after(1.0)).collect();
+    assert_eq!(restarts.len(), 2);
+    assert!(!stall.after(1e-9), "a new smallest error starts the count again");
+}

@@ -217,7 +217,10 @@ fn solve_takes_a_profile_file_and_reports_the_load_per_unit_length() {
 #[test]
 #[ignore = "needs ../shared/samples; run with --include-ignored"]
 fn a_measured_profile_is_solved_periodic_and_not() {
-    // SurfaceTopography's xy-4.txt: x and heights in mm, no unit stated.
+    // SurfaceTopography's xy-4.txt: x and heights in mm, no unit stated. At
+    // 10 MPa, non-periodic, the few free nodes of the capped contact used to
+    // cycle with the capped ones for 5000 iterations at an error of 6e-8;
+    // the restart after 100 iterations without progress ends the cycle.
     let path = crate::common::samples_dir().join("ST__xy-4.txt").to_string_lossy().into_owned();
     for boundary in [&[][..], &["--periodic"][..]] {
         let mut args = vec![
@@ -232,16 +235,20 @@ fn a_measured_profile_is_solved_periodic_and_not() {
             "--pmax",
             "3GPa",
             "--pressure",
+            "10MPa",
+            "--pressure",
             "100MPa",
             "--json",
         ];
         args.extend_from_slice(boundary);
         let d: serde_json::Value = serde_json::from_str(&crate::common::ok(&crate::common::run(&args))).unwrap();
-        let c = &d["cases"][0];
-        assert_eq!(c["converged"], true, "{boundary:?}");
-        let fraction = c["area_fraction"].as_f64().unwrap();
-        assert!(fraction > 0.01 && fraction < 0.1, "{boundary:?}: {fraction}");
-        assert!(c["plastic_fraction"].as_f64().unwrap() > 0.0);
-        assert!(c["residual"].as_f64().unwrap() < 1e-6);
+        for c in d["cases"].as_array().unwrap() {
+            assert_eq!(c["converged"], true, "{boundary:?} at {}", c["mean_pressure_pa"]);
+            assert!(c["iterations"].as_u64().unwrap() < 1000);
+            let fraction = c["area_fraction"].as_f64().unwrap();
+            assert!(fraction > 0.001 && fraction < 0.1, "{boundary:?}: {fraction}");
+            assert!(c["plastic_fraction"].as_f64().unwrap() > 0.0);
+            assert!(c["residual"].as_f64().unwrap() < 1e-6);
+        }
     }
 }
