@@ -163,9 +163,13 @@ fn distinct_folders(values: &[f64], unit: &str, prefix: &str) -> Vec<String> {
 pub const CASE_MAP_FILES: [&str; 6] =
     ["pressure.png", "contact.png", "gap.png", "pressure.tiff", "gap.tiff", "displacement.tiff"];
 
-/// True when every map of a case is in `dir`.
+/// The files [`write_case_maps`] writes for a profile.
+pub const PROFILE_FILES: [&str; 4] = ["profile.png", "profile.svg", "pressure.tiff", "gap.tiff"];
+
+/// True when every map of a case, or every file of a profile's case, is in
+/// `dir`.
 pub fn case_maps_exist(dir: &Path) -> bool {
-    CASE_MAP_FILES.iter().all(|f| dir.join(f).is_file())
+    CASE_MAP_FILES.iter().all(|f| dir.join(f).is_file()) || PROFILE_FILES.iter().all(|f| dir.join(f).is_file())
 }
 
 /// Writes the maps of one case into `dir` (created if needed):

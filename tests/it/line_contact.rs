@@ -252,3 +252,39 @@ fn a_measured_profile_is_solved_periodic_and_not() {
         }
     }
 }
+
+#[test]
+fn a_batch_solves_profiles_and_draws_them_along_their_length() {
+    let dir = tempfile::tempdir().unwrap();
+    cylinder_file(dir.path());
+    let m = dir.path().join("batch.toml");
+    std::fs::write(
+        &m,
+        "maps = true\n[material]\nmodulus = \"100GPa\"\npmax = \"80MPa\"\n[loads]\npressures = [\"20MPa\", \"60MPa\"]\n\
+         [[surface]]\npath = \"cylinder.txt\"\npixel_size = \"0.1um\"\nheight_unit = \"m\"\nlevel = \"none\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    crate::common::ok(&crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
+    let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = rows.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert_eq!(
+            (r["nx"].as_u64(), r["ny"].as_u64(), &r["converged"]),
+            (Some(241), Some(1), &serde_json::json!(true))
+        );
+        let w = r["mean_pressure_pa"].as_f64().unwrap() * 241.0 * 0.1e-6;
+        assert!((r["load_n_per_m"].as_f64().unwrap() / w - 1.0).abs() < 1e-12);
+    }
+    assert!(rows.iter().any(|r| r["plastic_nodes"].as_u64().unwrap() > 0));
+    let drawn = std::fs::read_dir(out.join("maps").join("cylinder.txt")).unwrap().count();
+    assert_eq!(drawn, 2);
+    for load in std::fs::read_dir(out.join("maps").join("cylinder.txt")).unwrap() {
+        assert!(load.unwrap().path().join("profile.png").is_file());
+    }
+    // A second run finds the cases and their pictures done.
+    let again = crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&again.stderr).to_string() + &String::from_utf8_lossy(&again.stdout);
+    assert!(said.contains("0 solved, 2 already done"), "{said}");
+}
