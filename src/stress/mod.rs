@@ -69,6 +69,10 @@ pub enum StressError {
     /// A grid spacing that is not a positive finite length.
     #[error("the grid spacing {0} m is not a positive length")]
     Spacing(f64),
+    /// A grid of one row: a profile, whose line contact has plane-strain
+    /// stresses, not these.
+    #[error("the grid is a profile (one row): the stresses below a line contact are not supported yet")]
+    Profile,
 }
 
 /// The six stress components (Pa) on the plane at one depth, each of the
@@ -163,6 +167,9 @@ impl HalfSpaceStress {
         }
         if !(nu > -1.0 && nu <= 0.5) {
             return Err(StressError::PoissonRatio(nu));
+        }
+        if grid.is_profile() {
+            return Err(StressError::Profile);
         }
         for d in [grid.dx, grid.dy] {
             if !(d.is_finite() && d > 0.0) {

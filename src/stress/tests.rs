@@ -190,6 +190,11 @@ fn bad_numbers_are_refused_with_what_is_wrong() {
     ));
     let mut s = HalfSpaceStress::new(p.view(), g, Boundary::Periodic, 0.3).unwrap();
     assert_eq!(s.plane(0.0).err(), Some(StressError::Depth(0.0)));
+    let line = Array2::zeros((1, 8));
+    assert_eq!(
+        HalfSpaceStress::new(line.view(), grid(8, 1, 1e-6), Boundary::Periodic, 0.3).err(),
+        Some(StressError::Profile)
+    );
     let mut bad = p.clone();
     bad[[1, 2]] = f64::NAN;
     assert!(matches!(
