@@ -136,3 +136,20 @@ def test_hertz_stresses_below_the_surface_peak_at_half_the_contact_radius():
         s.stresses(["1um"], nu=0.7)
     with pytest.raises(ValueError, match="not a positive length"):
         s.stresses([0.0], nu=0.3)
+
+
+def test_a_profile_is_solved_as_hertz_s_cylinder():
+    # One row of heights: the plane-strain line contact. W' per unit length
+    # for a half-width of 95 nodes: a = sqrt(4 W' R / (pi E*)), p0 = 2 W' / (pi a).
+    radius, dx, n = 5e-3, 0.1e-6, 241
+    x = (np.arange(n) - n // 2) * dx
+    profile = asperity.Surface((-(x**2) / (2 * radius))[None, :], pixel_size=dx)
+    a = 95 * dx
+    w = math.pi * MODULUS * a * a / (4 * radius)
+    r = asperity.Contact(profile, modulus=MODULUS).solve(w / (n * dx))
+    assert r.converged
+    assert r.to_dict()["load_n_per_m"] == pytest.approx(w, rel=1e-12)
+    assert abs(r.contact_nodes - 190) <= 2
+    assert r.max_pressure == pytest.approx(2 * w / (math.pi * a), rel=0.01)
+    with pytest.raises(ValueError, match="profile"):
+        r.stresses(["1um"], nu=0.3)
