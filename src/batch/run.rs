@@ -11,8 +11,8 @@ use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
 use crate::export::{
-    CaseLabel, StressMaps, StressMapsError, case_folders, case_maps_exist, imposed_text, stresses_below,
-    write_case_maps,
+    CaseLabel, StressMaps, StressMapsError, case_folders, case_maps_exist, imposed_text, stress_maps_exist,
+    stresses_below, write_case_maps,
 };
 use crate::memory::{TooLarge, available_bytes, contact_bytes, stress_bytes};
 use crate::prepare::prepare;
@@ -249,13 +249,15 @@ fn run_task(
     let maps_of =
         |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
     // A case is done when its row is in the folder and, with maps asked
-    // for, its maps are too (else it is solved again to draw them).
+    // for, its maps (and stress maps) are too (else it is solved again to
+    // draw them).
+    let drawn = |k: usize| {
+        let dir = results.join(maps_of(k));
+        case_maps_exist(&dir) && (plan.stress.is_none() || stress_maps_exist(&dir))
+    };
     let todo: Vec<bool> = {
         let s = sink.lock().expect("sink lock");
-        keys.iter()
-            .enumerate()
-            .map(|(k, key)| !s.contains(key) || (plan.maps && !case_maps_exist(&results.join(maps_of(k)))))
-            .collect()
+        keys.iter().enumerate().map(|(k, key)| !s.contains(key) || (plan.maps && !drawn(k))).collect()
     };
     let skipped = todo.iter().filter(|t| !**t).count();
     if skipped > 0 {

@@ -405,6 +405,12 @@ pub enum StressMapsError {
     Export(#[from] ExportError),
 }
 
+/// True when the stress maps of a case are in `dir`: its vertical section,
+/// which [`stresses_below`] draws after every plane's map.
+pub fn stress_maps_exist(dir: &Path) -> bool {
+    dir.join("von-mises-section.png").is_file()
+}
+
 /// Where and how the stress maps of a case are drawn.
 pub struct StressMaps<'a> {
     /// The case's folder.

@@ -598,6 +598,13 @@ fn a_batch_with_stress_reports_them_per_case_and_draws_their_maps() {
     let maps: Vec<_> =
         walk(&out.join("maps")).into_iter().filter(|p| p.to_string_lossy().contains("von-mises")).collect();
     assert_eq!(maps.len(), 5, "{maps:?}");
+    // Stress maps lost since (or never written) are drawn on the next run.
+    let section = maps.iter().find(|p| p.ends_with("von-mises-section.png")).unwrap().clone();
+    std::fs::remove_file(&section).unwrap();
+    let (said, _) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap()], 0);
+    assert!(section.is_file(), "{said}");
+    let (again, _) = batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap()], 0);
+    assert!(again.contains("0 solved, 1 already done"), "{again}");
 }
 
 fn walk(dir: &Path) -> Vec<PathBuf> {
