@@ -145,8 +145,17 @@ pub struct CaseSummary {
     /// length (N/m; null for a map, whose `load_n` is the load).
     #[serde(default)]
     pub load_n_per_m: Option<f64>,
-    /// With stresses below the surface: the largest von Mises stress on the
-    /// sampled planes (Pa; null without them).
+    /// With stresses below the surface, their largest values (null
+    /// without them); the columns stand beside the others.
+    #[serde(flatten)]
+    pub stress: StressFields,
+}
+
+/// The summary of the stresses below the surface of a case
+/// ([`StressSummary`]) as the fields of a result (null without them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StressFields {
+    /// The largest von Mises stress on the sampled planes (Pa).
     #[serde(default)]
     pub max_von_mises_pa: Option<f64>,
     /// Its depth below the surface (m).
@@ -166,6 +175,23 @@ pub struct CaseSummary {
     /// strength).
     #[serde(default)]
     pub yielded_volume_fraction: Option<f64>,
+}
+
+impl StressFields {
+    /// The fields of `stress` (all null before a plane).
+    pub fn of(stress: &StressSummary) -> Self {
+        if stress.points == 0 {
+            return StressFields::default();
+        }
+        StressFields {
+            max_von_mises_pa: Some(stress.max_von_mises),
+            max_von_mises_depth_m: Some(stress.max_depth),
+            max_von_mises_x_m: Some(stress.max_at.0),
+            max_von_mises_y_m: Some(stress.max_at.1),
+            max_shear_pa: Some(stress.max_shear),
+            yielded_volume_fraction: stress.yielded_fraction(),
+        }
+    }
 }
 
 /// What a case's numbers are read against: the surface solved, its
@@ -295,25 +321,13 @@ impl CaseSummary {
             area_fraction_half_change: half.and_then(|h| change(h.area_fraction, solution.area_fraction())),
             plastic_fraction_half_change: half.and_then(|h| change(h.plastic_fraction, solution.plastic_fraction())),
             load_n_per_m: grid.is_profile().then_some(solution.mean_pressure * lx),
-            max_von_mises_pa: None,
-            max_von_mises_depth_m: None,
-            max_von_mises_x_m: None,
-            max_von_mises_y_m: None,
-            max_shear_pa: None,
-            yielded_volume_fraction: None,
+            stress: StressFields::default(),
         }
     }
 
     /// Adds the summary of the stresses below the surface.
     pub fn with_stress(mut self, stress: &StressSummary) -> Self {
-        if stress.points > 0 {
-            self.max_von_mises_pa = Some(stress.max_von_mises);
-            self.max_von_mises_depth_m = Some(stress.max_depth);
-            self.max_von_mises_x_m = Some(stress.max_at.0);
-            self.max_von_mises_y_m = Some(stress.max_at.1);
-            self.max_shear_pa = Some(stress.max_shear);
-            self.yielded_volume_fraction = stress.yielded_fraction();
-        }
+        self.stress = StressFields::of(stress);
         self
     }
 

@@ -26,7 +26,7 @@ use asperity::material::{Stiffness, Yield};
 use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
 use asperity::stress::{Depths, StressError, StressRequest};
-use asperity::summary::CaseSummary;
+use asperity::summary::{CaseSummary, StressFields};
 use asperity::surface::{HolePolicy, Level, Profile as LibProfile, Surface as LibSurface};
 use asperity::units::{Dimension, length_unit_factor, parse_quantity};
 
@@ -1160,14 +1160,7 @@ impl Solution {
             )
         });
         let (summary, depths) = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let case = self.summary.clone().with_stress(&summary);
-        let out = PyDict::new(py);
-        out.set_item("max_von_mises_pa", case.max_von_mises_pa)?;
-        out.set_item("max_von_mises_depth_m", case.max_von_mises_depth_m)?;
-        out.set_item("max_von_mises_x_m", case.max_von_mises_x_m)?;
-        out.set_item("max_von_mises_y_m", case.max_von_mises_y_m)?;
-        out.set_item("max_shear_pa", case.max_shear_pa)?;
-        out.set_item("yielded_volume_fraction", case.yielded_volume_fraction)?;
+        let out = report(py, &StressFields::of(&summary))?.cast_into::<PyDict>()?;
         out.set_item("depths_m", depths)?;
         let maps: Vec<Bound<'py, PyArray2<f64>>> = planes.iter().map(|v| PyArray2::from_array(py, v)).collect();
         out.set_item("von_mises", maps)?;

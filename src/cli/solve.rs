@@ -601,7 +601,12 @@ fn print_table(r: &Report) {
         println!("below the surface (body {}, Poisson's ratio {}{strength}):", st.body, st.poisson_ratio);
         for (c, depths) in r.cases.iter().zip(&st.depths_m) {
             let depths: Vec<String> = depths.iter().map(|&d| format_length(d)).collect();
-            match (c.max_von_mises_pa, c.max_von_mises_depth_m, c.max_von_mises_x_m, c.max_von_mises_y_m) {
+            match (
+                c.stress.max_von_mises_pa,
+                c.stress.max_von_mises_depth_m,
+                c.stress.max_von_mises_x_m,
+                c.stress.max_von_mises_y_m,
+            ) {
                 (Some(vm), Some(z), Some(x), Some(y)) => println!(
                     "{:>14} largest von Mises {} at depth {} (x {}, y {}), largest shear {}, {} above the yield \
                      strength; depths {}",
@@ -610,8 +615,8 @@ fn print_table(r: &Report) {
                     format_length(z),
                     format_length(x),
                     format_length(y),
-                    c.max_shear_pa.map_or("-".into(), format_pressure),
-                    c.yielded_volume_fraction.map_or("-".into(), |f| format!("{:.3} %", 100.0 * f)),
+                    c.stress.max_shear_pa.map_or("-".into(), format_pressure),
+                    c.stress.yielded_volume_fraction.map_or("-".into(), |f| format!("{:.3} %", 100.0 * f)),
                     depths.join(", ")
                 ),
                 _ => println!("{:>14} no stresses", format_pressure(c.mean_pressure_pa)),
