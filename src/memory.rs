@@ -165,26 +165,35 @@ pub fn check_solve(grid: Grid, boundary: Boundary) -> Result<(), TooLarge> {
     check(solve_bytes(grid, boundary), || format!("a solve of {} x {} nodes", grid.nx, grid.ny))
 }
 
+/// What a contact does beside its solves, for its memory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Extras {
+    /// Every case solved again on every second point (the resolution check).
+    pub check_resolution: bool,
+    /// The stresses below the surface of every case.
+    pub stresses: bool,
+}
+
 /// Memory a contact of `grid` holds through its solves (bytes): a solve's
 /// ([`solve_bytes`]) and, with the resolution check, that of the same
-/// contact on every second point, which lives beside it.
-pub fn contact_bytes(grid: Grid, boundary: Boundary, check_resolution: bool) -> u64 {
+/// contact on every second point, which lives beside it; with stresses,
+/// theirs ([`HalfSpaceStress::bytes`]) beside the solution.
+pub fn contact_bytes(grid: Grid, boundary: Boundary, extras: Extras) -> u64 {
     let half = Grid { nx: grid.nx.div_ceil(2), ny: grid.ny.div_ceil(2), dx: 2.0 * grid.dx, dy: 2.0 * grid.dy };
-    solve_bytes(grid, boundary) + if check_resolution { Solver::bytes(half, boundary) } else { 0 }
+    solve_bytes(grid, boundary)
+        + if extras.check_resolution { Solver::bytes(half, boundary) } else { 0 }
+        + if extras.stresses { HalfSpaceStress::bytes(grid, boundary) } else { 0 }
 }
 
-/// Memory the stresses below the surface of a solution on `grid` take
-/// beside the contact (bytes; [`HalfSpaceStress::bytes`]).
-pub fn stress_bytes(grid: Grid, boundary: Boundary) -> u64 {
-    HalfSpaceStress::bytes(grid, boundary)
-}
-
-/// As [`check_solve`], for a contact with or without the resolution check.
-pub fn check_contact(grid: Grid, boundary: Boundary, check_resolution: bool) -> Result<(), TooLarge> {
-    let with = if check_resolution { " with its resolution check" } else { "" };
-    check(contact_bytes(grid, boundary, check_resolution), || {
-        format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny)
-    })
+/// As [`check_solve`], for a contact with what it does beside its solves.
+pub fn check_contact(grid: Grid, boundary: Boundary, extras: Extras) -> Result<(), TooLarge> {
+    let with = match (extras.check_resolution, extras.stresses) {
+        (false, false) => "",
+        (true, false) => " with its resolution check",
+        (false, true) => " with its stresses",
+        (true, true) => " with its resolution check and stresses",
+    };
+    check(contact_bytes(grid, boundary, extras), || format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny))
 }
 
 /// Bytes to decode and prepare a map of `points` points for the statistics

@@ -661,9 +661,12 @@ impl Contact {
         };
         let grid = surface.inner.grid();
         if !force {
-            asperity::memory::check_contact(grid, boundary, check_resolution).map_err(|e| {
-                PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway"))
-            })?;
+            asperity::memory::check_contact(
+                grid,
+                boundary,
+                asperity::memory::Extras { check_resolution, stresses: false },
+            )
+            .map_err(|e| PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway")))?;
         }
         let pool = match threads {
             None => None,

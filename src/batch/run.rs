@@ -14,7 +14,7 @@ use crate::export::{
     CaseLabel, StressMaps, StressMapsError, case_folders, case_maps_exist, imposed_text, stress_maps_exist,
     stresses_below, write_case_maps,
 };
-use crate::memory::{TooLarge, available_bytes, contact_bytes, stress_bytes};
+use crate::memory::{Extras, TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
 use crate::surface::SurfaceError;
@@ -284,8 +284,8 @@ fn run_task(
     }
     let grid = prepared.grid;
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let needed = contact_bytes(grid, boundary, plan.check_resolution)
-        + if plan.stress.is_some() { stress_bytes(grid, boundary) } else { 0 };
+    let extras = Extras { check_resolution: plan.check_resolution, stresses: plan.stress.is_some() };
+    let needed = contact_bytes(grid, boundary, extras);
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
@@ -335,13 +335,13 @@ fn run_task(
                 TaskError::Case(format!("{} at {at}: {e}", surface.name), lost(done))
             })?;
             let pressure = solution.mean_pressure;
+            let mut case = contact.summary(&solution);
             let label = CaseLabel {
                 surface: surface.name.clone(),
                 mean_pressure: pressure,
-                load: solution.mean_pressure * grid.size().0 * grid.size().1,
+                load: case.load_n,
                 pmax: plan.material.pmax,
             };
-            let mut case = contact.summary(&solution);
             if let Some(request) = &plan.stress {
                 let below = |maps: Option<&StressMaps>| stresses_below(request, &solution, grid, boundary, maps);
                 let folder =

@@ -11,6 +11,7 @@ use serde::Serialize;
 use asperity::contact::Contact;
 use asperity::elastic::Boundary;
 use asperity::material::{Material, MaterialError, Stiffness, Yield};
+use asperity::memory::{Extras, check_contact};
 use asperity::settings::{self, Setting};
 use asperity::solver::{ContactSolution, Control, Restart, SolverOptions};
 use asperity::summary::CaseSummary;
@@ -326,16 +327,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     if !args.force {
-        use asperity::memory::{check, contact_bytes, stress_bytes};
-        let needed = contact_bytes(grid, boundary, args.check_resolution)
-            + if stress.is_some() { stress_bytes(grid, boundary) } else { 0 };
-        let with = match (args.check_resolution, stress.is_some()) {
-            (false, false) => "",
-            (true, false) => " with its resolution check",
-            (false, true) => " with its stresses",
-            (true, true) => " with its resolution check and stresses",
-        };
-        check(needed, || format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny)).map_err(|e| {
+        let extras = Extras { check_resolution: args.check_resolution, stresses: stress.is_some() };
+        check_contact(grid, boundary, extras).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }

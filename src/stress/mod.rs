@@ -246,6 +246,25 @@ impl HalfSpaceStress {
         Ok(plane)
     }
 
+    /// The planes at `depths` (m) one at a time: each plane and its von
+    /// Mises stress go to `on_plane` and into the returned summary against
+    /// `yield_strength` (Pa).
+    pub fn sample<E: From<StressError>>(
+        &mut self,
+        depths: &[f64],
+        yield_strength: Option<f64>,
+        mut on_plane: impl FnMut(&StressPlane, &Array2<f64>) -> Result<(), E>,
+    ) -> Result<StressSummary, E> {
+        let mut summary = StressSummary::new(yield_strength);
+        for &depth in depths {
+            let plane = self.plane(depth)?;
+            let von_mises = plane.von_mises();
+            summary.add(self.grid, &plane, &von_mises);
+            on_plane(&plane, &von_mises)?;
+        }
+        Ok(summary)
+    }
+
     /// The von Mises stress on the vertical section through grid row `row`
     /// (the `x`-`z` plane at `y = row dy`) at each of `depths` (m): a plane
     /// is computed for each depth and its row kept.
@@ -548,16 +567,16 @@ pub fn below_case<E: From<StressError>>(
     on_section: Option<&mut SectionVisitor<E>>,
 ) -> Result<(StressSummary, Vec<f64>), E> {
     let depths = request.depths.for_pressure(pressure, grid, boundary);
-    let summary = below_surface(pressure, grid, boundary, request.nu, &depths, request.yield_strength, on_plane)?;
+    // One transform of the pressure serves the planes and the section.
+    let mut stress = HalfSpaceStress::new(pressure.view(), grid, boundary, request.nu)?;
+    let summary = stress.sample(&depths, request.yield_strength, on_plane)?;
     if let Some(draw) = on_section
         && summary.points > 0
     {
         let row = ((summary.max_at.1 / grid.dy).round() as usize).min(grid.ny - 1);
         let column = ((summary.max_at.0 / grid.dx).round() as usize).min(grid.nx - 1);
         let deepest = depths.iter().fold(0.0f64, |m, &d| m.max(d));
-        let section = HalfSpaceStress::new(pressure.view(), grid, boundary, request.nu)?
-            .section(row, &section_depths(deepest))?;
-        draw(&section, column)?;
+        draw(&stress.section(row, &section_depths(deepest))?, column)?;
     }
     Ok((summary, depths))
 }
@@ -612,17 +631,10 @@ pub fn below_surface<E: From<StressError>>(
     nu: f64,
     depths: &[f64],
     yield_strength: Option<f64>,
-    mut on_plane: impl FnMut(&StressPlane, &Array2<f64>) -> Result<(), E>,
+    on_plane: impl FnMut(&StressPlane, &Array2<f64>) -> Result<(), E>,
 ) -> Result<StressSummary, E> {
     let mut stress = HalfSpaceStress::new(pressure.view(), grid, boundary, nu)?;
-    let mut summary = StressSummary::new(yield_strength);
-    for &depth in depths {
-        let plane = stress.plane(depth)?;
-        let von_mises = plane.von_mises();
-        summary.add(grid, &plane, &von_mises);
-        on_plane(&plane, &von_mises)?;
-    }
-    Ok(summary)
+    stress.sample(depths, yield_strength, on_plane)
 }
 
 #[cfg(test)]

@@ -803,8 +803,9 @@ fn the_memory_guard_counts_the_resolution_check() {
     // A limit halfway between the guard's estimates of the 256^2
     // non-periodic solve and of the same with its quarter-sized check.
     let grid = Grid { nx: 256, ny: 256, dx: 0.4e-6, dy: 0.4e-6 };
-    let plain_bytes = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, false);
-    let checked_bytes = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, true);
+    use asperity::memory::{Extras, contact_bytes};
+    let plain_bytes = contact_bytes(grid, Boundary::NonPeriodic, Extras::default());
+    let checked_bytes = contact_bytes(grid, Boundary::NonPeriodic, Extras { check_resolution: true, stresses: false });
     let limit = ((plain_bytes + checked_bytes) / 2).to_string();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.tiff");

@@ -151,8 +151,10 @@ fn the_memory_guard_counts_the_stresses() {
     // solve with its stresses.
     use asperity::elastic::{Boundary, Grid};
     let grid = Grid { nx: 128, ny: 128, dx: 0.5e-6, dy: 0.5e-6 };
-    let plain = asperity::memory::contact_bytes(grid, Boundary::NonPeriodic, false);
-    let limit = (plain + asperity::memory::stress_bytes(grid, Boundary::NonPeriodic) / 2).to_string();
+    use asperity::memory::{Extras, contact_bytes};
+    let plain = contact_bytes(grid, Boundary::NonPeriodic, Extras::default());
+    let with = contact_bytes(grid, Boundary::NonPeriodic, Extras { stresses: true, ..Extras::default() });
+    let limit = ((plain + with) / 2).to_string();
     let dir = tempfile::tempdir().unwrap();
     let p = sphere(dir.path());
     let solve = |extra: &[&str]| {
