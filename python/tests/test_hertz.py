@@ -131,7 +131,12 @@ def test_hertz_stresses_below_the_surface_peak_at_half_the_contact_radius():
     assert st["yielded_volume_fraction"] is None
     given = s.stresses(["1um", 20e-6], nu=0.3, yield_strength=0.3 * p0)
     assert given["depths_m"] == [1e-6, 20e-6]
-    assert 0 < given["yielded_volume_fraction"] < 1
+    # The share of the planes' points above the yield strength, and the
+    # planes' largest value.
+    planes = np.stack(given["von_mises"])
+    assert (planes > 0.3 * p0).any()
+    assert given["yielded_volume_fraction"] == np.mean(planes > 0.3 * p0)
+    assert given["max_von_mises_pa"] == planes.max()
     with pytest.raises(ValueError, match=r"\(-1, 0.5\]"):
         s.stresses(["1um"], nu=0.7)
     with pytest.raises(ValueError, match="not a positive length"):

@@ -164,16 +164,26 @@ fn the_summary_finds_the_largest_von_mises_stress_and_counts_the_yielded_points(
     let g = grid(n, n, 1.0);
     let mut stress = HalfSpaceStress::new(p.view(), g, Boundary::NonPeriodic, nu).unwrap();
     let mut summary = StressSummary::new(Some(0.5 * p0));
+    let (mut above, mut shear) = (0, 0.0f64);
     for z in [0.25 * a, 0.5 * a, a] {
         let plane = stress.plane(z).unwrap();
         let vm = plane.von_mises();
         summary.add(g, &plane, &vm);
+        above += vm.iter().filter(|&&v| v > 0.5 * p0).count();
+        shear = plane.max_shear().iter().fold(shear, |m, &t| m.max(t));
     }
     assert_eq!(summary.points, 3 * n * n);
     assert_eq!(summary.max_depth, 0.5 * a);
     assert_eq!(summary.max_at, (32.0, 32.0));
-    assert!(summary.max_von_mises > 0.55 * p0 && summary.max_von_mises < 0.65 * p0);
-    assert!(summary.yielded_points > 0 && summary.yielded_fraction().unwrap() < 0.1);
+    // On the axis von Mises is |sigma_r - sigma_z| (Johnson eq. 3.45): at
+    // 0.5 a within 2 % at 24 cells across.
+    let (sigma_r, sigma_z) = hertz_axis(0.5 * a, a, nu);
+    assert!((summary.max_von_mises / (p0 * (sigma_r - sigma_z).abs()) - 1.0).abs() < 0.02, "{summary:?}");
+    // The count and the largest shear are those of the planes themselves
+    // (the shear found without the principal stresses of every node).
+    assert_eq!(summary.yielded_points, above);
+    assert!(above > 0);
+    assert_eq!(summary.max_shear, shear);
     // Hertz: the largest shear is about half the largest von Mises stress.
     assert!((summary.max_shear / summary.max_von_mises - 0.5).abs() < 0.05, "{summary:?}");
     assert_eq!(StressSummary { yield_strength: None, ..summary }.yielded_fraction(), None);
@@ -222,10 +232,14 @@ fn the_largest_patch_counts_connected_contact_nodes_across_periodic_edges() {
 fn auto_depths_scale_with_the_largest_patch() {
     let (n, a) = (64, 10.0);
     let p = hertz(n, a, 1e9);
+    // The patch is the Hertz disc of radius a: its depths are those
+    // fractions of a, to what its nodes strictly inside r = a stand for
+    // (305 nodes for pi a^2 = 314: 1.5 % in radius at a = 10 nodes).
     let depths = Depths::Auto.for_pressure(&p, grid(n, n, 1.0), Boundary::NonPeriodic);
-    let radius = (largest_patch(&p, Boundary::NonPeriodic) as f64 / PI).sqrt();
-    assert!((radius - a).abs() < 0.5, "{radius}");
-    assert_eq!(depths, AUTO_DEPTHS.map(|f| f * radius).to_vec());
+    assert_eq!(depths.len(), AUTO_DEPTHS.len());
+    for (d, f) in depths.iter().zip(AUTO_DEPTHS) {
+        assert!((d / (f * a) - 1.0).abs() < 0.02, "{d} against {}", f * a);
+    }
 }
 
 #[test]

@@ -589,10 +589,36 @@ fn a_batch_with_stress_reports_them_per_case_and_draws_their_maps() {
     batch(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"], 0);
     let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
     let row: serde_json::Value = serde_json::from_str(rows.lines().next().unwrap()).unwrap();
-    let vm = row["max_von_mises_pa"].as_f64().unwrap();
-    assert!(vm > 0.0 && vm < 2e9, "{row}");
-    assert!([1e-6, 3e-6].contains(&row["max_von_mises_depth_m"].as_f64().unwrap()));
-    assert!(row["yielded_volume_fraction"].as_f64().is_some());
+    // The row's stresses are those of `solve --stress` of the same case.
+    let surface = dir.path().join("s0.tiff");
+    let solved: Value = serde_json::from_str(&ok(&run(&[
+        "solve",
+        surface.to_str().unwrap(),
+        "--modulus",
+        "100GPa",
+        "--nu",
+        "0.3",
+        "--pmax",
+        "2GPa",
+        "--pressure",
+        "100MPa",
+        "--stress",
+        "1um,3um",
+        "--json",
+    ])))
+    .unwrap();
+    let case = &solved["cases"][0];
+    for key in [
+        "max_von_mises_pa",
+        "max_von_mises_depth_m",
+        "max_von_mises_x_m",
+        "max_von_mises_y_m",
+        "max_shear_pa",
+        "yielded_volume_fraction",
+    ] {
+        assert!(row[key].is_number(), "{key}: {row}");
+        assert_eq!(row[key], case[key], "{key}");
+    }
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert!(csv.lines().next().unwrap().contains("max_von_mises_pa"));
     let maps: Vec<_> =

@@ -1,6 +1,7 @@
 //! `solve --stress`: the stresses below the surface from the command line.
 
 use crate::common::{ok, run};
+use asperity::io::{ReadOptions, read_height_map};
 use serde_json::Value;
 
 fn sphere(dir: &std::path::Path) -> String {
@@ -77,7 +78,6 @@ fn given_depths_are_sampled_and_the_yield_strength_is_a_third_of_p_max() {
     let depth = c["max_von_mises_depth_m"].as_f64().unwrap();
     assert!(depth == 2e-6 || depth == 6e-6);
     let share = c["yielded_volume_fraction"].as_f64().unwrap();
-    assert!(share > 0.0 && share < 0.2, "{share}");
     for f in
         ["von-mises-2um.png", "von-mises-2um.tiff", "von-mises-6um.png", "von-mises-6um.tiff", "von-mises-section.png"]
     {
@@ -88,6 +88,21 @@ fn given_depths_are_sampled_and_the_yield_strength_is_a_third_of_p_max() {
     let channel = &info["channels"][0];
     assert_eq!(channel["quantity"], "pressure");
     assert_eq!((channel["nx"].as_u64(), channel["pixel_size_m"][0].as_f64()), (Some(128), Some(0.5e-6)));
+    // The yielded share is the share of the two planes' points above the
+    // yield strength in the maps written (float32: a point within its
+    // rounding of the strength may fall either way), and the largest von
+    // Mises stress is the maps' largest value.
+    let (mut above, mut points, mut largest) = (0usize, 0usize, 0.0f64);
+    for f in ["von-mises-2um.tiff", "von-mises-6um.tiff"] {
+        let map = read_height_map(&maps.join("50MPa").join(f), &ReadOptions::default()).unwrap();
+        above += map.values.iter().filter(|&&v| v > 3e8).count();
+        points += map.values.len();
+        largest = map.values.iter().fold(largest, |m, &v| m.max(v));
+    }
+    assert!(above > 0);
+    assert!((share * points as f64 - above as f64).abs() <= 2.0, "{share} against {above} of {points}");
+    let vm = c["max_von_mises_pa"].as_f64().unwrap();
+    assert!((largest / vm - 1.0).abs() < 1e-7, "{largest} against {vm}");
 }
 
 #[test]
