@@ -278,6 +278,26 @@ fn write_profile_plots(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
     write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))
 }
 
+/// A von Mises stress field (Pa) on square cells of `cell` (m), coloured
+/// from 0 to its `largest` value.
+fn von_mises_picture(
+    values: &ndarray::Array2<f64>,
+    cell: f64,
+    largest: f64,
+    title: Vec<String>,
+    map_size: Option<u32>,
+) -> maps::MapPicture {
+    let style = FieldStyle {
+        colormap: Colormap::Inferno,
+        range: Some((0.0, largest.max(f64::MIN_POSITIVE))),
+        log: false,
+        unit: "Pa".into(),
+        title,
+        map_size,
+    };
+    field_map(values, cell, &style)
+}
+
 /// The file stem of the von Mises map at `depth` (m): `von-mises-500nm`.
 pub fn von_mises_stem(depth: f64) -> String {
     format!("von-mises-{}", si(depth, "m", "").replace('µ', "u"))
@@ -315,18 +335,7 @@ pub fn write_von_mises_map(
             None => format!("largest {}", si(largest, "Pa", " ")),
         },
     );
-    let picture = field_map(
-        von_mises,
-        grid.dx,
-        &FieldStyle {
-            colormap: Colormap::Inferno,
-            range: Some((0.0, largest.max(f64::MIN_POSITIVE))),
-            log: false,
-            unit: "Pa".into(),
-            title,
-            map_size,
-        },
-    );
+    let picture = von_mises_picture(von_mises, grid.dx, largest, title, map_size);
     let stem = von_mises_stem(depth);
     write(&dir.join(format!("{stem}.png")), &picture.png())?;
     write(&dir.join(format!("{stem}.tiff")), &tiff_bytes(von_mises, grid, Quantity::Pressure, s))
@@ -379,18 +388,7 @@ pub fn write_von_mises_section(
             si(largest, "Pa", " ")
         ),
     );
-    let picture = field_map(
-        &picture_values,
-        cell,
-        &FieldStyle {
-            colormap: Colormap::Inferno,
-            range: Some((0.0, largest.max(f64::MIN_POSITIVE))),
-            log: false,
-            unit: "Pa".into(),
-            title,
-            map_size,
-        },
-    );
+    let picture = von_mises_picture(&picture_values, cell, largest, title, map_size);
     write(&dir.join("von-mises-section.png"), &picture.png())
 }
 

@@ -64,6 +64,13 @@ fn a_periodic_profile_is_the_map_of_a_surface_that_does_not_vary_along_y() {
     assert!((line.approach - plane.approach).abs() < 1e-9 * 2e-7);
 }
 
+/// Hertz's cylinder `z = -x^2 / (2R)` of radius `radius` (m) on `nx` nodes
+/// of `dx` (m), its axis on node `nx / 2`.
+fn cylinder(nx: usize, dx: f64, radius: f64) -> Vec<f64> {
+    let c = nx / 2;
+    (0..nx).map(|j| -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius)).collect()
+}
+
 /// Westergaard's surface `h cos(2 pi x / lambda)` on `nx` nodes of one
 /// wavelength, its crest at node 0.
 fn westergaard(nx: usize, lambda: f64, amplitude: f64) -> (Array2<f64>, Grid) {
@@ -102,7 +109,7 @@ fn hertz_s_cylinder_has_its_half_width_and_peak_at_sixty_nodes_across() {
     let w = PI * E * a * a / (4.0 * radius);
     let nx = (8.0 * a_nodes) as usize + 1;
     let c = nx / 2;
-    let (h, g) = profile((0..nx).map(|j| -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius)).collect(), dx);
+    let (h, g) = profile(cylinder(nx, dx, radius), dx);
     let s = solve(&h, g, Boundary::NonPeriodic, w / (nx as f64 * dx), None);
     let p0 = 2.0 * w / (PI * a);
     assert!((half_width(&s, c, dx) / a - 1.0).abs() < 0.01, "{}", half_width(&s, c, dx) / a);
@@ -117,11 +124,10 @@ fn capped_line_contacts_keep_the_cap_the_load_and_complementarity() {
     // the cap, a plastic core forms, and the complementarity residuals are
     // round-off.
     let (radius, dx, nx) = (5e-3, 0.1e-6, 241);
-    let c = nx / 2;
     let a = 30.0 * dx;
     let w = PI * E * a * a / (4.0 * radius);
     let p0 = 2.0 * w / (PI * a);
-    let (h, g) = profile((0..nx).map(|j| -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius)).collect(), dx);
+    let (h, g) = profile(cylinder(nx, dx, radius), dx);
     let (z, gw) = westergaard(512, 100e-6, 1e-6);
     let full = PI * E * 1e-6 / 100e-6;
     for (h, g, boundary, p, cap) in [
@@ -141,10 +147,7 @@ fn capped_line_contacts_keep_the_cap_the_load_and_complementarity() {
 /// Hertz's cylinder as a one-column text profile (heights in m, 0.1 um
 /// pixels), 241 points, `R` = 5 mm.
 fn cylinder_file(dir: &std::path::Path) -> String {
-    let (radius, dx, nx) = (5e-3, 0.1e-6, 241usize);
-    let c = nx / 2;
-    let text: String =
-        (0..nx).map(|j| format!("{:.15e}\n", -((j as f64 - c as f64) * dx).powi(2) / (2.0 * radius))).collect();
+    let text: String = cylinder(241, 0.1e-6, 5e-3).iter().map(|z| format!("{z:.15e}\n")).collect();
     let path = dir.join("cylinder.txt");
     std::fs::write(&path, text).unwrap();
     path.to_str().unwrap().to_string()
@@ -187,8 +190,11 @@ fn solve_takes_a_profile_file_and_reports_the_load_per_unit_length() {
     assert!((c["area_fraction"].as_f64().unwrap() - contact / 241.0).abs() < 1e-15);
     let p0 = 2.0 * w / (PI * a);
     assert!((c["max_pressure_pa"].as_f64().unwrap() / p0 - 1.0).abs() < 0.01);
-    // Its Rdq: the slope along x alone.
-    assert!(c["sdq"].as_f64().unwrap() > 0.0);
+    // Its Rdq: the rms of the forward differences along x alone, here
+    // the slope x / R at the middle of each step.
+    let slopes: Vec<f64> = (0..240).map(|j| (j as f64 + 0.5 - 120.0) * dx / radius).collect();
+    let rdq = (slopes.iter().map(|s| s * s).sum::<f64>() / 240.0).sqrt();
+    assert!((c["sdq"].as_f64().unwrap() / rdq - 1.0).abs() < 1e-9, "{} against {rdq}", c["sdq"]);
     let folder = std::fs::read_dir(&maps).unwrap().next().unwrap().unwrap().path();
     for f in ["profile.png", "profile.svg", "pressure.tiff", "gap.tiff"] {
         assert!(folder.join(f).is_file(), "{f}");
