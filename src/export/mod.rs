@@ -28,6 +28,10 @@ pub struct ExportError {
     pub problem: std::io::Error,
 }
 
+fn create_folder(dir: &Path) -> Result<(), ExportError> {
+    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })
+}
+
 fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     write_atomically(path, bytes).map_err(|problem| ExportError { path: path.to_path_buf(), problem })
 }
@@ -185,7 +189,7 @@ pub fn write_case_maps(
     label: &CaseLabel,
     map_size: Option<u32>,
 ) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    create_folder(dir)?;
     if grid.is_profile() {
         return write_profile_plots(dir, s, grid, label);
     }
@@ -325,7 +329,7 @@ pub fn write_von_mises_map(
     map_size: Option<u32>,
 ) -> Result<(), ExportError> {
     let (depth, von_mises, yield_strength) = (plane.depth, plane.values, plane.yield_strength);
-    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    create_folder(dir)?;
     let mut title = titles(&format!("von Mises stress at depth {}", si(depth, "m", " ")), label, s);
     let largest = von_mises.iter().fold(0.0f64, |m, &v| m.max(v));
     title.insert(
@@ -356,7 +360,7 @@ pub fn write_von_mises_section(
     label: &CaseLabel,
     map_size: Option<u32>,
 ) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    create_folder(dir)?;
     let deepest = section.depths.iter().fold(0.0f64, |m, &d| m.max(d));
     let step = deepest / section.depths.len().max(1) as f64;
     let cell = grid.dx.min(step);
@@ -551,7 +555,7 @@ pub fn write_load_area_plots(
     points: &[CurvePoint],
     file_name: impl Fn(&str) -> String,
 ) -> Result<(), ExportError> {
-    std::fs::create_dir_all(dir).map_err(|problem| ExportError { path: dir.to_path_buf(), problem })?;
+    create_folder(dir)?;
     let mut names: Vec<&str> = points.iter().map(|p| p.surface.as_str()).collect();
     names.dedup();
     names.sort();
