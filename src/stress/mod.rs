@@ -360,13 +360,20 @@ impl HalfSpaceStress {
 impl StressPlane {
     /// The arrays of two different components.
     fn pair_mut(&mut self, a: Component, b: Component) -> (&mut Array2<f64>, &mut Array2<f64>) {
-        let [xx, yy, zz, yz, xz, xy] =
-            [&mut self.xx, &mut self.yy, &mut self.zz, &mut self.yz, &mut self.xz, &mut self.xy];
-        let mut slots = [Some(xx), Some(yy), Some(zz), Some(yz), Some(xz), Some(xy)];
-        let index = |c: Component| c as usize;
-        let first = slots[index(a)].take().expect("two different components");
-        let second = slots[index(b)].take().expect("two different components");
-        (first, second)
+        let StressPlane { xx, yy, zz, yz, xz, xy, .. } = self;
+        let mut slots = [
+            (Component::Xx, Some(xx)),
+            (Component::Yy, Some(yy)),
+            (Component::Zz, Some(zz)),
+            (Component::Yz, Some(yz)),
+            (Component::Xz, Some(xz)),
+            (Component::Xy, Some(xy)),
+        ];
+        let mut take = |c: Component| {
+            slots.iter_mut().find(|(k, _)| *k == c).and_then(|(_, slot)| slot.take()).expect("two different components")
+        };
+        let first = take(a);
+        (first, take(b))
     }
 
     /// The stress tensor at row `i`, column `j`.
