@@ -1,14 +1,17 @@
 //! The time of a long profile's line contact: a self-affine profile of `N`
 //! points (Hurst 0.8, random phases from a fixed seed, rms slope 0.1, 1 um
 //! pixels), E* = 100 GPa, 100 MPa, capped at 3 GPa, periodic and not, cold
-//! starts; the best of `rounds` runs.
+//! starts; the best of `rounds` runs. Beside it, the FFT floor: the time of
+//! one bare convolution of the profile (`ElasticOperator::apply`, the best
+//! of 20), and what the solve's iterations would cost at one such
+//! convolution each, the least a CG iteration can cost.
 //!
 //! `cargo run --release --example profile_cost -- [N] [rounds]` (default 1000000 3)
 
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use asperity::elastic::{Boundary, Grid};
+use asperity::elastic::{Boundary, ElasticOperator, Grid};
 use asperity::solver::{InitialPressure, Solver, SolverOptions};
 use ndarray::Array2;
 use rustfft::FftPlanner;
@@ -35,6 +38,19 @@ fn profile(n: usize, dx: f64) -> Vec<f64> {
     z.iter().map(|v| v * 0.1 / slope).collect()
 }
 
+/// The best time of 20 bare convolutions of `p` on `grid` (s), planned once.
+fn convolution_seconds(grid: Grid, boundary: Boundary, p: &Array2<f64>) -> f64 {
+    let mut op = ElasticOperator::new(grid, 1e11, boundary).expect("operator");
+    let mut u = Array2::zeros(p.dim());
+    (0..20)
+        .map(|_| {
+            let t = Instant::now();
+            op.apply(p.view(), u.view_mut());
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(1_000_000, |s| s.parse().expect("N"));
@@ -42,7 +58,9 @@ fn main() {
     let dx = 1e-6;
     let z = Array2::from_shape_vec((1, n), profile(n, dx)).expect("one row");
     let grid = Grid { nx: n, ny: 1, dx, dy: dx };
-    println!("        n     boundary   iterations   solve (s)   contact fraction   plastic fraction");
+    println!(
+        "        n     boundary   iterations   solve (s)   contact fraction   plastic fraction   convolution (ms)   iterations x convolution (s)"
+    );
     for boundary in [Boundary::Periodic, Boundary::NonPeriodic] {
         let mut best = f64::INFINITY;
         let mut last = None;
@@ -55,13 +73,16 @@ fn main() {
             last = Some(s);
         }
         let s = last.expect("a round");
+        let floor = convolution_seconds(grid, boundary, &z);
         println!(
-            "{n:>9} {:>12} {:>12} {:>11.3} {:>18.5} {:>18.5}",
+            "{n:>9} {:>12} {:>12} {:>11.3} {:>18.5} {:>18.5} {:>18.2} {:>30.3}",
             format!("{boundary:?}"),
             s.iterations,
             best,
             s.area_fraction(),
-            s.plastic_fraction()
+            s.plastic_fraction(),
+            1e3 * floor,
+            s.iterations as f64 * floor
         );
     }
 }

@@ -100,6 +100,44 @@ mod tests {
     }
 
     #[test]
+    fn a_long_profile_is_convolved_in_parallel_chunks_as_the_direct_sums_and_the_sinusoid_say() {
+        // 40 000 nodes take the chunked path, whose column stage of a
+        // profile is the kernel product alone: non-periodic against the
+        // strip sums at sample nodes, periodic against u = 2 p / (E* q), and
+        // the energy of both against sum p u.
+        let nx = 40_000;
+        let grid = Grid { nx, ny: 1, dx: 1e-6, dy: 1e-6 };
+        let e = 1e11;
+        let p = random_field(1, nx, 11) - 0.3;
+        let mut op = ElasticOperator::new(grid, e, Boundary::NonPeriodic).unwrap();
+        let mut u = Array2::zeros((1, nx));
+        let energy = op.apply(p.view(), u.view_mut());
+        for j in [0, 1, 12_345, 20_000, nx - 1] {
+            let direct: f64 = (0..nx)
+                .map(|l| strip((j as f64 - l as f64) * grid.dx, grid.dx, e, nx as f64 * grid.dx) * p[[0, l]])
+                .sum();
+            assert!((u[[0, j]] / direct - 1.0).abs() < 1e-11, "node {j}: {} against {direct}", u[[0, j]]);
+        }
+        let scale = (&p.mapv(f64::abs) * &u.mapv(f64::abs)).sum();
+        assert!((energy - (&p * &u).sum()).abs() <= 1e-12 * scale, "non-periodic energy");
+
+        let (lx, _) = grid.size();
+        for m in [1.0, 37.0, 19_999.0] {
+            let q = 2.0 * std::f64::consts::PI * m / lx;
+            // The phase reduced modulo the period, so that the input's own
+            // rounding stays below the tolerance at the highest mode.
+            let phase = |j: usize| 2.0 * std::f64::consts::PI * ((m as usize * j) % nx) as f64 / nx as f64;
+            let p = Array2::from_shape_fn((1, nx), |(_, j)| phase(j).cos() + 0.25);
+            let mut op = ElasticOperator::new(grid, e, Boundary::Periodic).unwrap();
+            let energy = op.apply(p.view(), u.view_mut());
+            let expect = p.mapv(|v| 2.0 * (v - 0.25) / (e * q));
+            assert!(max_rel_diff(&u, &expect) < 1e-11, "mode {m}: {}", max_rel_diff(&u, &expect));
+            let scale = (&p.mapv(f64::abs) * &u.mapv(f64::abs)).sum();
+            assert!((energy - (&p * &u).sum()).abs() <= 1e-12 * scale, "periodic energy, mode {m}");
+        }
+    }
+
+    #[test]
     fn periodic_operator_reproduces_sinusoid_deflection() {
         // p = p0 cos(2 pi m x / Lx + 2 pi n y / Ly) gives u = 2 p / (E* q).
         for &(nx, ny, m, n) in &[(32usize, 16usize, 3i32, 2i32), (15, 9, 1, -4), (150, 140, 5, 7)] {

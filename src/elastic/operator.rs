@@ -420,6 +420,9 @@ impl ElasticOperator {
     /// column order (the same for any number of threads).
     pub(crate) fn convolve_columns(&mut self) -> f64 {
         debug_assert_eq!(self.stage, Stage::RowsTransformed, "the column stage needs the forward rows first");
+        if self.nyf == 1 {
+            return self.multiply_profile();
+        }
         let (ny, nyf, nxf) = (self.grid.ny, self.nyf, self.nxf);
         let col_chunk = self.col_chunk;
         let (fwd, inv) = (&self.col_forward, &self.col_inverse);
@@ -462,6 +465,33 @@ impl ElasticOperator {
                         }
                     }
                     c0 += group;
+                }
+            });
+        self.stage = Stage::Convolved;
+        self.column_energy.iter().sum()
+    }
+
+    /// Stage 2 of a profile, whose columns have length 1 (transform length
+    /// `nyf = 1`): the transform of a column is the column itself, so the
+    /// stage is the product of the one row spectrum by the kernel, without
+    /// the gathering and the transform calls that each of the `nxc` columns
+    /// would cost. The same numbers as the general stage, to the bit.
+    fn multiply_profile(&mut self) -> f64 {
+        let nxf = self.nxf;
+        let spectrum = self.spectrum.as_slice_mut().expect("the spectrum is contiguous");
+        let kernel = self.kernel.as_slice().expect("the kernel is contiguous");
+        spectrum
+            .par_chunks_mut(self.col_chunk)
+            .zip(kernel.par_chunks(self.col_chunk))
+            .zip(self.column_energy.par_chunks_mut(self.col_chunk))
+            .enumerate()
+            .for_each(|(chunk, ((values, kernel), energy))| {
+                for (j, ((x, &k), e)) in values.iter_mut().zip(kernel).zip(energy.iter_mut()).enumerate() {
+                    // Columns 0 < k < nxf/2 stand for k and nxf - k too.
+                    let column = chunk * self.col_chunk + j;
+                    let weight = if column == 0 || 2 * column == nxf { 1.0 } else { 2.0 };
+                    *e = weight * (k * x.norm_sqr());
+                    *x *= k;
                 }
             });
         self.stage = Stage::Convolved;
