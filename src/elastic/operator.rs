@@ -14,6 +14,9 @@
 //! the only complex array (`ny` x `(nxf/2 + 1)`); each column is padded to
 //! `2ny` in a small per-task buffer.
 //!
+//! A profile (a grid of one row) has columns of length 1, whose transforms
+//! are the identity: its column stage is the kernel product alone.
+//!
 //! All buffers and scratch space are allocated in [`ElasticOperator::new`];
 //! [`ElasticOperator::apply`] allocates nothing. Large grids are split into
 //! a fixed number of row and column chunks that rayon runs in parallel, each
