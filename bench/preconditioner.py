@@ -20,7 +20,11 @@ Two questions, two tables:
    released with the step times 1 / K_00 (the self-influence), and a
    direction that is not a descent restarts from M g.
 
-`python3 bench/preconditioner.py [N ...]` (default 10000 100000; needs NumPy)
+A third table asks the second question of a map: an N^2 self-affine surface
+(Hurst 0.8, random phases of a fixed seed, rms slope 0.1), the same loads.
+
+`python3 bench/preconditioner.py [N ...] [--map N ...]` (default 10000 100000
+--map 256 512; needs NumPy)
 """
 
 import sys
@@ -43,26 +47,46 @@ def profile(n):
     return z * 0.1 / np.sqrt((np.diff(z) ** 2).mean())
 
 
+def surface(n, seed=1):
+    """An n x n self-affine surface, Hurst 0.8, scaled to rms slope 0.1."""
+    qx = np.fft.fftfreq(n)[:, None]
+    qy = np.fft.rfftfreq(n)[None, :]
+    q = np.hypot(qx, qy)
+    q[0, 0] = 1
+    amplitude = q ** -1.8
+    amplitude[0, 0] = 0
+    phases = np.exp(2j * np.pi * np.random.default_rng(seed).random(amplitude.shape))
+    z = np.fft.irfft2(amplitude * phases, (n, n))
+    slope = np.sqrt((np.diff(z, axis=0) ** 2).mean() + (np.diff(z, axis=1) ** 2).mean())
+    return z * 0.1 / slope
+
+
 class Kernels:
-    def __init__(self, n):
-        q = 2 * np.pi * np.fft.rfftfreq(n)
-        self.n = n
+    """The periodic kernel 2 / (E* |q|) of a profile or a map (E* = 1,
+    unit pixels) and its inverse."""
+
+    def __init__(self, shape):
+        self.shape = shape
+        axes = [2 * np.pi * np.fft.fftfreq(n) for n in shape[:-1]] + [2 * np.pi * np.fft.rfftfreq(shape[-1])]
+        q = np.sqrt(sum(a ** 2 for a in np.meshgrid(*axes, indexing="ij")))
         self.flexibility = np.zeros_like(q)
-        self.flexibility[1:] = 2 / q[1:]
+        self.flexibility[q > 0] = 2 / q[q > 0]
         self.stiffness = q / 2
-        # K_00: the mean of the kernel over the whole spectrum.
-        full = 2 * self.flexibility.sum() - self.flexibility[0] - self.flexibility[-1]
-        self.self_influence = full / n
+        # K_00: the deflection of a unit pressure on one node, under it.
+        impulse = np.zeros(shape)
+        impulse.flat[0] = 1
+        self.self_influence = self.apply(impulse, self.flexibility).flat[0]
 
     def apply(self, x, which):
-        return np.fft.irfft(np.fft.rfft(x) * which, self.n)
+        axes = list(range(len(self.shape)))
+        return np.fft.irfftn(np.fft.rfftn(x, axes=axes) * which, self.shape, axes=axes)
 
 
 def fixed_set(h, kernels, share, precondition, tol=1e-10, max_iter=5000):
     """Iterations of (P)CG on K p = -h over a fixed set, the load held."""
     separation = h.max() - h
     free = separation < np.quantile(separation, share)
-    p = np.where(free, 1e-3 * len(h) / free.sum(), 0.0)
+    p = np.where(free, 1e-3 * h.size / free.sum(), 0.0)
     d = np.zeros_like(p)
     previous = 1.0
     for it in range(max_iter):
@@ -82,12 +106,11 @@ def fixed_set(h, kernels, share, precondition, tol=1e-10, max_iter=5000):
 
 def contact(h, kernels, mean_pressure, cap, precondition, tol=1e-8, max_iter=5000):
     """Iterations of the capped iteration; returns (iterations, contact, plastic)."""
-    n = len(h)
     separation = h.max() - h
-    total = mean_pressure * n
+    total = mean_pressure * h.size
     scale = 1 / kernels.self_influence if precondition else 1.0
-    p = np.minimum(np.full(n, mean_pressure), cap)
-    d = np.zeros(n)
+    p = np.minimum(np.full(h.shape, mean_pressure), cap)
+    d = np.zeros(h.shape)
     previous = 1.0
     for it in range(1, max_iter + 1):
         g = separation + kernels.apply(p, kernels.flexibility)
@@ -127,24 +150,35 @@ def contact(h, kernels, mean_pressure, cap, precondition, tol=1e-8, max_iter=500
     return it, (p > 0).mean(), (p >= cap).mean()
 
 
-def main():
-    sizes = [int(a) for a in sys.argv[1:]] or [10000, 100000]
-    print("fixed contact set: CG iterations to a residual of 1e-10 of the heights")
-    print(f"{'N':>8} {'set share':>10} {'plain':>7} {'preconditioned':>15}")
-    for n in sizes:
-        h, kernels = profile(n), Kernels(n)
-        for share in (0.02, 0.2):
-            plain = fixed_set(h, kernels, share, False)
-            pre = fixed_set(h, kernels, share, True)
-            print(f"{n:>8} {share:>10} {plain:>7} {pre:>15}", flush=True)
-    print("contact: iterations to 1e-8 (5000 = not converged), contact and plastic fractions")
+def contact_rows(label, sizes, make):
+    print(f"contact of {label}: iterations to 1e-8 (5000 = not converged), contact and plastic fractions")
     print(f"{'N':>8} {'case':>8} {'plain':>22} {'preconditioned':>22}")
     for n in sizes:
-        h, kernels = profile(n), Kernels(n)
+        h = make(n)
+        kernels = Kernels(h.shape)
         for name, cap in (("capped", 0.03), ("elastic", np.inf)):
             row = [contact(h, kernels, 1e-3, cap, pc) for pc in (False, True)]
             cells = [f"{it} ({a:.4f}, {pl:.4f})" for it, a, pl in row]
             print(f"{n:>8} {name:>8} {cells[0]:>22} {cells[1]:>22}", flush=True)
+
+
+def main():
+    args = sys.argv[1:]
+    cut = args.index("--map") if "--map" in args else len(args)
+    sizes = [int(a) for a in args[:cut]] or ([] if cut < len(args) else [10000, 100000])
+    maps = [int(a) for a in args[cut + 1 :]] if cut < len(args) else [256, 512]
+    if sizes:
+        print("fixed contact set of a profile: CG iterations to a residual of 1e-10 of the heights")
+        print(f"{'N':>8} {'set share':>10} {'plain':>7} {'preconditioned':>15}")
+        for n in sizes:
+            h = profile(n)
+            kernels = Kernels(h.shape)
+            for share in (0.02, 0.2):
+                plain = fixed_set(h, kernels, share, False)
+                pre = fixed_set(h, kernels, share, True)
+                print(f"{n:>8} {share:>10} {plain:>7} {pre:>15}", flush=True)
+        contact_rows("a profile", sizes, profile)
+    contact_rows("a map (N^2 nodes)", maps, surface)
 
 
 if __name__ == "__main__":
