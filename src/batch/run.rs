@@ -17,6 +17,7 @@ use crate::export::{
 use crate::memory::{Extras, TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
+use crate::stress::check_grid;
 use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
@@ -283,6 +284,10 @@ fn run_task(
         observer.warning(w);
     }
     let grid = prepared.grid;
+    if plan.stress.is_some() {
+        check_grid(grid)
+            .map_err(|e| TaskError::Case(format!("{}: stress: {e}", surface.spec.path.display()), lost(0)))?;
+    }
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
     let extras = Extras { check_resolution: plan.check_resolution, stresses: plan.stress.is_some() };
     let needed = contact_bytes(grid, boundary, extras);

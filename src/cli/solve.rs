@@ -20,7 +20,7 @@ use asperity::units::{Meaning, format_length, format_pressure};
 
 use asperity::export::{CaseLabel, StressMaps, case_folders, imposed_text, stresses_below, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
-use asperity::stress::{Depths, StressRequest};
+use asperity::stress::{Depths, StressRequest, check_grid};
 
 use super::input::{InputArgs, warn};
 use super::{Outcome, count, plausible, usage};
@@ -332,12 +332,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    if stress.is_some() && grid.is_profile() {
-        return Err(usage(format!(
-            "{} is a profile: --stress computes the stresses below a map (those of a line contact are not \
-             supported yet)",
-            args.surface.display()
-        )));
+    if stress.is_some() {
+        check_grid(grid).map_err(|e| usage(format!("{}: --stress: {e}", args.surface.display())))?;
     }
     if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.physics.depths) {
         let pixel = grid.dx.max(grid.dy);

@@ -75,6 +75,14 @@ pub enum StressError {
     Profile,
 }
 
+/// Whether the stresses below the surface can be computed on `grid`: not on
+/// a profile (one row), whose line contact has plane-strain stresses.
+/// [`HalfSpaceStress::new`] checks it; clients call it before they solve,
+/// so that a request they cannot serve is refused before the work.
+pub fn check_grid(grid: Grid) -> Result<(), StressError> {
+    if grid.is_profile() { Err(StressError::Profile) } else { Ok(()) }
+}
+
 /// The six stress components (Pa) on the plane at one depth, each of the
 /// grid's shape `(ny, nx)`.
 #[derive(Clone, Debug)]
@@ -168,9 +176,7 @@ impl HalfSpaceStress {
         if !(nu > -1.0 && nu <= 0.5) {
             return Err(StressError::PoissonRatio(nu));
         }
-        if grid.is_profile() {
-            return Err(StressError::Profile);
-        }
+        check_grid(grid)?;
         for d in [grid.dx, grid.dy] {
             if !(d.is_finite() && d > 0.0) {
                 return Err(StressError::Spacing(d));

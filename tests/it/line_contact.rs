@@ -217,7 +217,7 @@ fn solve_takes_a_profile_file_and_reports_the_load_per_unit_length() {
         "1um",
     ]);
     assert_eq!(refused.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("is a profile"));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("the grid is a profile (one row)"));
 }
 
 #[test]
@@ -293,4 +293,26 @@ fn a_batch_solves_profiles_and_draws_them_along_their_length() {
     let again = crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     let said = String::from_utf8_lossy(&again.stderr).to_string() + &String::from_utf8_lossy(&again.stdout);
     assert!(said.contains("0 solved, 2 already done"), "{said}");
+}
+
+#[test]
+fn a_batch_asking_for_the_stresses_of_a_profile_refuses_it_before_solving() {
+    let dir = tempfile::tempdir().unwrap();
+    cylinder_file(dir.path());
+    let m = dir.path().join("batch.toml");
+    std::fs::write(
+        &m,
+        "stress = [\"1um\"]\n[material]\nmodulus = \"100GPa\"\nnu = 0.3\n[loads]\npressures = [\"20MPa\"]\n\
+         [[surface]]\npath = \"cylinder.txt\"\npixel_size = \"0.1um\"\nheight_unit = \"m\"\nlevel = \"none\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let run = crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
+    let said = String::from_utf8_lossy(&run.stderr).to_string() + &String::from_utf8_lossy(&run.stdout);
+    assert!(!run.status.success(), "{said}");
+    assert!(said.contains("cylinder.txt: stress: the grid is a profile (one row)"), "{said}");
+    // Nothing was solved: no row, and no iteration spent on it.
+    let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap_or_default();
+    assert_eq!(rows.lines().count(), 0, "{rows}");
+    assert!(said.contains("0 solved"), "{said}");
 }
