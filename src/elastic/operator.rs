@@ -455,9 +455,7 @@ impl ElasticOperator {
                     for j in 0..group {
                         let krow = kern.row(c0 + j);
                         let krow = krow.as_slice().expect("kernel rows are contiguous");
-                        // Columns 0 < k < nxf/2 stand for k and nxf - k too.
-                        let k = chunk * col_chunk + c0 + j;
-                        let weight = if k == 0 || 2 * k == nxf { 1.0 } else { 2.0 };
+                        let weight = column_weight(chunk * col_chunk + c0 + j, nxf);
                         energy[c0 + j] = weight * multiply_even(&mut buf[j * nyf..(j + 1) * nyf], krow);
                     }
                     inv.process_with_scratch(buf, &mut s.fft);
@@ -490,10 +488,7 @@ impl ElasticOperator {
             .enumerate()
             .for_each(|(chunk, ((values, kernel), energy))| {
                 for (j, ((x, &k), e)) in values.iter_mut().zip(kernel).zip(energy.iter_mut()).enumerate() {
-                    // Columns 0 < k < nxf/2 stand for k and nxf - k too.
-                    let column = chunk * self.col_chunk + j;
-                    let weight = if column == 0 || 2 * column == nxf { 1.0 } else { 2.0 };
-                    *e = weight * (k * x.norm_sqr());
+                    *e = column_weight(chunk * self.col_chunk + j, nxf) * (k * x.norm_sqr());
                     *x *= k;
                 }
             });
@@ -534,6 +529,14 @@ impl ElasticOperator {
             });
         self.stage = Stage::Idle;
     }
+}
+
+/// How many columns of the full spectrum (length `nxf` along x) column `k`
+/// of the half spectrum stands for in a sum over all modes: columns
+/// `0 < k < nxf/2` stand for `k` and `nxf - k`, column 0 and the Nyquist
+/// column for themselves.
+fn column_weight(k: usize, nxf: usize) -> f64 {
+    if k == 0 || 2 * k == nxf { 1.0 } else { 2.0 }
 }
 
 /// Multiplies a column spectrum of length `n` by a real kernel that is even
