@@ -22,35 +22,33 @@ fn main() {
     let z = with_rms_slope(self_affine(&SelfAffine::square(n, 0.8, 1)), dx, dx, 0.1);
     let grid = Grid { nx: n, ny: n, dx, dy: dx };
     let loads: Vec<f64> = (0..10).map(|i| 1e6 * 1000f64.powf(i as f64 / 9.0)).collect();
-    let pmax = Some(3e9);
+    let cap = 3e9;
     let options = SolverOptions::default();
     let mut solver = Solver::new(z.view(), grid, 1e11, boundary).unwrap();
     let mut reference: Option<Vec<usize>> = None;
     for mode in ["cold", "warm", "extrapolated"] {
-        let mut history: Vec<Array2<f64>> = vec![];
-        let mut its = vec![];
-        let mut areas = vec![];
-        let mut nodes = vec![];
+        // The solutions of the two loads before this one, the last second.
+        let (mut before_last, mut last): (Option<Array2<f64>>, Option<Array2<f64>>) = (None, None);
+        let (mut its, mut areas, mut nodes) = (vec![], vec![], vec![]);
         for (k, &w) in loads.iter().enumerate() {
-            let start = match (mode, history.len()) {
-                ("cold", _) | (_, 0) => None,
-                ("warm", _) | (_, 1) => Some(history[history.len() - 1].clone()),
-                _ => {
-                    let (p0, p1) = (&history[history.len() - 2], &history[history.len() - 1]);
+            let start = match (mode, &before_last, &last) {
+                ("cold", ..) | (_, _, None) => None,
+                ("warm", _, Some(p1)) | (_, None, Some(p1)) => Some(p1.clone()),
+                (_, Some(p0), Some(p1)) => {
                     let r = (w - loads[k - 1]) / (loads[k - 1] - loads[k - 2]);
-                    Some(Array2::from_shape_fn(p1.dim(), |i| (p1[i] + r * (p1[i] - p0[i])).clamp(0.0, 3e9)))
+                    Some(Array2::from_shape_fn(p1.dim(), |i| (p1[i] + r * (p1[i] - p0[i])).clamp(0.0, cap)))
                 }
             };
             let init = match &start {
                 None => InitialPressure::Uniform,
                 Some(p) => InitialPressure::Given(p.view()),
             };
-            let s = solver.solve(w, pmax, &options, init).unwrap();
+            let s = solver.solve(w, Some(cap), &options, init).unwrap();
             assert!(s.converged, "{mode} start at {w} Pa did not converge");
             its.push(s.iterations);
             areas.push(s.area_fraction());
             nodes.push(s.contact_nodes);
-            history.push(s.pressure.clone());
+            before_last = last.replace(s.pressure);
         }
         match &reference {
             None => reference = Some(nodes),
