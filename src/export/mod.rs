@@ -86,8 +86,12 @@ pub struct CaseLabel {
 
 impl CaseLabel {
     fn line(&self) -> String {
-        let cap = self.pmax.map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
-        format!("p = {} (W = {}), {cap}", si(self.mean_pressure, "Pa", " "), si(self.load, "N", " "))
+        format!("p = {} (W = {}), {}", si(self.mean_pressure, "Pa", " "), si(self.load, "N", " "), self.cap())
+    }
+
+    /// `p_max = 3 GPa`, or `elastic`.
+    fn cap(&self) -> String {
+        self.pmax.map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")))
     }
 }
 
@@ -95,15 +99,21 @@ impl CaseLabel {
 /// with its error and residual, on every picture.
 fn titles(what: &str, label: &CaseLabel, s: &ContactSolution) -> Vec<String> {
     let mut t = vec![format!("{what}: {}", label.surface), label.line()];
-    if !s.converged {
-        t.push(format!(
+    t.extend(not_converged(s));
+    t
+}
+
+/// The title line of a case that did not converge: its error, iterations and
+/// residual.
+fn not_converged(s: &ContactSolution) -> Option<String> {
+    (!s.converged).then(|| {
+        format!(
             "NOT CONVERGED: error {:.1e} after {} iterations, residual {:.1e}",
             s.error,
             s.iterations,
             s.residuals.max()
-        ));
-    }
-    t
+        )
+    })
 }
 
 /// The folder name of a load: `100MPa`, `31.62MPa`.
@@ -254,11 +264,12 @@ fn write_profile_plots(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
         range: None,
     };
     let open = s.gap.row(0).mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
-    let cap = label.pmax.map_or("elastic".to_string(), |c| format!("p_max = {}", si(c, "Pa", " ")));
+    // One title line: the load per unit length in place of a map's load.
     let per_length = si(label.mean_pressure * grid.size().0, "N", " ");
-    let mut title = format!("{}: p = {}, W = {per_length}/m, {cap}", label.surface, si(label.mean_pressure, "Pa", " "));
-    if !s.converged {
-        title.push_str(&format!("; NOT CONVERGED (error {:.1e})", s.error));
+    let mut title =
+        format!("{}: p = {}, W = {per_length}/m, {}", label.surface, si(label.mean_pressure, "Pa", " "), label.cap());
+    if let Some(line) = not_converged(s) {
+        title = format!("{title}; {line}");
     }
     let plot = Plot {
         title,
@@ -635,6 +646,26 @@ mod tests {
         assert_eq!(load_folder(1e8), "100MPa");
         assert_eq!(load_folder(31622776.6), "31.62MPa");
         assert_eq!(load_folder(5e-6), "5uPa");
+    }
+
+    #[test]
+    fn a_profile_that_did_not_converge_says_so_in_its_plot_as_a_map_does() {
+        use crate::elastic::{Boundary, Grid};
+        use crate::solver::{InitialPressure, Solver, SolverOptions};
+        let grid = Grid { nx: 64, ny: 1, dx: 1e-6, dy: 1e-6 };
+        let h = ndarray::Array2::from_shape_fn((1, 64), |(_, j)| -((j as f64 - 31.5) * 1e-6).powi(2) / 2e-4);
+        let mut solver = Solver::new(h.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
+        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 0.0, pmax: None };
+        let dir = tempfile::tempdir().unwrap();
+        for (max_iter, flagged) in [(1, true), (5000, false)] {
+            let options = SolverOptions { max_iter, ..Default::default() };
+            let s = solver.solve(1e7, None, &options, InitialPressure::Uniform).unwrap();
+            assert_eq!(s.converged, !flagged);
+            write_case_maps(dir.path(), &s, grid, &label, None).unwrap();
+            let svg = std::fs::read_to_string(dir.path().join("profile.svg")).unwrap();
+            assert_eq!(svg.contains(&not_converged(&s).unwrap_or("NOT CONVERGED".into())), flagged);
+            assert_eq!(svg.contains("after 1 iterations, residual"), flagged);
+        }
     }
 
     #[test]
