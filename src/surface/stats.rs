@@ -85,35 +85,27 @@ pub struct Slopes {
 pub fn slopes(h: &Array2<f64>, dx: f64, dy: f64) -> Slopes {
     let (ny, nx) = h.dim();
     let (mut pairs, mut g2, mut area) = (0usize, 0.0, 0.0);
+    // One squared slope `s`: its share of Sdq and of Sdr, with
+    // sqrt(1 + s) - 1 written without cancellation for small slopes.
+    let mut add = |s: f64| {
+        g2 += s;
+        area += s / ((1.0 + s).sqrt() + 1.0);
+        pairs += 1;
+    };
     if ny == 1 {
         for w in h.row(0).as_slice().expect("standard layout").windows(2) {
-            if w[0].is_nan() || w[1].is_nan() {
-                continue;
+            if !(w[0].is_nan() || w[1].is_nan()) {
+                add(((w[1] - w[0]) / dx).powi(2));
             }
-            let s = ((w[1] - w[0]) / dx).powi(2);
-            g2 += s;
-            area += s / ((1.0 + s).sqrt() + 1.0);
-            pairs += 1;
         }
-        return if pairs == 0 {
-            Slopes::default()
-        } else {
-            Slopes { pairs, sdq: (g2 / pairs as f64).sqrt(), sdr: area / pairs as f64 }
-        };
-    }
-    for i in 0..ny.saturating_sub(1) {
-        for j in 0..nx.saturating_sub(1) {
-            let (z, zx, zy) = (h[[i, j]], h[[i, j + 1]], h[[i + 1, j]]);
-            if z.is_nan() || zx.is_nan() || zy.is_nan() {
-                continue;
+    } else {
+        for i in 0..ny.saturating_sub(1) {
+            for j in 0..nx.saturating_sub(1) {
+                let (z, zx, zy) = (h[[i, j]], h[[i, j + 1]], h[[i + 1, j]]);
+                if !(z.is_nan() || zx.is_nan() || zy.is_nan()) {
+                    add(((zx - z) / dx).powi(2) + ((zy - z) / dy).powi(2));
+                }
             }
-            let gx = (zx - z) / dx;
-            let gy = (zy - z) / dy;
-            let s = gx * gx + gy * gy;
-            g2 += s;
-            // sqrt(1 + s) - 1 without cancellation for small slopes.
-            area += s / ((1.0 + s).sqrt() + 1.0);
-            pairs += 1;
         }
     }
     if pairs == 0 {
