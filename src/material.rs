@@ -85,6 +85,17 @@ impl Material {
         };
         Ok(Material { modulus, pmax, stiffness, yield_ })
     }
+
+    /// The yield strength `S` of the softer body (Pa): as given, or
+    /// `p_max / 3` (the inverse of [`yield_pressure`]); `None` for elastic
+    /// contact. What the stresses below the surface are read against.
+    pub fn yield_strength(&self) -> Option<f64> {
+        match self.yield_ {
+            Yield::Elastic => None,
+            Yield::Pmax(p) => Some(p / 3.0),
+            Yield::Strength(s) => Some(s),
+        }
+    }
 }
 
 /// Composite contact modulus `E*` (Pa) of two elastic bodies:
@@ -121,6 +132,15 @@ pub fn yield_pressure(strength: f64) -> Result<f64, MaterialError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_yield_strength_is_the_given_one_or_a_third_of_p_max() {
+        let material = |y| Material::new(Stiffness::Modulus(1e11), y).unwrap();
+        assert_eq!(material(Yield::Strength(1e9)).yield_strength(), Some(1e9));
+        assert_eq!(material(Yield::Strength(1e9)).pmax, Some(3e9));
+        assert_eq!(material(Yield::Pmax(3e9)).yield_strength(), Some(1e9));
+        assert_eq!(material(Yield::Elastic).yield_strength(), None);
+    }
 
     #[test]
     fn steel_on_steel_contact_modulus() {

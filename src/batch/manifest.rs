@@ -665,12 +665,7 @@ impl Plan {
                 if !(nu > -1.0 && nu <= 0.5) {
                     return Err(invalid(format!("stress: Poisson's ratio {nu} is outside (-1, 0.5]")));
                 }
-                let yield_strength = match material.yield_ {
-                    Yield::Strength(s) => Some(s),
-                    Yield::Pmax(c) => Some(c / 3.0),
-                    Yield::Elastic => None,
-                };
-                Some(StressRequest { depths, nu, yield_strength })
+                Some(StressRequest { depths, nu, yield_strength: material.yield_strength() })
             }
         };
         Ok(Plan {

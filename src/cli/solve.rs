@@ -162,7 +162,7 @@ struct StressFlags {
 
 /// The stresses asked for, if any, with the Poisson's ratio of the body
 /// they are for; the yield strength is `--yield-strength` or p_max / 3.
-fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressFlags>> {
+fn stress_request(args: &SolveArgs, material: &Material) -> Result<Option<StressFlags>> {
     let Some(depths) = args.stress.clone() else { return Ok(None) };
     let (body, nu) = match (args.nu, args.nu1, args.nu2) {
         (Some(nu), ..) => (1, nu),
@@ -180,7 +180,7 @@ fn stress_request(args: &SolveArgs, pmax: Option<f64>) -> Result<Option<StressFl
     if !(nu > -1.0 && nu <= 0.5) {
         return Err(usage(format!("the Poisson's ratio of body {body} for --stress must lie in (-1, 0.5], got {nu}")));
     }
-    let yield_strength = args.yield_strength.or(pmax.map(|p| p / 3.0));
+    let yield_strength = material.yield_strength();
     Ok(Some(StressFlags { physics: StressRequest { depths, nu, yield_strength }, body }))
 }
 
@@ -279,7 +279,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     // Materials first: nothing is read before the parameters are known good.
     let material = material(&args)?;
     let (modulus, pmax) = (material.modulus, material.pmax);
-    let stress = stress_request(&args, pmax)?;
+    let stress = stress_request(&args, &material)?;
     let materials = match material.stiffness {
         Stiffness::Bodies { e1, nu1, e2, nu2 } => {
             Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 })
