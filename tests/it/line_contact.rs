@@ -259,17 +259,24 @@ fn a_measured_profile_is_solved_periodic_and_not() {
     }
 }
 
+/// A batch manifest over the cylinder profile of [`cylinder_file`], written
+/// into `dir`: `head` is the manifest up to its `[[surface]]`.
+fn cylinder_batch(dir: &std::path::Path, head: &str) -> std::path::PathBuf {
+    cylinder_file(dir);
+    let m = dir.join("batch.toml");
+    let surface =
+        "[[surface]]\npath = \"cylinder.txt\"\npixel_size = \"0.1um\"\nheight_unit = \"m\"\nlevel = \"none\"\n";
+    std::fs::write(&m, format!("{head}{surface}")).unwrap();
+    m
+}
+
 #[test]
 fn a_batch_solves_profiles_and_draws_them_along_their_length() {
     let dir = tempfile::tempdir().unwrap();
-    cylinder_file(dir.path());
-    let m = dir.path().join("batch.toml");
-    std::fs::write(
-        &m,
-        "maps = true\n[material]\nmodulus = \"100GPa\"\npmax = \"80MPa\"\n[loads]\npressures = [\"20MPa\", \"60MPa\"]\n\
-         [[surface]]\npath = \"cylinder.txt\"\npixel_size = \"0.1um\"\nheight_unit = \"m\"\nlevel = \"none\"\n",
-    )
-    .unwrap();
+    let m = cylinder_batch(
+        dir.path(),
+        "maps = true\n[material]\nmodulus = \"100GPa\"\npmax = \"80MPa\"\n[loads]\npressures = [\"20MPa\", \"60MPa\"]\n",
+    );
     let out = dir.path().join("out");
     crate::common::ok(&crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
     let rows = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
@@ -298,14 +305,10 @@ fn a_batch_solves_profiles_and_draws_them_along_their_length() {
 #[test]
 fn a_batch_asking_for_the_stresses_of_a_profile_refuses_it_before_solving() {
     let dir = tempfile::tempdir().unwrap();
-    cylinder_file(dir.path());
-    let m = dir.path().join("batch.toml");
-    std::fs::write(
-        &m,
-        "stress = [\"1um\"]\n[material]\nmodulus = \"100GPa\"\nnu = 0.3\n[loads]\npressures = [\"20MPa\"]\n\
-         [[surface]]\npath = \"cylinder.txt\"\npixel_size = \"0.1um\"\nheight_unit = \"m\"\nlevel = \"none\"\n",
-    )
-    .unwrap();
+    let m = cylinder_batch(
+        dir.path(),
+        "stress = [\"1um\"]\n[material]\nmodulus = \"100GPa\"\nnu = 0.3\n[loads]\npressures = [\"20MPa\"]\n",
+    );
     let out = dir.path().join("out");
     let run = crate::common::run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
     let said = String::from_utf8_lossy(&run.stderr).to_string() + &String::from_utf8_lossy(&run.stdout);
