@@ -10,7 +10,9 @@ mod sink;
 
 pub use manifest::{ManifestError, Plan, PlannedSurface};
 pub use run::{Observer, RunError, RunOptions, RunSummary, Shard, Silent, run};
-pub use sink::{ResultRow, ResultsDir, SinkError, curve_file_name, merge, surface_folder, write_atomically};
+pub use sink::{
+    DAMAGED_LINES, ResultRow, ResultsDir, SinkError, curve_file_name, merge, surface_folder, write_atomically,
+};
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -66,6 +68,16 @@ pub fn run_manifest(
         observer.warning(&format!(
             "{}: a torn last line (an interrupted write) was dropped; its case is solved again",
             out.join("results.jsonl").display()
+        ));
+    }
+    if !sink.set_aside.is_empty() {
+        let lines: Vec<String> = sink.set_aside.iter().map(|(line, why)| format!("line {line} ({why})")).collect();
+        observer.warning(&format!(
+            "{}: damaged {} set aside in {}; {} solved again",
+            out.join("results.jsonl").display(),
+            lines.join(", "),
+            sink::DAMAGED_LINES,
+            if lines.len() == 1 { "its case is" } else { "their cases are" }
         ));
     }
     let sink = Mutex::new(sink);

@@ -186,7 +186,12 @@ pub fn run(
             match outcome {
                 Ok(()) => {}
                 Err(TaskError::Sink(e)) => {
-                    first_error.lock().expect("lock").get_or_insert(e);
+                    // The write that failed, rather than the refusals of
+                    // the workers that stopped after it.
+                    let mut first = first_error.lock().expect("lock");
+                    if first.as_ref().is_none_or(|f| matches!(f, SinkError::Stopped { .. })) {
+                        *first = Some(e);
+                    }
                 }
                 Err(TaskError::Case(message, lost)) => {
                     observer.task_failed(&surface.name, &message);
@@ -234,6 +239,13 @@ enum TaskError {
     Case(String, usize),
 }
 
+/// After a failed write to the results folder no task solves or writes
+/// anything more: the run stops, and the next one resumes.
+fn stop_if_a_write_failed(sink: &Mutex<ResultsDir>) -> Result<(), TaskError> {
+    let s = sink.lock().expect("sink lock");
+    if s.is_stopped() { Err(TaskError::Sink(SinkError::Stopped { path: s.dir().to_path_buf() })) } else { Ok(()) }
+}
+
 fn run_task(
     plan: &Plan,
     surface: &PlannedSurface,
@@ -271,6 +283,7 @@ fn run_task(
     if skipped == keys.len() {
         return Ok(());
     }
+    stop_if_a_write_failed(sink)?;
     let lost = |done_before: usize| keys.len() - skipped - done_before;
     if let Some(problem) = &surface.problem {
         return Err(TaskError::Case(problem.clone(), lost(0)));
@@ -321,6 +334,7 @@ fn run_task(
         // The contact keeps what it needs of the surface: the heights go.
         drop(heights);
         for (k, (&value, key)) in plan.pressures.iter().zip(&keys).enumerate() {
+            stop_if_a_write_failed(sink)?;
             if !todo[k] {
                 // A load done before: the next starts afresh, as it did then.
                 contact.forget();

@@ -47,8 +47,13 @@ pub enum SinkError {
         /// The process holding it, where its lock file names it.
         pid: Option<u32>,
     },
-    /// A line of results.jsonl other than the last does not parse.
-    #[error("{}: line {line} is damaged ({message}); move the file away to start afresh", path.display())]
+    /// A line of a results file that `merge` reads, other than the last,
+    /// does not parse (a run of the batch on that folder sets it aside).
+    #[error(
+        "{}: line {line} is damaged ({message}); run the batch on that folder again to set the line aside \
+         (in results.jsonl.damaged) and solve its case again, then merge",
+        path.display()
+    )]
     Damaged {
         /// The file.
         path: PathBuf,
@@ -56,6 +61,13 @@ pub enum SinkError {
         line: usize,
         /// The parse error.
         message: String,
+    },
+    /// An earlier write to the folder failed in this run: nothing more is
+    /// appended, so that no row lands after a torn one.
+    #[error("{}: an earlier write to the results failed; nothing more is written in this run", path.display())]
+    Stopped {
+        /// The folder.
+        path: PathBuf,
     },
 }
 
@@ -200,42 +212,78 @@ fn refuse_link(path: &Path) -> Result<(), SinkError> {
     }
 }
 
-/// Reads the rows of a `results.jsonl`; a torn last line is reported by its
-/// byte offset so that the caller can cut it off.
-fn read_rows(path: &Path) -> Result<(Vec<ResultRow>, Option<u64>), SinkError> {
+/// What a `results.jsonl` holds.
+#[derive(Debug, Default)]
+struct RecordFile {
+    /// The rows of the complete lines that parse, in the file's order.
+    rows: Vec<ResultRow>,
+    /// Those lines as they are in the file (with their line ends).
+    lines: Vec<Vec<u8>>,
+    /// The byte offset of a torn last line (no line end, or a line end
+    /// missing its row: an interrupted write), to cut off.
+    torn_at: Option<u64>,
+    /// Lines before the last that do not parse: `(line number, the line as
+    /// it is, why)`.
+    damaged: Vec<(usize, Vec<u8>, String)>,
+}
+
+/// Reads the rows of a `results.jsonl` (none when there is no such file),
+/// telling a torn last line from damage before it.
+fn read_rows(path: &Path) -> Result<RecordFile, SinkError> {
     let file = match File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), None)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(RecordFile::default()),
         Err(e) => return Err(io_err(path)(e)),
     };
     let mut reader = BufReader::new(file);
-    let (mut rows, mut offset, mut number) = (Vec::new(), 0u64, 0usize);
-    let mut line = String::new();
+    let mut record = RecordFile::default();
+    let (mut offset, mut number) = (0u64, 0usize);
+    let mut line = Vec::new();
     loop {
         line.clear();
-        let n = reader.read_line(&mut line).map_err(io_err(path))?;
+        // Bytes, not text: a line of binary garbage is damage, not a
+        // reason to give up the whole file.
+        let n = reader.read_until(b'\n', &mut line).map_err(io_err(path))?;
         if n == 0 {
-            return Ok((rows, None));
+            return Ok(record);
         }
         number += 1;
-        let complete = line.ends_with('\n');
-        match serde_json::from_str::<ResultRow>(line.trim_end()) {
-            Ok(row) if complete => rows.push(row),
-            Ok(_) | Err(_) => {
-                // The last line may be torn; anything before it may not.
-                let mut rest = String::new();
-                let at_end = reader.read_line(&mut rest).map_err(io_err(path))? == 0;
-                if at_end {
-                    return Ok((rows, Some(offset)));
-                }
-                let message = serde_json::from_str::<ResultRow>(line.trim_end())
-                    .err()
-                    .map_or("no line end".into(), |e| e.to_string());
-                return Err(SinkError::Damaged { path: path.to_path_buf(), line: number, message });
+        let complete = line.ends_with(b"\n");
+        let parsed = std::str::from_utf8(&line)
+            .map_err(|e| e.to_string())
+            .and_then(|text| serde_json::from_str::<ResultRow>(text.trim_end()).map_err(|e| e.to_string()));
+        let at_end = reader.fill_buf().map_err(io_err(path))?.is_empty();
+        match parsed {
+            Ok(row) if complete => {
+                record.rows.push(row);
+                record.lines.push(line.clone());
+            }
+            Err(why) if !at_end => record.damaged.push((number, line.clone(), why)),
+            // The last line, without its line end or not parsing: torn.
+            _ => {
+                record.torn_at = Some(offset);
+                return Ok(record);
             }
         }
         offset += n as u64;
     }
+}
+
+/// Moves the damaged lines of `dir/results.jsonl` to `results.jsonl.damaged`
+/// (appended, synced), then rewrites the record with its complete rows as
+/// they were, through a temporary and a rename; a torn last line goes too.
+fn set_aside(dir: &Path, record: &RecordFile) -> Result<(), SinkError> {
+    let damaged_path = dir.join(DAMAGED_LINES);
+    let mut damaged = crate::files::open_appending(&damaged_path).map_err(io_err(&damaged_path))?;
+    let mut text = Vec::new();
+    for (_, line, _) in &record.damaged {
+        text.extend_from_slice(line);
+        if !line.ends_with(b"\n") {
+            text.push(b'\n');
+        }
+    }
+    damaged.write_all(&text).and_then(|_| damaged.sync_all()).map_err(io_err(&damaged_path))?;
+    write_atomically(&dir.join("results.jsonl"), &record.lines.concat())
 }
 
 /// The name of the lock file in a results folder.
@@ -275,43 +323,93 @@ pub struct ResultsDir {
     dir: PathBuf,
     /// Held while the folder is open: one writer per folder.
     _lock: File,
-    jsonl: File,
-    csv: File,
+    jsonl: AppendedFile,
+    csv: AppendedFile,
     rows: Vec<ResultRow>,
     keys: HashSet<String>,
+    /// A write failed: nothing more is appended in this run.
+    stopped: bool,
     /// Rows found in the folder when it was opened.
     pub resumed: usize,
     /// A torn last line dropped when it was opened.
     pub torn_line_dropped: bool,
+    /// Damaged lines found before the last one when the folder was opened,
+    /// `(line number, why)`: moved to `results.jsonl.damaged`, their cases
+    /// solved again.
+    pub set_aside: Vec<(usize, String)>,
 }
+
+/// A file that whole lines are appended to, and its length after the last
+/// complete line.
+struct AppendedFile {
+    path: PathBuf,
+    file: File,
+    length: u64,
+}
+
+impl AppendedFile {
+    fn open(path: PathBuf) -> Result<AppendedFile, SinkError> {
+        let mut file = crate::files::open_appending(&path).map_err(io_err(&path))?;
+        let length = file.seek(SeekFrom::End(0)).map_err(io_err(&path))?;
+        Ok(AppendedFile { path, file, length })
+    }
+
+    /// Appends `line` whole or not at all: after a failed write (a full
+    /// disk, a file-size limit) the part written is cut off again, so that
+    /// the file still ends with a complete line.
+    fn append(&mut self, line: &str) -> Result<(), SinkError> {
+        match self.file.write_all(line.as_bytes()).and_then(|_| self.file.flush()) {
+            Ok(()) => {
+                self.length += line.len() as u64;
+                Ok(())
+            }
+            Err(problem) => {
+                // Best effort: if even this fails, the torn line is the
+                // last one, which the next run drops.
+                let _ = crate::files::open_writing(&self.path).and_then(|f| f.set_len(self.length));
+                Err(SinkError::Io { path: self.path.clone(), problem })
+            }
+        }
+    }
+}
+
+/// The name of the file that damaged lines of `results.jsonl` are moved to.
+pub const DAMAGED_LINES: &str = "results.jsonl.damaged";
 
 impl ResultsDir {
     /// Opens (creating it if needed) the results folder `dir` and reads back
-    /// what an earlier run of the same command left there.
+    /// what an earlier run of the same command left there: a torn last line
+    /// is cut off, and damaged lines before it are moved, as they are, to
+    /// `results.jsonl.damaged` (appended to what it holds), so that their
+    /// cases are solved again and no byte of the record is lost.
     pub fn open(dir: &Path) -> Result<ResultsDir, SinkError> {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let lock = lock_folder(dir)?;
         let jsonl_path = dir.join("results.jsonl");
         refuse_link(&jsonl_path)?;
-        let (mut rows, torn) = read_rows(&jsonl_path)?;
-        let mut keys = HashSet::new();
-        rows.retain(|r| keys.insert(r.key.clone()));
-        if let Some(offset) = torn {
+        let record = read_rows(&jsonl_path)?;
+        if !record.damaged.is_empty() {
+            set_aside(dir, &record)?;
+        } else if let Some(offset) = record.torn_at {
             let f = crate::files::open_writing(&jsonl_path).map_err(io_err(&jsonl_path))?;
             f.set_len(offset).map_err(io_err(&jsonl_path))?;
         }
-        let mut jsonl = crate::files::open_appending(&jsonl_path).map_err(io_err(&jsonl_path))?;
-        jsonl.seek(SeekFrom::End(0)).map_err(io_err(&jsonl_path))?;
+        let mut rows = record.rows;
+        let mut keys = HashSet::new();
+        rows.retain(|r| keys.insert(r.key.clone()));
+        let jsonl = AppendedFile::open(jsonl_path)?;
         let csv_path = dir.join("results.csv");
         write_atomically(&csv_path, csv_text(&rows).as_bytes())?;
-        let csv = crate::files::open_appending(&csv_path).map_err(io_err(&csv_path))?;
+        let csv = AppendedFile::open(csv_path)?;
         Ok(ResultsDir {
             dir: dir.to_path_buf(),
             _lock: lock,
             jsonl,
             csv,
+            stopped: false,
             resumed: rows.len(),
-            torn_line_dropped: torn.is_some(),
+            torn_line_dropped: record.torn_at.is_some(),
+            set_aside: record.damaged.into_iter().map(|(line, _, why)| (line, why)).collect(),
             rows,
             keys,
         })
@@ -322,22 +420,35 @@ impl ResultsDir {
         self.keys.contains(key)
     }
 
-    /// Appends a finished case to both files and flushes them.
+    /// True when a write failed in this run: the run should stop.
+    pub fn is_stopped(&self) -> bool {
+        self.stopped
+    }
+
+    /// Appends a finished case to both files and flushes them. After a
+    /// failed write nothing more is appended ([`SinkError::Stopped`]): the
+    /// folder ends with complete lines, and the next run resumes from them.
     pub fn append(&mut self, row: ResultRow) -> Result<(), SinkError> {
-        if !self.keys.insert(row.key.clone()) {
+        if self.stopped {
+            return Err(SinkError::Stopped { path: self.dir.clone() });
+        }
+        if self.keys.contains(&row.key) {
             return Ok(());
         }
         // One write of the whole line on a file opened to append: rows of
         // concurrent writers (there should be none: the folder is locked)
         // cannot interleave within a line.
         let line = format!("{}\n", serde_json::to_string(&row).expect("rows serialise"));
-        let jsonl_path = self.dir.join("results.jsonl");
-        self.jsonl.write_all(line.as_bytes()).and_then(|_| self.jsonl.flush()).map_err(io_err(&jsonl_path))?;
-        let line = format!("{}\n", row.csv_line());
-        let csv_path = self.dir.join("results.csv");
-        self.csv.write_all(line.as_bytes()).and_then(|_| self.csv.flush()).map_err(io_err(&csv_path))?;
+        if let Err(e) = self.jsonl.append(&line) {
+            self.stopped = true;
+            return Err(e);
+        }
+        self.keys.insert(row.key.clone());
+        let csv_line = format!("{}\n", row.csv_line());
         self.rows.push(row);
-        Ok(())
+        // The record has the row; the table is rebuilt from the record when
+        // the folder is opened again.
+        self.csv.append(&csv_line).inspect_err(|_| self.stopped = true)
     }
 
     /// The folder.
@@ -507,10 +618,27 @@ pub fn surface_folder(surface: &str) -> String {
 }
 
 /// Merges the results folders `dirs` (shards of one batch) into `out`: the
-/// union of their rows by case key, written as one run writes them.
+/// union of their rows by case key, written as one run writes them. When
+/// `out` already holds results, its rows are part of the union (they come
+/// first, so none of them is ever replaced or dropped). A folder whose
+/// record is damaged before its last line is refused: `merge` cannot solve
+/// the case again, a run of the batch on that folder can.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> {
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let _lock = lock_folder(out)?;
+    let destination = out.join("results.jsonl");
+    refuse_link(&destination)?;
     let mut keys = HashSet::new();
     let mut rows = Vec::new();
+    let mut take = |path: &Path| -> Result<(), SinkError> {
+        let record = read_rows(path)?;
+        if let Some((line, _, why)) = record.damaged.into_iter().next() {
+            return Err(SinkError::Damaged { path: path.to_path_buf(), line, message: why });
+        }
+        rows.extend(record.rows.into_iter().filter(|r| keys.insert(r.key.clone())));
+        Ok(())
+    };
+    take(&destination)?;
     for d in dirs {
         let path = d.join("results.jsonl");
         if !path.is_file() {
@@ -519,11 +647,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<ResultRow>, SinkError> 
                 problem: std::io::Error::new(std::io::ErrorKind::NotFound, "no results.jsonl in this folder"),
             });
         }
-        let (found, _) = read_rows(&path)?;
-        rows.extend(found.into_iter().filter(|r| keys.insert(r.key.clone())));
+        take(&path)?;
     }
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let _lock = lock_folder(out)?;
     write_all(out, rows, None)
 }
 
@@ -804,12 +929,82 @@ mod tests {
     }
 
     #[test]
-    fn damage_before_the_last_line_is_an_error() {
+    fn a_damaged_line_before_the_last_is_set_aside_and_its_case_solved_again() {
         let dir = tempfile::tempdir().unwrap();
-        let json = serde_json::to_string(&row("a", 1.0)).unwrap();
-        std::fs::write(dir.path().join("results.jsonl"), format!("{json}\ngarbage\n{json}\n")).unwrap();
-        let e = ResultsDir::open(dir.path()).err().unwrap().to_string();
-        assert!(e.contains("line 2 is damaged"), "{e}");
+        let (a, b) = (serde_json::to_string(&row("a", 1.0)).unwrap(), serde_json::to_string(&row("a", 2.0)).unwrap());
+        let path = dir.path().join("results.jsonl");
+        let garbage = b"{\"surface\":\"a\",\"nx\":4\xff\n";
+        let mut text = format!("{a}\n").into_bytes();
+        text.extend_from_slice(garbage);
+        text.extend_from_slice(format!("{b}\n{{\"torn").as_bytes());
+        std::fs::write(&path, &text).unwrap();
+        std::fs::write(dir.path().join(DAMAGED_LINES), "an earlier damaged line\n").unwrap();
+        let sink = ResultsDir::open(dir.path()).unwrap();
+        assert_eq!(sink.resumed, 2);
+        assert_eq!(sink.set_aside.len(), 1);
+        assert_eq!(sink.set_aside[0].0, 2, "{:?}", sink.set_aside);
+        assert!(sink.contains("a-1") && sink.contains("a-2"));
+        // The record keeps its complete rows as they were; the damaged line
+        // is kept, byte for byte, after what the file held before.
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{a}\n{b}\n"));
+        let mut kept = b"an earlier damaged line\n".to_vec();
+        kept.extend_from_slice(garbage);
+        assert_eq!(std::fs::read(dir.path().join(DAMAGED_LINES)).unwrap(), kept);
+        assert_eq!(std::fs::read_to_string(dir.path().join("results.csv")).unwrap().lines().count(), 3);
+    }
+
+    #[test]
+    fn after_a_failed_append_the_file_ends_with_a_complete_line_and_nothing_more_is_appended() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = ResultsDir::open(dir.path()).unwrap();
+        sink.append(row("a", 1.0)).unwrap();
+        let path = dir.path().join("results.jsonl");
+        let before = std::fs::read(&path).unwrap();
+        // A write that puts part of its line down, then fails (a disk full
+        // in the middle of the line).
+        let mut torn = OpenOptions::new().append(true).open(&path).unwrap();
+        torn.write_all(b"{\"surface\":\"a\",\"nx").unwrap();
+        sink.jsonl.file = OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let e = sink.append(row("a", 2.0)).unwrap_err().to_string();
+        assert!(e.contains("results.jsonl") && e.contains("No space left"), "{e}");
+        assert_eq!(std::fs::read(&path).unwrap(), before, "the part written is cut off again");
+        assert!(sink.is_stopped() && !sink.contains("a-2"));
+        // The disk has room again, but this run appends nothing more.
+        sink.jsonl.file = crate::files::open_appending(&path).unwrap();
+        let e = sink.append(row("a", 3.0)).unwrap_err().to_string();
+        assert!(e.contains("nothing more is written"), "{e}");
+        assert_eq!(std::fs::read(&path).unwrap(), before);
+        drop(sink);
+        let sink = ResultsDir::open(dir.path()).unwrap();
+        assert_eq!((sink.resumed, sink.torn_line_dropped, sink.set_aside.len()), (1, false, 0));
+    }
+
+    #[test]
+    fn merging_into_a_folder_that_holds_results_keeps_every_row_and_curve() {
+        let (a, out) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let mut sa = ResultsDir::open(a.path()).unwrap();
+        sa.append(row("x", 1.0)).unwrap();
+        sa.append(row("y", 2.0)).unwrap();
+        sa.finish(&keys(&[("x", 1.0), ("y", 2.0)])).unwrap();
+        let mut so = ResultsDir::open(out.path()).unwrap();
+        so.append(row("z", 3.0)).unwrap();
+        so.append(row("x", 1.0)).unwrap();
+        so.finish(&keys(&[("z", 3.0), ("x", 1.0)])).unwrap();
+        let rows = merge(&[a.path().to_path_buf()], out.path()).unwrap();
+        let cases: Vec<(&str, f64)> = rows.iter().map(|r| (r.surface.as_str(), r.case.mean_pressure_pa)).collect();
+        assert_eq!(cases, [("x", 1.0), ("y", 2.0), ("z", 3.0)]);
+        assert_eq!(std::fs::read_to_string(out.path().join("results.jsonl")).unwrap().lines().count(), 3);
+        for curve in ["x.csv", "y.csv", "z.csv"] {
+            assert!(out.path().join("curves").join(curve).is_file(), "{curve}");
+        }
+        // A source damaged before its last line is refused, naming it; the
+        // destination is left as it was.
+        let json = serde_json::to_string(&row("w", 1.0)).unwrap();
+        std::fs::write(a.path().join("results.jsonl"), format!("{json}\ngarbage\n{json}\n")).unwrap();
+        let before = std::fs::read(out.path().join("results.jsonl")).unwrap();
+        let e = merge(&[a.path().to_path_buf()], out.path()).unwrap_err().to_string();
+        assert!(e.contains("line 2 is damaged") && e.contains(&a.path().display().to_string()), "{e}");
+        assert_eq!(std::fs::read(out.path().join("results.jsonl")).unwrap(), before);
     }
 
     #[test]

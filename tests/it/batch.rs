@@ -172,6 +172,25 @@ fn two_shards_merged_equal_the_unsharded_run() {
 }
 
 #[test]
+fn merging_a_shard_into_a_folder_that_holds_the_other_keeps_both() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 3, 32);
+    let m = manifest(dir.path(), "[\"10MPa\", \"100MPa\"]", "");
+    let ms = m.to_str().unwrap();
+    let d = |n: &str| dir.path().join(n);
+    ok(&run(&["batch", ms, "-o", d("all").to_str().unwrap(), "--quiet"]));
+    ok(&run(&["batch", ms, "-o", d("s0").to_str().unwrap(), "--quiet", "--shard", "0/2"]));
+    ok(&run(&["batch", ms, "-o", d("s1").to_str().unwrap(), "--quiet", "--shard", "1/2"]));
+    let out = ok(&run(&["merge", d("s1").to_str().unwrap(), "-o", d("s0").to_str().unwrap()]));
+    assert!(out.contains("6 cases"), "{out}");
+    let read = |p: PathBuf| std::fs::read_to_string(p).unwrap();
+    assert_eq!(without_seconds(&read(d("all/results.csv"))), without_seconds(&read(d("s0/results.csv"))));
+    for k in 0..3 {
+        assert!(d("s0").join(format!("curves/s{k}.tiff.csv")).is_file(), "curve of s{k}");
+    }
+}
+
+#[test]
 fn shard_auto_reads_the_slurm_array_variables() {
     let dir = tempfile::tempdir().unwrap();
     surfaces(dir.path(), 3, 32);

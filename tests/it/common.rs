@@ -3,9 +3,16 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-/// The `asperity` command built for these tests.
+/// The `asperity` command built for these tests, or the one that
+/// `ASPERITY_TEST_BIN` names (to run the command-line tests against another
+/// build, such as the last release).
 pub fn asperity() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_asperity"))
+    Command::new(bin())
+}
+
+/// The path of the command [`asperity`] runs.
+pub fn bin() -> std::ffi::OsString {
+    std::env::var_os("ASPERITY_TEST_BIN").unwrap_or_else(|| env!("CARGO_BIN_EXE_asperity").into())
 }
 
 /// Runs `asperity` with `args`.
