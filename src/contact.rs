@@ -171,7 +171,12 @@ impl<'s> ContactBuilder<'s> {
             self.boundary,
         )?;
         let context = SurfaceContext::new(self.surface, material.modulus, self.holes);
+        let warnings = match self.boundary {
+            Boundary::Periodic => self.surface.periodic_edge_warning().into_iter().collect(),
+            Boundary::NonPeriodic => Vec::new(),
+        };
         Ok(Contact {
+            warnings,
             solver,
             material,
             options: self.options,
@@ -198,6 +203,8 @@ pub struct Contact {
     context: SurfaceContext,
     /// The same contact on every second point, for the resolution check.
     half: Option<Box<Contact>>,
+    /// What the user should know of the contact as set up.
+    warnings: Vec<String>,
 }
 
 impl Contact {
@@ -221,6 +228,13 @@ impl Contact {
     /// The material, checked.
     pub fn material(&self) -> &Material {
         &self.material
+    }
+
+    /// What the user should know of the contact as it is set up, such as a
+    /// periodic half-space over a scan whose opposite edges do not match
+    /// ([`Surface::periodic_edge_warning`]).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The solver options.

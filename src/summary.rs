@@ -352,6 +352,24 @@ impl CaseSummary {
         }
     }
 
+    /// A warning when the contact reaches the edge of a non-periodic scan,
+    /// else `None`. Beyond the scan the half-space carries no load, so the
+    /// contact near the edge is less certain than inside; `--periodic` is
+    /// no remedy for a scan whose opposite edges do not match (it would
+    /// solve a surface with a step along its boundary), so the advice is
+    /// what does help.
+    pub fn edge_warning(&self) -> Option<String> {
+        let n = self.edge_contact_nodes;
+        (n > 0).then(|| {
+            format!(
+                "the contact reaches the edge of the scan ({n} {}): beyond the scan the non-periodic half-space \
+                 carries no load, so the contact near the edge is less certain than inside; a larger scan helps, or \
+                 one cropped of a raised edge (a periodic solve helps only a scan that is one period)",
+                if n == 1 { "node" } else { "nodes" }
+            )
+        })
+    }
+
     /// A warning when more than 1 % of the contact nodes sit on filled
     /// points (heights the scan did not measure), else `None`.
     pub fn filled_contact_warning(&self) -> Option<String> {

@@ -333,6 +333,9 @@ fn run_task(
             })?;
         // The contact keeps what it needs of the surface: the heights go.
         drop(heights);
+        for w in contact.warnings() {
+            observer.warning(&format!("{}: {w}", surface.name));
+        }
         for (k, (&value, key)) in plan.pressures.iter().zip(&keys).enumerate() {
             stop_if_a_write_failed(sink)?;
             if !todo[k] {

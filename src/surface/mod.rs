@@ -1,6 +1,7 @@
 //! Height maps in SI units: the `Surface` type, levelling, holes, the
 //! composite of two bodies, statistics and spectra. Nothing here reads files.
 
+pub mod edges;
 mod fourier;
 pub mod holes;
 mod level;
