@@ -64,6 +64,7 @@ pub mod io;
 pub mod material;
 pub mod memory;
 pub mod prepare;
+pub mod printable;
 pub mod reference;
 pub mod settings;
 pub mod solver;

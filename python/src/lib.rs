@@ -700,6 +700,7 @@ impl Contact {
             Some(p) => p.install(build),
             None => build(),
         })?;
+        warn(py, inner.warnings())?;
         Ok(Contact { inner, pool, threads, grid, level, holes })
     }
 

@@ -6,6 +6,7 @@ mod info;
 mod input;
 mod render;
 mod solve;
+mod solve_report;
 mod stats;
 
 use std::process::ExitCode;
@@ -87,7 +88,20 @@ pub enum Outcome {
     Failed,
 }
 
-/// On SIGINT or SIGTERM: remove the temporary files being written and exit
+/// What a command still prints when a signal stops it (the JSON document of
+/// the finished cases of `solve`), given the signal's name.
+type OnStop = Box<dyn FnOnce(&'static str) + Send>;
+
+static ON_STOP: std::sync::Mutex<Option<OnStop>> = std::sync::Mutex::new(None);
+
+/// Sets what the command prints when SIGINT or SIGTERM stops it, before
+/// it exits.
+pub fn on_stop(finish: impl FnOnce(&'static str) + Send + 'static) {
+    *ON_STOP.lock().unwrap_or_else(|e| e.into_inner()) = Some(Box::new(finish));
+}
+
+/// On SIGINT or SIGTERM: print what the command still owes for what it
+/// finished ([`on_stop`]), remove the temporary files being written and exit
 /// with 128 + the signal (130, 143). Rows and files already written stay
 /// (every file asperity writes is replaced whole or appended a whole line at
 /// a time, so none is left half-written).
@@ -96,8 +110,13 @@ fn exit_cleanly_on_signals() {
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else { return };
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
+            let name = if signal == SIGINT { "SIGINT" } else { "SIGTERM" };
+            let finish = ON_STOP.lock().unwrap_or_else(|e| e.into_inner()).take();
+            if let Some(finish) = finish {
+                finish(name);
+            }
             asperity::files::remove_temporaries();
-            eprintln!("asperity: stopped by signal {signal}; what was finished is kept");
+            eprintln!("asperity: stopped by {name}; what was finished is kept");
             std::process::exit(128 + signal);
         }
     });
@@ -113,6 +132,19 @@ fn stop_quietly_on_closed_pipe() {
     // a valid disposition for SIGPIPE.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+/// A write past the file-size limit (`ulimit -f`) fails with an error
+/// (`File too large`) that asperity reports and recovers from like a full
+/// disk, instead of the signal SIGXFSZ killing the process in the middle of
+/// a write and leaving its temporary behind.
+fn fail_writes_past_the_file_size_limit() {
+    #[cfg(unix)]
+    // SAFETY: called at start-up before any other thread exists; SIG_IGN is
+    // a valid disposition for SIGXFSZ.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
 }
 
@@ -134,6 +166,7 @@ fn return_large_blocks_to_the_system() {
 
 pub fn main() -> ExitCode {
     stop_quietly_on_closed_pipe();
+    fail_writes_past_the_file_size_limit();
     return_large_blocks_to_the_system();
     let cli = Cli::parse();
     exit_cleanly_on_signals();

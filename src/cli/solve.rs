@@ -1,12 +1,12 @@
 //! `asperity solve`: one surface (or the composite of two), one or more loads.
 
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::Serialize;
 
 use asperity::contact::Contact;
 use asperity::elastic::Boundary;
@@ -14,16 +14,16 @@ use asperity::material::{Material, MaterialError, Stiffness, Yield};
 use asperity::memory::{Extras, check_contact};
 use asperity::settings::{self, Setting};
 use asperity::solver::{ContactSolution, Control, Restart, SolverOptions};
-use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
-use asperity::units::{Meaning, format_length, format_pressure};
+use asperity::units::{Meaning, format_length};
 
 use asperity::export::{CaseLabel, StressMaps, case_folders, imposed_text, stresses_below, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
 use asperity::stress::{Depths, StressRequest, check_grid};
 
 use super::input::{InputArgs, warn};
-use super::{Outcome, count, plausible, usage};
+use super::solve_report::{Materials, Printer, Report, StressReport, Style};
+use super::{Outcome, plausible, usage};
 
 #[derive(Args, Debug)]
 #[command(after_help = super::EXIT_CODES)]
@@ -97,6 +97,9 @@ pub struct SolveArgs {
     /// the contact or leaves the cap, the paper's re-entry flag).
     #[arg(long, value_name = "WHEN", default_value = "never")]
     pub restart: Restart,
+    /// No progress line on stderr (it is shown only on a terminal, once a solve has taken a second).
+    #[arg(long)]
+    pub quiet: bool,
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -186,66 +189,6 @@ fn stress_request(args: &SolveArgs, material: &Material) -> Result<Option<Stress
 
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
     if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { plausible(Meaning::YOUNGS_MODULUS)(text) }
-}
-
-/// The JSON document of `asperity solve --json`.
-#[derive(Serialize)]
-struct Report {
-    /// The version of asperity that solved it.
-    version: &'static str,
-    surface: String,
-    format: String,
-    channel: String,
-    second: Option<String>,
-    second_format: Option<String>,
-    nx: usize,
-    ny: usize,
-    pixel_size_m: [f64; 2],
-    size_m: [f64; 2],
-    pixel_size_source: String,
-    height_scale_source: String,
-    undefined_points: usize,
-    levelling: String,
-    holes: String,
-    periodic: bool,
-    modulus_pa: f64,
-    materials: Option<Materials>,
-    pmax_pa: Option<f64>,
-    yield_strength_pa: Option<f64>,
-    tol: f64,
-    max_iter: usize,
-    restart: &'static str,
-    /// What the solves held fixed: `load` (--pressure) or `approach` (--approach).
-    control: &'static str,
-    /// Every case was solved again at half the resolution (--check-resolution).
-    check_resolution: bool,
-    /// The stresses below the surface (--stress), if asked for.
-    stress: Option<StressReport>,
-    setup_seconds: f64,
-    cases: Vec<CaseSummary>,
-}
-
-/// What `--stress` computed the stresses of.
-#[derive(Serialize)]
-struct StressReport {
-    /// The body (1 or 2).
-    body: u8,
-    poisson_ratio: f64,
-    /// The yield strength the yielded share is read against (Pa).
-    yield_strength_pa: Option<f64>,
-    /// `auto` or `given`.
-    depths: &'static str,
-    /// The depths of each case (m), in the order of `cases`.
-    depths_m: Vec<Vec<f64>>,
-}
-
-/// The two bodies' elastic constants, when given instead of E*.
-#[derive(Serialize)]
-struct Materials {
-    e1_pa: f64,
-    nu1: f64,
-    e2_pa: Option<f64>,
-    nu2: f64,
 }
 
 /// The material the flags give, checked once by the library; its errors
@@ -361,75 +304,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     drop(surface);
     let setup_seconds = started.elapsed().as_secs_f64();
 
-    // Increasing loads, each warm-started from the previous solution, reported in the order given.
-    // A spinner on a terminal (indicatif draws nothing when stderr is not one).
-    let spinner = ProgressBar::with_draw_target(Some(imposed.len() as u64), ProgressDrawTarget::stderr());
-    spinner.set_style(
-        ProgressStyle::with_template("{spinner} load {pos}/{len} {msg} ({elapsed})").expect("valid template"),
-    );
-    spinner.enable_steady_tick(Duration::from_millis(200));
-    let mut current = None;
-    let mut observer = |k: usize, iteration: usize, error: f64| {
-        if current != Some(k) {
-            current = Some(k);
-            spinner.inc(1);
-        }
-        spinner
-            .set_message(format!("at {}: iteration {iteration}, error {error:.1e}", imposed_text(control, imposed[k])));
-        std::ops::ControlFlow::Continue(())
-    };
-    // Each solution is summarised and its maps written as soon as it is
-    // solved, then dropped: a curve holds one set of maps at a time.
-    let name = args
-        .surface
-        .file_name()
-        .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
-    let folders = case_folders(control, imposed);
-    let mut summaries: Vec<Option<CaseSummary>> = vec![None; imposed.len()];
-    let mut stress_depths: Vec<Vec<f64>> = vec![Vec::new(); imposed.len()];
-    let summarise = |contact: &Contact, k: usize, s: ContactSolution| -> anyhow::Result<()> {
-        let mut case = contact.summary(&s);
-        let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
-        if let Some(dir) = &args.maps {
-            write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
-        }
-        if let Some(request) = &stress {
-            let folder = args.maps.as_ref().map(|dir| dir.join(&folders[k]));
-            let maps = folder.as_deref().map(|dir| StressMaps { dir, label: &label, map_size: args.map_size });
-            let (below, depths) = stresses_below(&request.physics, &s, grid, boundary, maps.as_ref())
-                .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
-            case = case.with_stress(&below);
-            stress_depths[k] = depths;
-        }
-        summaries[k] = Some(case);
-        Ok(())
-    };
-    contact
-        .solve_each(control, imposed, &mut observer, summarise)
-        .with_context(|| format!("{}: solving", args.surface.display()))?;
-    spinner.finish_and_clear();
-    let cases: Vec<CaseSummary> = summaries.into_iter().flatten().collect();
-    for c in &cases {
-        if c.edge_contact_nodes > 0 {
-            eprintln!(
-                "asperity: warning: at {} the contact reaches the edge of the scan ({}); the \
-                 non-periodic half-space is unloaded beyond the scan: use a larger scan, or --periodic",
-                format_pressure(c.mean_pressure_pa),
-                count(c.edge_contact_nodes, "node", "nodes")
-            );
-        }
-        if let Some(w) = c.filled_contact_warning() {
-            eprintln!("asperity: warning: at {}: {w}", format_pressure(c.mean_pressure_pa));
-        }
-        if let Some(why) = c.shortfall() {
-            eprintln!(
-                "asperity: warning: at {} the solve {why} (tolerance {:.1e})",
-                format_pressure(c.mean_pressure_pa),
-                args.tol
-            );
-        }
+    for w in contact.warnings() {
+        eprintln!("asperity: warning: {}: {w}", args.surface.display());
     }
-    let all_converged = cases.iter().all(|c| c.converged);
     let report = Report {
         version: asperity::VERSION,
         surface: args.surface.display().to_string(),
@@ -456,7 +333,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         restart: args.restart.name(),
         control: control.name(),
         check_resolution: args.check_resolution,
-        stress: stress.map(|request| StressReport {
+        stress: stress.as_ref().map(|request| StressReport {
             body: request.body,
             poisson_ratio: request.physics.nu,
             yield_strength_pa: request.physics.yield_strength,
@@ -464,171 +341,79 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
                 Depths::Auto => "auto",
                 Depths::Given(_) => "given",
             },
-            depths_m: stress_depths,
+            depths_m: Vec::new(),
         }),
         setup_seconds,
-        cases,
+        stopped_by: None,
+        cases: Vec::new(),
     };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+    let style = if args.json {
+        Style::Json
     } else if args.csv {
-        print_csv(&report);
+        Style::Csv
     } else {
-        print_table(&report);
-    }
-    Ok(if all_converged { Outcome::Success } else { Outcome::NotConverged })
-}
-
-/// A row of `solve --csv`: the case with what identifies it, named as the
-/// columns of a batch's `results.csv`.
-#[derive(Serialize)]
-struct CsvRow<'a> {
-    version: &'static str,
-    surface: &'a str,
-    channel: &'a str,
-    nx: usize,
-    ny: usize,
-    pixel_size_m: [f64; 2],
-    modulus_pa: f64,
-    pmax_pa: Option<f64>,
-    periodic: bool,
-    levelling: &'a str,
-    holes: &'a str,
-    #[serde(flatten)]
-    case: &'a CaseSummary,
-}
-
-fn print_csv(r: &Report) {
-    let rows: Vec<CsvRow> = r
-        .cases
-        .iter()
-        .map(|case| CsvRow {
-            version: r.version,
-            surface: &r.surface,
-            channel: &r.channel,
-            nx: r.nx,
-            ny: r.ny,
-            pixel_size_m: r.pixel_size_m,
-            modulus_pa: r.modulus_pa,
-            pmax_pa: r.pmax_pa,
-            periodic: r.periodic,
-            levelling: &r.levelling,
-            holes: &r.holes,
-            case,
-        })
-        .collect();
-    if let Some(first) = rows.first() {
-        println!("{}", asperity::csv::header(first));
-    }
-    for row in &rows {
-        println!("{}", asperity::csv::line(row));
-    }
-}
-
-fn print_table(r: &Report) {
-    let second = r.second.as_ref().map(|s| format!(" + {s}")).unwrap_or_default();
-    println!(
-        "surface   {}{second} ({}, channel '{}', {} x {} points, pixel {} x {})",
-        r.surface,
-        r.format,
-        r.channel,
-        r.nx,
-        r.ny,
-        format_length(r.pixel_size_m[0]),
-        format_length(r.pixel_size_m[1])
+        Style::Table
+    };
+    // A progress line on stderr once a solve has taken a second (indicatif
+    // draws nothing when stderr is not a terminal).
+    let progress = ProgressBar::with_draw_target(Some(imposed.len() as u64), ProgressDrawTarget::hidden());
+    progress.set_style(
+        ProgressStyle::with_template("{spinner} load {pos}/{len} {msg} ({elapsed})").expect("valid template"),
     );
-    println!(
-        "          levelling {}, {} (holes: {})",
-        r.levelling,
-        count(r.undefined_points, "undefined point", "undefined points"),
-        r.holes
-    );
-    if let Some(c) = r.cases.first() {
-        println!("          Sq {}, Sdq {:.4} (levelled, defined points)", format_length(c.sq_m), c.sdq);
-    }
-    println!(
-        "material  E* = {}, p_max = {}; {} half-space",
-        format_pressure(r.modulus_pa),
-        r.pmax_pa.map_or("none (elastic)".to_string(), format_pressure),
-        if r.periodic { "periodic" } else { "non-periodic (DC-FFT)" }
-    );
-    println!();
-    println!(
-        "{:>14} {:>13} {:>16} {:>9} {:>9} {:>13} {:>13} {:>13} {:>6} {:>5} {:>8}",
-        "mean pressure",
-        "area fraction",
-        "plastic fraction",
-        "contact",
-        "plastic",
-        "approach",
-        "mean gap",
-        "max pressure",
-        "iter",
-        "conv",
-        "seconds"
-    );
-    for c in &r.cases {
-        println!(
-            "{:>14} {:>13.6} {:>16.6} {:>9} {:>9} {:>13} {:>13} {:>13} {:>6} {:>5} {:>8.3}",
-            format_pressure(c.mean_pressure_pa),
-            c.area_fraction,
-            c.plastic_fraction,
-            c.contact_nodes,
-            c.plastic_nodes,
-            format_length(c.approach_m),
-            format_length(c.mean_gap_m),
-            format_pressure(c.max_pressure_pa),
-            c.iterations,
-            if c.converged { "yes" } else { "NO" },
-            c.seconds
-        );
-    }
-    if let Some(st) = &r.stress {
-        println!();
-        let strength =
-            st.yield_strength_pa.map_or(String::new(), |y| format!(", yield strength {}", format_pressure(y)));
-        println!("below the surface (body {}, Poisson's ratio {}{strength}):", st.body, st.poisson_ratio);
-        for (c, depths) in r.cases.iter().zip(&st.depths_m) {
-            let depths: Vec<String> = depths.iter().map(|&d| format_length(d)).collect();
-            match (
-                c.stress.max_von_mises_pa,
-                c.stress.max_von_mises_depth_m,
-                c.stress.max_von_mises_x_m,
-                c.stress.max_von_mises_y_m,
-            ) {
-                (Some(vm), Some(z), Some(x), Some(y)) => println!(
-                    "{:>14} largest von Mises {} at depth {} (x {}, y {}), largest shear {}, {} above the yield \
-                     strength; depths {}",
-                    format_pressure(c.mean_pressure_pa),
-                    format_pressure(vm),
-                    format_length(z),
-                    format_length(x),
-                    format_length(y),
-                    c.stress.max_shear_pa.map_or("-".into(), format_pressure),
-                    c.stress.yielded_volume_fraction.map_or("-".into(), |f| format!("{:.3} %", 100.0 * f)),
-                    depths.join(", ")
-                ),
-                _ => println!("{:>14} no stresses", format_pressure(c.mean_pressure_pa)),
-            }
+    let printer = Arc::new(Mutex::new(Printer::new(style, report, imposed.len(), progress.clone())));
+    // Stopped by a signal, the output still ends as it should, with the
+    // cases finished.
+    let on_signal = Arc::clone(&printer);
+    super::on_stop(move |signal| {
+        let _ = on_signal.lock().unwrap_or_else(|e| e.into_inner()).finish(Some(signal));
+    });
+    let solving = Instant::now();
+    let mut shown = false;
+    let mut current = None;
+    let mut observer = |k: usize, iteration: usize, error: f64| {
+        if !shown && !args.quiet && solving.elapsed() > Duration::from_secs(1) {
+            shown = true;
+            progress.set_draw_target(ProgressDrawTarget::stderr());
+            progress.enable_steady_tick(Duration::from_millis(200));
         }
-    }
-    if r.check_resolution {
-        println!();
-        println!("at half the resolution (every second point, pixel {}):", format_length(2.0 * r.pixel_size_m[0]));
-        for c in &r.cases {
-            let percent = |change: Option<f64>| change.map_or("-".to_string(), |x| format!("{:+.1} %", 100.0 * x));
-            match (c.area_fraction_half, c.plastic_fraction_half) {
-                (Some(area), Some(plastic)) => println!(
-                    "{:>14} area fraction {area:.6} ({}), plastic fraction {plastic:.6} ({})",
-                    format_pressure(c.mean_pressure_pa),
-                    percent(c.area_fraction_half_change),
-                    percent(c.plastic_fraction_half_change)
-                ),
-                _ => println!(
-                    "{:>14} not checked: the solve at half the resolution did not converge",
-                    format_pressure(c.mean_pressure_pa)
-                ),
-            }
+        if current != Some(k) {
+            current = Some(k);
+            progress.inc(1);
         }
-    }
+        progress
+            .set_message(format!("at {}: iteration {iteration}, error {error:.1e}", imposed_text(control, imposed[k])));
+        std::ops::ControlFlow::Continue(())
+    };
+    // Increasing loads, each warm-started from the previous solution. Each
+    // solution is summarised, its maps written and its row printed as soon
+    // as it is solved, then dropped: a curve holds one set of maps at a time.
+    let name = args
+        .surface
+        .file_name()
+        .map_or_else(|| args.surface.display().to_string(), |n| n.to_string_lossy().to_string());
+    let folders = case_folders(control, imposed);
+    let summarise = |contact: &Contact, k: usize, s: ContactSolution| -> anyhow::Result<()> {
+        let mut case = contact.summary(&s);
+        let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
+        if let Some(dir) = &args.maps {
+            write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
+        }
+        let mut depths = Vec::new();
+        if let Some(request) = &stress {
+            let folder = args.maps.as_ref().map(|dir| dir.join(&folders[k]));
+            let maps = folder.as_deref().map(|dir| StressMaps { dir, label: &label, map_size: args.map_size });
+            let (below, at) = stresses_below(&request.physics, &s, grid, boundary, maps.as_ref())
+                .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
+            case = case.with_stress(&below);
+            depths = at;
+        }
+        printer.lock().expect("printer lock").case(k, case, depths);
+        Ok(())
+    };
+    contact
+        .solve_each(control, imposed, &mut observer, summarise)
+        .with_context(|| format!("{}: solving", args.surface.display()))?;
+    let mut printer = printer.lock().expect("printer lock");
+    printer.finish(None)?;
+    Ok(if printer.all_converged() { Outcome::Success } else { Outcome::NotConverged })
 }

@@ -165,10 +165,12 @@ fn solve_csv_has_a_header_and_one_row_per_load_with_the_json_numbers() {
         let k = header.iter().position(|h| *h == name).unwrap();
         lines[row + 1].split(',').nth(k).unwrap().parse().unwrap()
     };
-    // In the order given, the same numbers as the JSON's.
-    assert_eq!(column(0, "mean_pressure_pa"), 100e6);
-    assert_eq!(column(1, "mean_pressure_pa"), 10e6);
-    for (row, case) in json["cases"].as_array().unwrap().iter().enumerate() {
+    // In the order solved (each row as soon as its case is), the same
+    // numbers as the JSON's, which lists the cases in the order given.
+    assert_eq!(column(0, "mean_pressure_pa"), 10e6);
+    assert_eq!(column(1, "mean_pressure_pa"), 100e6);
+    for (row, case) in json["cases"].as_array().unwrap().iter().rev().enumerate() {
+        assert_eq!(column(row, "mean_pressure_pa"), case["mean_pressure_pa"].as_f64().unwrap());
         assert_eq!(column(row, "area_fraction"), case["area_fraction"].as_f64().unwrap());
         assert_eq!(column(row, "kappa"), case["kappa"].as_f64().unwrap());
     }
@@ -822,4 +824,112 @@ fn the_memory_guard_counts_the_resolution_check() {
     let err = String::from_utf8_lossy(&checked.stderr);
     assert_eq!(checked.status.code(), Some(1), "{err}");
     assert!(err.contains("with its resolution check needs about"), "{err}");
+}
+
+/// Starts `solve` of a 256^2 rough surface at eight loads with `extra`,
+/// its standard output piped, its maps in `maps`.
+fn slow_solve(dir: &Path, maps: &Path, extra: &[&str]) -> std::process::Child {
+    let s = dir.join("s.tiff");
+    ok(&run(&["generate", "-o", s.to_str().unwrap(), "--grid", "256", "--pixel-size", "0.5um", "--seed", "4"]));
+    let mut args = vec!["solve", s.to_str().unwrap(), "--modulus", "100GPa", "--pmax", "3GPa", "--quiet"];
+    args.extend(["--maps", maps.to_str().unwrap()]);
+    for p in ["1GPa", "5MPa", "10MPa", "20MPa", "50MPa", "100MPa", "200MPa", "500MPa"] {
+        args.extend(["--pressure", p]);
+    }
+    args.extend_from_slice(extra);
+    crate::common::asperity()
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until `path` exists (at most two minutes).
+fn wait_for(path: &Path) {
+    let start = std::time::Instant::now();
+    while !path.exists() {
+        assert!(start.elapsed().as_secs() < 120, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+fn interrupt(child: &std::process::Child) {
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+}
+
+#[test]
+fn solve_prints_each_case_as_it_is_solved_and_ctrl_c_keeps_the_printed_rows() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let maps = dir.path().join("maps");
+    let mut child = slow_solve(dir.path(), &maps, &[]);
+    // The first row is on standard output while the other loads are solved:
+    // the maps of the next load are not written yet.
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    let row = lines.by_ref().map(|l| l.unwrap()).find(|l| l.trim_start().starts_with("5.000 MPa")).unwrap();
+    assert!(row.contains("yes"), "{row}");
+    assert!(!maps.join("10MPa").exists() || !maps.join("1GPa").exists(), "every case was solved before the first row");
+    interrupt(&child);
+    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    assert!(rest.iter().any(|l| l.starts_with("(stopped by SIGINT: ")), "{rest:?}");
+}
+
+#[test]
+fn solve_json_stopped_by_a_signal_is_one_document_of_the_finished_cases() {
+    for (signal, code) in [("-INT", 130), ("-TERM", 143)] {
+        let dir = tempfile::tempdir().unwrap();
+        let maps = dir.path().join("maps");
+        let child = slow_solve(dir.path(), &maps, &["--json"]);
+        // The second load's maps are written: the first load is finished.
+        wait_for(&maps.join("10MPa").join("displacement.tiff"));
+        let pid = child.id().to_string();
+        assert!(std::process::Command::new("kill").args([signal, &pid]).status().unwrap().success());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(code), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: Value = serde_json::from_slice(&o.stdout).expect("one JSON document");
+        assert_eq!(v["stopped_by"], if code == 130 { "SIGINT" } else { "SIGTERM" });
+        let cases = v["cases"].as_array().unwrap();
+        assert!(!cases.is_empty() && cases.len() < 8, "{}", cases.len());
+        assert!(cases.iter().any(|c| c["mean_pressure_pa"] == 5e6), "{v}");
+    }
+    // Run to its end, the document says it was not stopped.
+    let dir = tempfile::tempdir().unwrap();
+    let o = slow_solve(dir.path(), &dir.path().join("maps"), &["--json"]).wait_with_output().unwrap();
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["stopped_by"].is_null() && v["cases"].as_array().unwrap().len() == 8);
+    assert_eq!(v["cases"][0]["mean_pressure_pa"], 1e9, "in the order given");
+}
+
+#[test]
+fn the_edge_warning_advises_what_helps_and_a_periodic_solve_of_mismatched_edges_is_warned() {
+    let dir = tempfile::tempdir().unwrap();
+    let z = self_affine(&SelfAffine::square(64, 0.8, 5));
+    let z = with_rms_slope(z, PIXEL, PIXEL, 0.1);
+    let periodic = write_tiff(dir.path(), "periodic.tiff", &z);
+    let tilt = z.std(0.0) * 0.2;
+    let tilted = z.clone() + Array2::from_shape_fn(z.dim(), |(i, j)| tilt * (i + j) as f64);
+    let tilted = write_tiff(dir.path(), "tilted.tiff", &tilted);
+    let stderr = |path: &Path, extra: &[&str]| {
+        let p = path.to_str().unwrap();
+        let mut args = solve_args(p, &["--height-unit", "m", "--pressure", "300MPa"]);
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    // Non-periodic, the contact reaches the edge: no advice to go periodic.
+    let w = stderr(&tilted, &[]);
+    assert!(w.contains("reaches the edge of the scan") && w.contains("a larger scan"), "{w}");
+    assert!(!w.contains("or --periodic"), "{w}");
+    // Periodic, levelled by the mean: the tilt stands as a step along the
+    // boundary, and the solve says so; a surface that is one period does not.
+    let w = stderr(&tilted, &["--periodic"]);
+    assert!(w.contains("opposite edges do not match") && w.contains("the last column and the first"), "{w}");
+    assert!(w.contains("the last row and the first"), "{w}");
+    let w = stderr(&periodic, &["--periodic"]);
+    assert!(!w.contains("opposite edges"), "{w}");
 }

@@ -418,6 +418,105 @@ fn a_full_disk_loses_nothing_already_written_and_the_batch_resumes() {
     assert_eq!(keys.len(), 24);
 }
 
+/// The complete rows of a `results.jsonl`, after checking that every line
+/// of it is one: no torn or damaged line anywhere.
+fn complete_rows(path: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    assert!(text.is_empty() || text.ends_with('\n'), "a torn last line: {text}");
+    text.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("a damaged line ({e}): {l}"))).collect()
+}
+
+#[test]
+fn a_disk_full_for_a_moment_under_two_workers_stops_the_batch_with_complete_rows_and_it_resumes() {
+    let Some(disk) = SmallDisk::mount("256k") else { return };
+    let work = tempfile::tempdir().unwrap();
+    for k in 0..4 {
+        generate(&work.path().join(format!("s{k}.tiff")), 40, k + 20);
+    }
+    let m = work.path().join("m.toml");
+    std::fs::write(
+        &m,
+        "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = { from = \"10MPa\", to = \"1GPa\", count = 12 }\n[[surface]]\npath = \"s*.tiff\"\n",
+    )
+    .unwrap();
+    let out = disk.dir.path().join("out");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "2"];
+    // Room for the folder and a few rows.
+    let filler = disk.dir.path().join("filler");
+    let mut f = std::fs::File::create(&filler).unwrap();
+    while f.write_all(&[0u8; 4096]).is_ok() {}
+    f.set_len(f.metadata().unwrap().len() - 20 * 1024).unwrap();
+    drop(f);
+    // The disk gets room again as soon as a write has failed in the middle
+    // of a line: a worker that appended after it would bury the torn line.
+    let mut child = asperity().args(args).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let jsonl = out.join("results.jsonl");
+    while child.try_wait().unwrap().is_none() {
+        let torn = std::fs::read(&jsonl).is_ok_and(|b| !b.is_empty() && !b.ends_with(b"\n"));
+        if torn && filler.exists() {
+            std::fs::remove_file(&filler).unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let o = child.wait_with_output().unwrap();
+    refused(&o, 1, &["No space left"]);
+    let stopped = complete_rows(&jsonl);
+    assert!(stopped.len() < 48, "the disk did not fill");
+    let _ = std::fs::remove_file(&filler);
+    disk.resize("4m");
+    let o = run(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("damaged"), "{stderr}");
+    let text = ok(&o);
+    assert!(text.contains(&format!("{} already done", stopped.len())), "{text}");
+    let rows = complete_rows(&jsonl);
+    let keys: std::collections::HashSet<&str> = rows.iter().map(|r| r["key"].as_str().unwrap()).collect();
+    assert_eq!((rows.len(), keys.len()), (48, 48));
+}
+
+#[test]
+fn a_batch_past_the_file_size_limit_stops_with_a_message_leaves_no_temporary_and_resumes() {
+    let work = tempfile::tempdir().unwrap();
+    for k in 0..2 {
+        generate(&work.path().join(format!("s{k}.tiff")), 48, k + 30);
+    }
+    let m = work.path().join("m.toml");
+    std::fs::write(
+        &m,
+        "maps = true\n[material]\nmodulus = \"100GPa\"\n[loads]\npressures = { from = \"10MPa\", to = \"1GPa\", count = 6 }\n[[surface]]\npath = \"s*.tiff\"\n",
+    )
+    .unwrap();
+    let out = work.path().join("out");
+    let batch = format!(
+        "{} batch {} -o {} --quiet --jobs 2",
+        crate::common::bin().to_str().unwrap(),
+        m.to_str().unwrap(),
+        out.to_str().unwrap()
+    );
+    // 16 KiB a file: the maps and, after a few rows, the record go past it.
+    let o = Command::new("bash").args(["-c", &format!("ulimit -f 16; exec {batch}")]).output().unwrap();
+    refused(&o, 1, &["File too large"]);
+    let stopped = complete_rows(&out.join("results.jsonl"));
+    assert!(stopped.len() < 12, "the limit was not reached");
+    let temporaries: Vec<PathBuf> = walk(&out).into_iter().filter(|p| p.to_string_lossy().ends_with(".tmp")).collect();
+    assert!(temporaries.is_empty(), "{temporaries:?}");
+    let text = ok(&Command::new("bash").args(["-c", &batch]).output().unwrap());
+    assert!(text.contains("12 cases in this run"), "{text}");
+    let rows = complete_rows(&out.join("results.jsonl"));
+    assert_eq!(rows.len(), 12);
+    assert!(out.join("maps/s1.tiff").read_dir().unwrap().count() == 6, "every case has its maps");
+}
+
+/// Every file under `dir`.
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap().flatten() {
+        let path = entry.path();
+        if path.is_dir() { files.extend(walk(&path)) } else { files.push(path) }
+    }
+    files
+}
+
 #[test]
 fn a_solve_larger_than_the_memory_is_refused_unless_forced() {
     let dir = tempfile::tempdir().unwrap();
