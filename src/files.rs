@@ -156,6 +156,65 @@ pub fn regular_file(path: &Path) -> std::io::Result<u64> {
     Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{what}, not a file asperity can read")))
 }
 
+/// Why `path` cannot be a folder that asperity makes (with the folders
+/// above it) and writes into, checked before any work whose results would
+/// go there: a file in its place, an existing folder above it that is not a
+/// folder (a file, a device), or one that cannot be written to. `None` when
+/// it can be. Nothing is created.
+pub fn unusable_folder(path: &Path) -> Option<String> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => return unwritable(path),
+        Ok(_) => return Some("a file is there, where a folder is needed".into()),
+        Err(_) => {}
+    }
+    // The nearest folder above that exists must be a folder, writable.
+    let mut above = path.parent();
+    while let Some(p) = above {
+        let p = if p.as_os_str().is_empty() { Path::new(".") } else { p };
+        match std::fs::metadata(p) {
+            Ok(m) if m.is_dir() => return unwritable(p),
+            Ok(_) => return Some(format!("{} is not a folder", p.display())),
+            Err(_) => above = p.parent(),
+        }
+    }
+    None
+}
+
+/// Why `path` cannot be a file that asperity writes (through a temporary
+/// beside it): a folder in its place, or a folder to hold it that does not
+/// exist, is not a folder or cannot be written to. `None` when it can be.
+pub fn unusable_file(path: &Path) -> Option<String> {
+    if path.is_dir() {
+        return Some("a folder is there, where a file is to be written".into());
+    }
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(folder) {
+        Ok(m) if m.is_dir() => unwritable(folder),
+        Ok(_) => Some(format!("{} is not a folder", folder.display())),
+        Err(e) => Some(format!("its folder {}: {}", folder.display(), message_only(e))),
+    }
+}
+
+/// Why the folder `dir` cannot be written to, if it cannot.
+fn unwritable(dir: &Path) -> Option<String> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+        // SAFETY: `c` is a valid NUL-terminated path for the call's duration.
+        if unsafe { libc::access(c.as_ptr(), libc::W_OK) } != 0 {
+            let e = std::io::Error::last_os_error();
+            return Some(format!("{} cannot be written to: {e}", dir.display()));
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+    None
+}
+
 /// Deletes every temporary being written; for a signal handler, before the
 /// process exits.
 pub fn remove_temporaries() {
@@ -235,6 +294,25 @@ mod tests {
         // as a source.
         assert!(message.contains("at path") && message.contains("os error"), "{message}");
         assert!(std::error::Error::source(&e).is_none(), "{message}");
+    }
+
+    #[test]
+    fn output_paths_that_cannot_be_a_folder_or_a_file_are_told_before_anything_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("file");
+        std::fs::write(&file, "x").unwrap();
+        assert_eq!(unusable_folder(&dir.path().join("new/deeper")), None);
+        assert_eq!(unusable_folder(dir.path()), None);
+        assert!(unusable_folder(&file).unwrap().contains("a file is there"));
+        let e = unusable_folder(&file.join("maps")).unwrap();
+        assert!(e.contains("is not a folder") && e.contains("file"), "{e}");
+        assert!(unusable_folder(Path::new("/dev/null/maps")).unwrap().contains("/dev/null is not a folder"));
+        assert!(!dir.path().join("new").exists(), "nothing is created");
+        assert_eq!(unusable_file(&dir.path().join("psd.csv")), None);
+        assert_eq!(unusable_file(&file), None, "an existing file is replaced");
+        assert!(unusable_file(dir.path()).unwrap().contains("a folder is there"));
+        assert!(unusable_file(&dir.path().join("none/psd.csv")).unwrap().contains("No such file"));
+        assert!(unusable_file(&file.join("psd.csv")).unwrap().contains("is not a folder"));
     }
 
     #[test]

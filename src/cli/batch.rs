@@ -20,7 +20,7 @@ pub struct BatchArgs {
     /// The batch manifest (TOML): [material], [solver], [loads], [[surface]].
     pub manifest: PathBuf,
     /// Results folder [default: <manifest>-results beside the manifest].
-    #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
+    #[arg(short = 'o', long = "out", value_name = "OUTDIR", value_parser = super::output_folder)]
     pub out: Option<PathBuf>,
     /// Threads (0: every core; at most 64, and at most 4 times the cores).
     #[arg(long, value_name = "N", default_value_t = 0, value_parser = jobs)]
@@ -47,7 +47,7 @@ pub struct MergeArgs {
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
     /// The merged results folder.
-    #[arg(short = 'o', long = "out", value_name = "OUTDIR", required = true)]
+    #[arg(short = 'o', long = "out", value_name = "OUTDIR", required = true, value_parser = super::output_folder)]
     pub out: PathBuf,
 }
 

@@ -21,7 +21,7 @@ use super::{Outcome, plausible, usage};
 pub struct GenerateArgs {
     /// Output file: .tif/.tiff (float32 with the pixel size), .gsf, .nc (NetCDF as
     /// contact.engineering reads it), or .txt (ASCII matrix with header).
-    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    #[arg(short = 'o', long = "out", value_name = "FILE", value_parser = super::output_file)]
     pub out: PathBuf,
     /// Points, N (square) or NXxNY.
     #[arg(long, value_name = "N|NXxNY", default_value = "256", value_parser = grid)]

@@ -253,6 +253,27 @@ fn plausible(meaning: Meaning) -> impl Fn(&str) -> Result<f64, String> + Clone +
     move |text| parse_plausible(text, meaning).map_err(|e| e.to_string())
 }
 
+/// clap value parser for a folder asperity writes into (`--maps`, `batch
+/// -o`): refused at once, as a usage error naming it, when it cannot be one.
+fn output_folder(text: &str) -> Result<std::path::PathBuf, String> {
+    let path = std::path::PathBuf::from(text);
+    match asperity::files::unusable_folder(&path) {
+        Some(why) => Err(format!("{} cannot be the folder to write into: {why}", path.display())),
+        None => Ok(path),
+    }
+}
+
+/// clap value parser for a file asperity writes (`--psd`, `generate -o`,
+/// `render -o`): refused at once, as a usage error naming it, when it cannot
+/// be written.
+fn output_file(text: &str) -> Result<std::path::PathBuf, String> {
+    let path = std::path::PathBuf::from(text);
+    match asperity::files::unusable_file(&path) {
+        Some(why) => Err(format!("{} cannot be written: {why}", path.display())),
+        None => Ok(path),
+    }
+}
+
 /// clap value parser for map sizes: the longer side of a map in pixels.
 fn map_size(text: &str) -> Result<u32, String> {
     let n: i64 = text.trim().parse().map_err(|_| format!("'{text}' is not a whole number of pixels"))?;

@@ -50,7 +50,7 @@ pub struct RenderArgs {
 /// clap value parser for `--out`: a file whose extension names a format
 /// asperity draws, checked before anything is read or written.
 fn picture_file(text: &str) -> Result<PathBuf, String> {
-    let path = PathBuf::from(text);
+    let path = super::output_file(text)?;
     PictureFormat::of(&path)?;
     Ok(path)
 }

@@ -134,7 +134,7 @@ pub struct SolveArgs {
     pub nu: Option<f64>,
     /// Write the maps of every case into DIR/<load>/: pressure.png, contact.png, gap.png,
     /// pressure.tiff (Pa), gap.tiff (m), displacement.tiff (the elastic deflection u = K p, m).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", value_parser = super::output_folder)]
     pub maps: Option<PathBuf>,
     /// Longer side of each drawn map in pixels, 16 to 8192 [default: the grid scaled by a whole
     /// factor: enlarged within 400 pixels, or reduced to within 1024].

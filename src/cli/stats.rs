@@ -29,7 +29,7 @@ pub struct StatsArgs {
     #[arg(long)]
     pub json: bool,
     /// Write the power spectral densities (radial 2-D and 1-D along x) to this CSV file.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = super::output_file)]
     pub psd: Option<PathBuf>,
     /// Treat the surface as periodic for the PSD (no window).
     #[arg(long)]

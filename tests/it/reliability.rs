@@ -304,11 +304,24 @@ fn an_output_folder_that_cannot_be_written_is_an_error_naming_it() {
     let s = dir.path().join("s.tiff");
     generate(&s, 16, 4);
     let m = manifest(dir.path(), "[[surface]]\npath = \"s.tiff\"\n");
-    // A folder under a device file cannot be made, not even by root.
-    refused(&run(&["batch", m.to_str().unwrap(), "-o", "/dev/null/results"]), 1, &["/dev/null/results"]);
-    refused(&solve(&s, &["--maps", "/dev/null/maps"]), 1, &["/dev/null/maps"]);
-    refused(&run(&["stats", s.to_str().unwrap(), "--psd", "/dev/null/psd.csv"]), 1, &["/dev/null/psd.csv"]);
-    refused(&run(&["generate", "-o", "/dev/null/x.tiff"]), 1, &["/dev/null/x.tiff"]);
+    // A folder under a device file cannot be made, not even by root: a
+    // usage error naming the path, before anything is read or solved.
+    let why = "/dev/null is not a folder";
+    refused(&run(&["batch", m.to_str().unwrap(), "-o", "/dev/null/results"]), 2, &["/dev/null/results", why]);
+    refused(&solve(&s, &["--maps", "/dev/null/maps"]), 2, &["--maps", "/dev/null/maps", why]);
+    refused(&run(&["stats", s.to_str().unwrap(), "--psd", "/dev/null/psd.csv"]), 2, &["/dev/null/psd.csv", why]);
+    refused(&run(&["generate", "-o", "/dev/null/x.tiff"]), 2, &["/dev/null/x.tiff", why]);
+    refused(&run(&["render", s.to_str().unwrap(), "-o", "/dev/null/x.png"]), 2, &["/dev/null/x.png", why]);
+    refused(&run(&["merge", dir.path().to_str().unwrap(), "-o", "/dev/null/m"]), 2, &["/dev/null/m", why]);
+    // A file where the maps' folder would be, or a folder where a file
+    // would be: the same, and nothing is solved (a slow solve would show).
+    let file = dir.path().join("taken");
+    std::fs::write(&file, "mine").unwrap();
+    let o = solve(&s, &["--maps", file.to_str().unwrap(), "--pressure", "1MPa", "--pressure", "2MPa"]);
+    refused(&o, 2, &["--maps", "taken", "a file is there"]);
+    assert!(o.stdout.is_empty());
+    refused(&run(&["stats", s.to_str().unwrap(), "--psd", dir.path().to_str().unwrap()]), 2, &["a folder is there"]);
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }
 
 #[test]
