@@ -30,14 +30,25 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut temp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(folder)
-        .map_err(message_only)?;
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    // Created as `touch` would create the file (0666 less the umask), not
+    // the temporary's private 0600: the result is for colleagues too.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut temp = builder.tempfile_in(folder).map_err(message_only)?;
     let temp_path = temp.path().to_path_buf();
     temporaries().push(temp_path.clone());
     let result = (|| {
+        // A file replaced keeps its mode, as a file written over in place
+        // would (a link is replaced, and its target's mode is not taken).
+        if let Some(existing) = std::fs::symlink_metadata(path).ok().filter(|m| m.is_file()) {
+            temp.as_file().set_permissions(existing.permissions())?;
+        }
         temp.write_all(bytes)?;
         temp.as_file().sync_all()?;
         temp.persist(path).map(|_| ()).map_err(|e| e.error)
@@ -244,6 +255,25 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
             .collect();
         assert_eq!(names.len(), 2, "{names:?}");
+    }
+
+    #[test]
+    fn files_written_are_as_readable_as_the_umask_allows_and_replaced_files_keep_their_mode() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        // The umask of this process, as the kernel applies it to a new file.
+        let probe = dir.path().join("probe");
+        std::fs::File::create(&probe).unwrap();
+        let touched = mode(&probe);
+        let new = dir.path().join("new.csv");
+        write_atomically(&new, b"rows").unwrap();
+        assert_eq!(mode(&new), touched, "as touch would make it");
+        let old = dir.path().join("old.csv");
+        std::fs::write(&old, "old").unwrap();
+        std::fs::set_permissions(&old, std::fs::Permissions::from_mode(0o640)).unwrap();
+        write_atomically(&old, b"new").unwrap();
+        assert_eq!((mode(&old), std::fs::read_to_string(&old).unwrap().as_str()), (0o640, "new"));
     }
 
     #[test]

@@ -603,3 +603,31 @@ fn a_case_that_does_not_converge_is_flagged_everywhere_and_the_batch_goes_on() {
     let o = run(&["stats", out.join("maps/s1.tiff/100MPa/gap.tiff").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("did not converge"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn output_files_honour_the_umask_and_a_replaced_file_keeps_its_mode() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let s = dir.path().join("s.tiff");
+    generate(&s, 16, 8);
+    let m = dir.path().join("m.toml");
+    let text = "maps = true\n[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"s.tiff\"\n";
+    std::fs::write(&m, text).unwrap();
+    let out = dir.path().join("out");
+    let psd = dir.path().join("psd.csv");
+    std::fs::write(&psd, "old").unwrap();
+    std::fs::set_permissions(&psd, std::fs::Permissions::from_mode(0o664)).unwrap();
+    let bin = crate::common::bin();
+    let bin = bin.to_str().unwrap();
+    let (m, o, s, p) = (m.to_str().unwrap(), out.to_str().unwrap(), s.to_str().unwrap(), psd.to_str().unwrap());
+    let script = format!("umask 022 && {bin} batch {m} -o {o} --quiet && {bin} stats {s} --psd {p}");
+    let done = Command::new("bash").args(["-c", &script]).output().unwrap();
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let written: Vec<PathBuf> = walk(&out).into_iter().filter(|p| !p.ends_with(".asperity-lock")).collect();
+    assert!(written.iter().any(|p| p.ends_with("pressure.png")) && written.len() > 8, "{written:?}");
+    for path in &written {
+        assert_eq!(mode(path), 0o644, "{}", path.display());
+    }
+    assert_eq!(mode(&psd), 0o664, "a file replaced keeps its mode");
+}
