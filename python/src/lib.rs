@@ -40,8 +40,14 @@ create_exception!(
 
 // ---------------------------------------------------------------- errors
 
+/// The message of an error, printable: the text of a file or a name it
+/// quotes has its control characters escaped (`asperity::printable`).
+fn text(e: impl std::fmt::Display) -> String {
+    asperity::printable::escaped(&e.to_string()).into_owned()
+}
+
 fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(text(e))
 }
 
 /// A failure to read or prepare a file: `asperity.Error`, except a channel
@@ -50,8 +56,8 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 fn prepare_error(e: PrepareError) -> PyErr {
     match &e {
         PrepareError::Read(r) if matches!(r.problem, ReadProblem::NoChannel(_)) => value_error(e),
-        _ if e.is_too_large() => PyMemoryError::new_err(e.to_string()),
-        _ => Error::new_err(e.to_string()),
+        _ if e.is_too_large() => PyMemoryError::new_err(text(e)),
+        _ => Error::new_err(text(e)),
     }
 }
 
@@ -61,13 +67,15 @@ fn contact_error(e: ContactError) -> PyErr {
 }
 
 fn batch_error(e: BatchError) -> PyErr {
-    Error::new_err(e.to_string())
+    Error::new_err(text(e))
 }
 
 fn warn(py: Python<'_>, messages: &[String]) -> PyResult<()> {
     let category = py.get_type::<PyUserWarning>();
     for m in messages {
-        PyErr::warn(py, &category, &std::ffi::CString::new(m.as_str()).unwrap_or_default(), 1)?;
+        // Escaped, a message holds no NUL that would empty it.
+        let m = std::ffi::CString::new(text(m)).unwrap_or_default();
+        PyErr::warn(py, &category, &m, 1)?;
     }
     Ok(())
 }

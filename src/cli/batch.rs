@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use asperity::batch::{
     Observer, Plan, ResultRow, RunOptions, Shard, default_results_folder, merge, run_manifest, surface_folder,
 };
+use asperity::printable::escaped;
 use asperity::units::format_pressure;
 
 use super::{Outcome, count, usage};
@@ -80,17 +81,18 @@ impl Observer for Progress {
             self.bar.suspend(|| {
                 eprintln!(
                     "asperity: warning: {} at {}: the solve {why}",
-                    row.surface,
+                    escaped(&row.surface),
                     format_pressure(row.case.mean_pressure_pa)
                 )
             });
         }
     }
     fn task_failed(&self, surface: &str, error: &str) {
+        let (surface, error) = (escaped(surface), escaped(error));
         self.bar.suspend(|| eprintln!("asperity: error: {surface}: {error}; going on with the other surfaces"));
     }
     fn warning(&self, message: &str) {
-        self.bar.suspend(|| eprintln!("asperity: warning: {message}"));
+        self.bar.suspend(|| eprintln!("asperity: warning: {}", escaped(message)));
     }
 }
 
@@ -141,7 +143,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         count(summary.failed_surfaces, "failed surface", "failed surfaces")
     );
     for (surface, reason) in &summary.failures {
-        println!("failed: {surface}: {reason}");
+        println!("failed: {}: {}", escaped(surface), escaped(reason));
     }
     if !summary.failures.is_empty() {
         println!("(the failed surfaces are listed in {})", out.join("failed.csv").display());
@@ -153,7 +155,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     for s in plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).map(|(_, s)| s) {
         let stem = surface_folder(&s.name);
         if stem != s.name {
-            println!("files of surface '{}' are named '{stem}' (maps/, curves/, plots/)", s.name);
+            println!("files of surface '{}' are named '{stem}' (maps/, curves/, plots/)", escaped(&s.name));
         }
     }
     println!("results: {} (results.csv, results.jsonl, curves/)", out.display());
@@ -186,7 +188,7 @@ fn print_rows(rows: &[ResultRow]) {
     for r in rows.iter().take(MAX_ROWS) {
         println!(
             "{:<28} {:>14} {:>13.6} {:>16.6} {:>6} {:>5}",
-            r.surface,
+            escaped(&r.surface),
             format_pressure(r.case.mean_pressure_pa),
             r.case.area_fraction,
             r.case.plastic_fraction,

@@ -67,7 +67,7 @@ impl InputArgs {
 /// Prints warnings about a surface on stderr.
 pub fn warn(warnings: &[String]) {
     for w in warnings {
-        eprintln!("asperity: warning: {w}");
+        eprintln!("asperity: warning: {}", asperity::printable::escaped(w));
     }
 }
 

@@ -184,7 +184,8 @@ pub fn main() -> ExitCode {
         Ok(Outcome::NotConverged) => ExitCode::from(EXIT_NOT_CONVERGED),
         Ok(Outcome::Failed) => ExitCode::FAILURE,
         Err(e) => {
-            eprintln!("asperity: error: {}", error_message(&e));
+            // One line, whatever text of a file or a name it quotes.
+            eprintln!("asperity: error: {}", asperity::printable::escaped(&error_message(&e)));
             ExitCode::from(exit_code(&e))
         }
     }

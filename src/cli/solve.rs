@@ -304,9 +304,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     drop(surface);
     let setup_seconds = started.elapsed().as_secs_f64();
 
-    for w in contact.warnings() {
-        eprintln!("asperity: warning: {}: {w}", args.surface.display());
-    }
+    warn(&contact.warnings().iter().map(|w| format!("{}: {w}", args.surface.display())).collect::<Vec<_>>());
     let report = Report {
         version: asperity::VERSION,
         surface: args.surface.display().to_string(),

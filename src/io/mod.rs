@@ -226,6 +226,56 @@ pub enum ReadProblem {
     Unsupported(String),
 }
 
+impl ReadProblem {
+    /// The problem with the file's text it quotes made printable
+    /// ([`crate::printable::escaped`]).
+    pub fn printable(self) -> Self {
+        use crate::printable::escape_in_place as escape;
+        match self {
+            ReadProblem::Io(e) => {
+                let text = e.to_string();
+                match crate::printable::escaped(&text) {
+                    std::borrow::Cow::Borrowed(_) => ReadProblem::Io(e),
+                    std::borrow::Cow::Owned(safe) => ReadProblem::Io(std::io::Error::new(e.kind(), safe)),
+                }
+            }
+            ReadProblem::Line { line, mut message } => {
+                escape(&mut message);
+                ReadProblem::Line { line, message }
+            }
+            ReadProblem::Malformed { format, mut message } => {
+                escape(&mut message);
+                ReadProblem::Malformed { format, message }
+            }
+            ReadProblem::NoData(mut m) => {
+                escape(&mut m);
+                ReadProblem::NoData(m)
+            }
+            ReadProblem::Tiff(mut m) => {
+                escape(&mut m);
+                ReadProblem::Tiff(m)
+            }
+            ReadProblem::Gsf(mut m) => {
+                escape(&mut m);
+                ReadProblem::Gsf(m)
+            }
+            ReadProblem::X3p(mut m) => {
+                escape(&mut m);
+                ReadProblem::X3p(m)
+            }
+            ReadProblem::NoChannel(mut m) => {
+                escape(&mut m);
+                ReadProblem::NoChannel(m)
+            }
+            ReadProblem::Unsupported(mut m) => {
+                escape(&mut m);
+                ReadProblem::Unsupported(m)
+            }
+            other @ (ReadProblem::Empty | ReadProblem::TooLarge(_)) => other,
+        }
+    }
+}
+
 impl From<std::io::Error> for ReadProblem {
     fn from(e: std::io::Error) -> Self {
         ReadProblem::Io(e)
@@ -420,8 +470,16 @@ pub fn detect_format(bytes: &[u8]) -> Option<Format> {
     READERS.iter().find(|r| (r.sniff)(bytes)).map(|r| r.format)
 }
 
-/// Reads every channel of a file held in memory.
+/// Reads every channel of a file held in memory. Every text taken from the
+/// file (channel names, units, metadata, notes, warnings, and the file's
+/// text quoted in an error) comes back printable: its control characters
+/// escaped ([`crate::printable`]), whatever the reader.
 pub fn scan_bytes(bytes: &[u8], options: &ReadOptions) -> Result<Scan, ReadProblem> {
+    read_any(bytes, options).map(Scan::printable).map_err(ReadProblem::printable)
+}
+
+/// [`scan_bytes`] before its text is made printable.
+fn read_any(bytes: &[u8], options: &ReadOptions) -> Result<Scan, ReadProblem> {
     if bytes.is_empty() {
         return Err(ReadProblem::Empty);
     }
@@ -594,6 +652,60 @@ mod tests {
     #[test]
     fn empty_input_is_refused() {
         assert!(matches!(read_bytes(b"", &ReadOptions::default()), Err(ReadProblem::Empty)));
+    }
+
+    /// Every text of a scan, or the message of the error.
+    fn texts(result: &Result<Scan, ReadProblem>) -> Vec<String> {
+        match result {
+            Err(e) => vec![e.to_string()],
+            Ok(scan) => {
+                let mut all: Vec<String> = scan.notes.iter().chain(&scan.warnings).cloned().collect();
+                for c in &scan.channels {
+                    all.push(c.name.clone());
+                    all.extend(c.unit.clone());
+                }
+                for (k, v) in &scan.metadata {
+                    all.extend([k.clone(), v.clone()]);
+                }
+                all
+            }
+        }
+    }
+
+    #[test]
+    fn text_quoted_from_a_file_comes_back_printable_whatever_the_reader() {
+        let safe = |r: &Result<Scan, ReadProblem>| texts(r).iter().all(|t| !t.chars().any(crate::printable::is_unsafe));
+        // A GSF whose title and unit hold escape sequences.
+        let gsf = |title: &str, unit: &str| {
+            let mut b = format!("Gwyddion Simple Field 1.0\nXRes = 2\nYRes = 1\nTitle = {title}\nZUnits = {unit}\n")
+                .into_bytes();
+            b.push(0);
+            while b.len() % 4 != 0 {
+                b.push(0);
+            }
+            b.extend_from_slice(&[0u8; 8]);
+            b
+        };
+        let scan = scan_bytes(&gsf("\x1b[31mred\x1b]0;pwned\x07", "m"), &ReadOptions::default()).unwrap();
+        assert_eq!(scan.channels[0].name, "\\x1b[31mred\\x1b]0;pwned\\x07");
+        let e = scan_bytes(&gsf("t", "\x1b[2J"), &ReadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("ZUnits = \\x1b[2J is not a length unit"), "{e}");
+        // Latin-1 text with the 8-bit CSI (0x9b) and a bidirectional override
+        // in UTF-8, in a channel name and in a token that is not a number.
+        let text = b"# Channel: a\x9b2Jb\n# Value units: nm\n1 2\n3 4\n";
+        assert_eq!(scan_bytes(text, &ReadOptions::default()).unwrap().channels[0].name, "a\\u{9b}2Jb");
+        let text = "1 2\n3 x\u{202e}y\n".as_bytes();
+        let e = scan_bytes(text, &ReadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("x\\u{202e}y") && safe(&Err(ReadProblem::NoData(e.clone()))), "{e}");
+        // Every reader, on damaged copies of its format's first bytes with
+        // control characters written in: whatever it says is printable.
+        const CONTROLS: &[u8] = b"\x1b\x9b\x07\x08\r\n\x00=:[ ";
+        for (head, format) in heads() {
+            testing::Damage { palette: CONTROLS, cut_every: 5 }.copies(&head, 400, |bytes| {
+                let result = scan_bytes(bytes, &ReadOptions::default());
+                assert!(safe(&result), "{format:?}: {:?}", texts(&result));
+            });
+        }
     }
 }
 

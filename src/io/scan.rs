@@ -122,6 +122,26 @@ impl Scan {
         Scan { channels: vec![channel], ..Scan::new(format) }
     }
 
+    /// The scan with every text taken from the file made printable
+    /// ([`crate::printable::escaped`]): channel names and units, metadata,
+    /// notes and warnings. A channel whose name holds a control character
+    /// is then chosen by the escaped name that `asperity info` shows.
+    pub fn printable(mut self) -> Self {
+        use crate::printable::escape_in_place as escape;
+        for c in &mut self.channels {
+            escape(&mut c.name);
+            if let Some(unit) = &mut c.unit {
+                escape(unit);
+            }
+        }
+        for (key, value) in &mut self.metadata {
+            escape(key);
+            escape(value);
+        }
+        self.notes.iter_mut().chain(&mut self.warnings).for_each(escape);
+        self
+    }
+
     /// The index of the channel a command uses when none is asked for: the
     /// first whose name says it holds heights (Height, Topography, Z,
     /// ZSensor...) and whose values are lengths; else the first of lengths;

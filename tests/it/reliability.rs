@@ -631,3 +631,52 @@ fn output_files_honour_the_umask_and_a_replaced_file_keeps_its_mode() {
     }
     assert_eq!(mode(&psd), 0o664, "a file replaced keeps its mode");
 }
+
+/// A GSF file of 2 x 2 heights (m) with `title` and the unit `unit`.
+fn gsf_with(path: &Path, title: &str, unit: &str) {
+    let mut b = format!(
+        "Gwyddion Simple Field 1.0\nXRes = 2\nYRes = 2\nXReal = 2e-6\nYReal = 2e-6\nXYUnits = m\nTitle = {title}\nZUnits = {unit}\n"
+    )
+    .into_bytes();
+    b.push(0);
+    while b.len() % 4 != 0 {
+        b.push(0);
+    }
+    for v in [0f32, 1e-7, 2e-7, 0.0] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn no_byte_of_an_input_file_reaches_the_terminal_raw() {
+    let dir = tempfile::tempdir().unwrap();
+    let raw = |o: &Output| o.stdout.iter().chain(&o.stderr).any(|&b| b == 0x1b || b == 0x07);
+    let named = dir.path().join("named.gsf");
+    gsf_with(&named, "\x1b]0;pwned\x07\x1b[2J", "m");
+    for args in [vec!["info"], vec!["info", "--json"], vec!["stats"]] {
+        let mut args = args.clone();
+        args.push(named.to_str().unwrap());
+        let o = run(&args);
+        assert!(o.status.success() && !raw(&o), "{args:?}: {}", String::from_utf8_lossy(&o.stdout));
+    }
+    let o = run(&["info", named.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("\\x1b]0;pwned\\x07\\x1b[2J"));
+    // A unit the reader quotes in its error; a channel asked for that is not
+    // there (the error lists the file's names).
+    let unit = dir.path().join("unit.gsf");
+    gsf_with(&unit, "t", "\x1b[2J\x1b[31m");
+    let o = solve(&unit, &[]);
+    refused(&o, 1, &["unit.gsf", "\\x1b[2J\\x1b[31m"]);
+    assert!(!raw(&o));
+    let o = solve(&named, &["--channel", "none"]);
+    assert!(!raw(&o), "{}", String::from_utf8_lossy(&o.stderr));
+    // A surface name in a manifest, in the table and messages of a batch.
+    let m = dir.path().join("m.toml");
+    let text = "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"1MPa\"]\n[[surface]]\npath = \"named.gsf\"\nname = \"\\u001b[31mred\"\n[[surface]]\npath = \"unit.gsf\"\nname = \"u\\u0007\"\n";
+    std::fs::write(&m, text).unwrap();
+    let o = run(&["batch", m.to_str().unwrap(), "--quiet", "-o", dir.path().join("out").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!raw(&o), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("\\x1b[31mred"));
+}
