@@ -318,6 +318,17 @@ impl Contact {
         Ok(solution)
     }
 
+    /// Refuses, before any solve, loads or approaches (`values`, as
+    /// `control` says) so far beyond the scale of this surface and modulus
+    /// that their solves would overflow a double
+    /// ([`crate::solver::SolverError::BeyondDouble`]).
+    pub fn check_scale(&self, control: Control, values: &[f64]) -> Result<(), ContactError> {
+        for &v in values {
+            self.solver.check_scale(control, v)?;
+        }
+        Ok(())
+    }
+
     /// Forgets the previous solution: the next solve starts afresh.
     pub fn forget(&mut self) {
         self.solved_before = false;

@@ -273,6 +273,11 @@ fn format_si(value: f64, unit: &str) -> String {
         return format!("{value} {unit}");
     }
     let a = value.abs();
+    // Past the prefixes (a thousand tera, a thousandth of femto) the
+    // number is written with its exponent, not as hundreds of digits.
+    if !(1e-18..1e15).contains(&a) {
+        return format!("{value:.3e} {unit}");
+    }
     let (factor, prefix) = PREFIXES.iter().find(|(f, _)| a >= *f * 0.9995).copied().unwrap_or((1e-15, "f"));
     format!("{:.3} {prefix}{unit}", value / factor)
 }
@@ -280,6 +285,14 @@ fn format_si(value: f64, unit: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_past_the_prefixes_are_written_with_their_exponent() {
+        assert_eq!(format_pressure(1.7908954600460695e115), "1.791e115 Pa");
+        assert_eq!(format_length(-3e-20), "-3.000e-20 m");
+        assert_eq!(format_pressure(999e12), "999.000 TPa");
+        assert_eq!(format_length(2e-15), "2.000 fm");
+    }
 
     #[test]
     fn bare_numbers_are_si_only_where_plausible() {

@@ -17,7 +17,7 @@ use crate::export::{
 use crate::memory::{Extras, TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
-use crate::stress::check_grid;
+use crate::stress::check_request;
 use crate::surface::SurfaceError;
 
 /// A share of the cases for one process of a cluster job: the tasks whose
@@ -297,8 +297,8 @@ fn run_task(
         observer.warning(w);
     }
     let grid = prepared.grid;
-    if plan.stress.is_some() {
-        check_grid(grid)
+    if let Some(request) = &plan.stress {
+        check_request(&request.depths, grid)
             .map_err(|e| TaskError::Case(format!("{}: stress: {e}", surface.spec.path.display()), lost(0)))?;
     }
     let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };

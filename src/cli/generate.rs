@@ -68,7 +68,10 @@ fn grid(text: &str) -> Result<(usize, usize), String> {
         Some((a, b)) => (parse(a)?, parse(b)?),
         None => (parse(text)?, parse(text)?),
     };
-    if nx < 2 || ny < 2 || nx * ny > 1 << 28 {
+    // Checked: a product that wraps round (2^32 x 2^32 is 0 in 64 bits)
+    // would pass any bound.
+    let points = nx.checked_mul(ny).filter(|&n| n <= 1 << 28);
+    if nx < 2 || ny < 2 || points.is_none() {
         return Err(format!("grid {nx} x {ny}: need at least 2 x 2 and at most 2^28 points"));
     }
     Ok((nx, ny))
@@ -77,7 +80,11 @@ fn grid(text: &str) -> Result<(usize, usize), String> {
 pub fn run(args: GenerateArgs) -> Result<Outcome> {
     let (nx, ny) = args.grid;
     // The spectrum (16 bytes a point), the heights and their copies, and the file.
-    asperity::memory::check((nx * ny) as u64 * 64, || format!("generating a surface of {nx} x {ny} points"))?;
+    let points =
+        nx.checked_mul(ny).ok_or_else(|| usage(format!("grid {nx} x {ny}: more points than a number holds")))?;
+    asperity::memory::check((points as u64).saturating_mul(64), || {
+        format!("generating a surface of {nx} x {ny} points")
+    })?;
     let dx = args.pixel_size;
     if !(dx.is_finite() && dx > 0.0) {
         return Err(usage(format!("--pixel-size must be positive, got {dx} m")));

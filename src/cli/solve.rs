@@ -19,7 +19,7 @@ use asperity::units::{Meaning, format_length};
 
 use asperity::export::{CaseLabel, StressMaps, case_folders, imposed_text, stresses_below, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
-use asperity::stress::{Depths, StressRequest, check_grid};
+use asperity::stress::{Depths, StressRequest, check_request};
 
 use super::input::{InputArgs, warn};
 use super::solve_report::{Materials, Printer, Report, StressReport, Style};
@@ -275,8 +275,9 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    if stress.is_some() {
-        check_grid(grid).map_err(|e| usage(format!("{}: --stress: {e}", args.surface.display())))?;
+    if let Some(request) = &stress {
+        check_request(&request.physics.depths, grid)
+            .map_err(|e| usage(format!("{}: --stress: {e}", args.surface.display())))?;
     }
     if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.physics.depths) {
         let pixel = grid.dx.max(grid.dy);
@@ -299,6 +300,11 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         .check_resolution(args.check_resolution)
         .build()
         .with_context(|| args.surface.display().to_string())?;
+    let flag = match control {
+        Control::Load => "--pressure",
+        Control::Approach => "--approach",
+    };
+    contact.check_scale(control, imposed).map_err(|e| usage(format!("{flag}: {e}")))?;
     // The contact keeps what it needs of the surface (its separation and
     // statistics): the heights need not stay beside it through the solves.
     drop(surface);

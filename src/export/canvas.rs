@@ -50,7 +50,8 @@ impl Size {
     /// Width of `text` (px).
     pub fn width(self, text: &str) -> i32 {
         let f = self.font();
-        (text.chars().count() as u32 * (f.character_size.width + f.character_spacing)) as i32
+        let advance = (f.character_size.width + f.character_spacing) as usize;
+        i32::try_from(text.chars().count().saturating_mul(advance)).unwrap_or(i32::MAX)
     }
 }
 

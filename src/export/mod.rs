@@ -356,12 +356,16 @@ pub fn write_von_mises_map(
     write(&dir.join(format!("{stem}.tiff")), &tiff_bytes(von_mises, grid, Quantity::Pressure, s))
 }
 
+/// The most cells along each side of a vertical section's picture values.
+const SECTION_CELLS: f64 = 2048.0;
+
 /// Writes `von-mises-section.png` into `dir`: the von Mises stress of
 /// `section` (Pa) below the case `s`, around grid column `column` (the
 /// largest stress), depth growing downwards to the deepest row. The
 /// picture's cells are square, the smaller of the pixel size and the depth
 /// step, each showing the nearest node and depth, so that the scale bar
-/// holds both ways; the window is four times the depth wide, or the scan.
+/// holds both ways (at most [`SECTION_CELLS`] a side); the window is four
+/// times the depth wide, or the scan.
 pub fn write_von_mises_section(
     dir: &Path,
     section: &Section,
@@ -374,8 +378,11 @@ pub fn write_von_mises_section(
     create_folder(dir)?;
     let deepest = section.depths.iter().fold(0.0f64, |m, &d| m.max(d));
     let step = deepest / section.depths.len().max(1) as f64;
-    let cell = grid.dx.min(step);
     let width_m = (4.0 * deepest).min(grid.nx as f64 * grid.dx);
+    // At most SECTION_CELLS cells each way: a picture of at most 8192
+    // pixels shows no more, and a depth of metres below a scan of
+    // micrometres would otherwise ask for more cells than memory holds.
+    let cell = grid.dx.min(step).max(deepest.max(width_m) / SECTION_CELLS);
     let (columns, rows) = (((width_m / cell).round() as usize).max(1), ((deepest / cell).round() as usize).max(1));
     let left = column as f64 * grid.dx - 0.5 * width_m;
     let left = left.clamp(0.0, ((grid.nx as f64 - 1.0) * grid.dx - width_m).max(0.0));

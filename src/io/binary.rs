@@ -296,7 +296,9 @@ pub struct RawSamples {
 impl RawSamples {
     /// Bytes the samples take in the file.
     pub(super) fn byte_len(&self) -> usize {
-        self.nx * self.ny * self.sample.size()
+        // Bounded where the samples are found (`Cursor::raw_samples`);
+        // saturating all the same, so that no product wraps round.
+        self.nx.saturating_mul(self.ny).saturating_mul(self.sample.size())
     }
 
     /// Values are `stored * scale + shift`.
@@ -327,7 +329,9 @@ impl RawSamples {
     /// Refuses to decode a map larger than the memory this process may take.
     fn check_memory(&self) -> Result<(), ReadProblem> {
         let (nx, ny) = (self.nx, self.ny);
-        crate::memory::check((nx * ny) as u64 * 8, || format!("decoding a map of {nx} x {ny} points"))?;
+        crate::memory::check((nx.saturating_mul(ny) as u64).saturating_mul(8), || {
+            format!("decoding a map of {nx} x {ny} points")
+        })?;
         Ok(())
     }
 
@@ -339,7 +343,7 @@ impl RawSamples {
                 format!(
                     "the file ends before its samples (bytes {} to {})",
                     self.offset,
-                    self.offset + self.byte_len()
+                    self.offset.saturating_add(self.byte_len())
                 ),
             ))
         })?;

@@ -461,9 +461,11 @@ pub fn write_float_tiff_annotated<W: std::io::Write + std::io::Seek>(
     notes: &[(&str, String)],
 ) -> Result<(), tiff::TiffError> {
     let (ny, nx) = values.dim();
+    let side = |n: usize| u32::try_from(n).map_err(|_| tiff::TiffError::LimitsExceeded);
+    let (width, height) = (side(nx)?, side(ny)?);
     let data: Vec<f32> = values.iter().map(|&v| v as f32).collect();
     let mut encoder = TiffEncoder::new(out)?;
-    let mut image = encoder.new_image::<colortype::Gray32Float>(nx as u32, ny as u32)?;
+    let mut image = encoder.new_image::<colortype::Gray32Float>(width, height)?;
     if let Some((dx, dy)) = pixel_size {
         let unit = match quantity {
             Quantity::Length => "asperity_height_unit=m",

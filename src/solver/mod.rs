@@ -178,6 +178,29 @@ pub enum SolverError {
         /// Its value.
         value: f64,
     },
+    /// A load or an approach so large for this surface and modulus that the
+    /// pressures, deflections and elastic energy of its solve would overflow
+    /// a double (past about 1e300): no finite answer could come of it.
+    #[error(
+        "the {what} {value:e} {} is far beyond the scale of this surface and modulus: the pressures and the \
+         elastic energy of its solve would overflow a double",
+        if *.what == "approach" { "m" } else { "Pa" }
+    )]
+    BeyondDouble {
+        /// `mean pressure` or `approach`.
+        what: &'static str,
+        /// The value given (Pa or m).
+        value: f64,
+    },
+    /// A solve ended with a number that is not finite: never reported as
+    /// an answer.
+    #[error("the solve's {what} came out as {value}, not a number an answer can have")]
+    NonFiniteResult {
+        /// Which quantity.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// An initial pressure has the wrong shape or holds negative or
     /// non-finite values.
     #[error("initial pressure is invalid: {0}")]
@@ -613,6 +636,7 @@ impl Solver {
         observer: &mut dyn FnMut(usize, f64) -> ControlFlow<()>,
     ) -> Result<ContactSolution, SolverError> {
         check_positive("mean pressure", mean_pressure)?;
+        self.check_scale(Control::Load, mean_pressure)?;
         if let Some(c) = pmax {
             check_positive("p_max", c)?;
             // Full contact at the cap carries p_max on the contactable share.
@@ -661,6 +685,7 @@ impl Solver {
         if !approach.is_finite() {
             return Err(SolverError::NonFinite { name: "approach", value: approach });
         }
+        self.check_scale(Control::Approach, approach)?;
         if let Some(c) = pmax {
             check_positive("p_max", c)?;
         }
@@ -671,6 +696,28 @@ impl Solver {
             }
         }
         self.run(Imposed::Approach(approach), pmax, options, initial, observer)
+    }
+
+    /// Refuses a mean pressure (Pa, [`Control::Load`]) or an approach (m,
+    /// [`Control::Approach`]) whose solve would overflow a double
+    /// ([`SolverError::BeyondDouble`]), before any solve.
+    pub fn check_scale(&self, control: Control, value: f64) -> Result<(), SolverError> {
+        match control {
+            Control::Load => self.check_within_double("mean pressure", value, value),
+            Control::Approach => self.check_within_double("approach", value, value / self.self_compliance),
+        }
+    }
+
+    /// Refuses a load or approach whose solve would overflow: `pressure`
+    /// (Pa) is the nodal pressure it brings about, at most. The deflection
+    /// of any node is at most the sum of every node's pressure times the
+    /// self-compliance (the largest influence coefficient), and the elastic
+    /// energy at most that times the sum of the pressures.
+    fn check_within_double(&self, what: &'static str, value: f64, pressure: f64) -> Result<(), SolverError> {
+        let nodes = self.work.p.len() as f64;
+        let pressure_sum = pressure.abs() * nodes;
+        let energy = pressure_sum * pressure_sum * self.self_compliance;
+        if energy.is_finite() && energy < 1e300 { Ok(()) } else { Err(SolverError::BeyondDouble { what, value }) }
     }
 
     /// The iterations of one solve, whatever is held fixed.
@@ -726,6 +773,17 @@ impl Solver {
         }
         solution.termination = termination;
         solution.converged = termination == Termination::Converged;
+        // Whatever the input, no answer holds a number that is not finite.
+        for (what, value) in [
+            ("mean pressure", solution.mean_pressure),
+            ("approach", solution.approach),
+            ("relative error", solution.error),
+            ("load error", solution.load_error),
+        ] {
+            if !value.is_finite() {
+                return Err(SolverError::NonFiniteResult { what, value });
+            }
+        }
         solution.timings = Timings {
             total_seconds: started.elapsed().as_secs_f64(),
             iteration_seconds,

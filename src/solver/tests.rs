@@ -399,3 +399,20 @@ fn a_stall_restarts_the_direction_after_its_iterations_without_progress_and_only
     assert_eq!(restarts.len(), 2);
     assert!(!stall.after(1e-9), "a new smallest error starts the count again");
 }
+
+#[test]
+fn loads_and_approaches_whose_solve_would_overflow_are_refused_and_large_ones_answered_finitely() {
+    let problem = random_problem(12, 16, 5, Boundary::NonPeriodic, None, false);
+    let options = SolverOptions::default();
+    let mut solver = problem.solver();
+    for (control, value) in [(Control::Approach, 1e300), (Control::Load, 1e300)] {
+        assert!(matches!(solver.check_scale(control, value), Err(SolverError::BeyondDouble { .. })), "{control:?}");
+    }
+    let e = solver.solve_approach(1e300, None, &options, InitialPressure::Uniform).unwrap_err();
+    assert!(matches!(e, SolverError::BeyondDouble { what: "approach", .. }), "{e}");
+    let e = solver.solve(1e300, None, &options, InitialPressure::Uniform).unwrap_err();
+    assert!(matches!(e, SolverError::BeyondDouble { what: "mean pressure", .. }), "{e}");
+    let s = solver.solve_approach(1e100, None, &options, InitialPressure::Uniform).unwrap();
+    assert!(s.mean_pressure.is_finite() && s.approach == 1e100 && s.error.is_finite(), "{}", s.mean_pressure);
+    assert!(s.pressure.iter().chain(&s.gap).chain(&s.deflection).all(|v| v.is_finite()));
+}

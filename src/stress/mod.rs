@@ -73,6 +73,53 @@ pub enum StressError {
     /// stresses, not these.
     #[error("the grid is a profile (one row): the stresses below a line contact are not supported yet")]
     Profile,
+    /// A depth more than [`DEEPEST_IN_SCANS`] times the larger side of the
+    /// scan.
+    #[error(
+        "the depth {} is more than {DEEPEST_IN_SCANS} times the larger side of the scan ({}): so deep the whole \
+         contact acts as one point load, which the scan does not resolve; give depths of the contact's scale",
+        crate::units::format_length(*.depth),
+        crate::units::format_length(*.side)
+    )]
+    TooDeep {
+        /// The depth asked for (m).
+        depth: f64,
+        /// The larger side of the scan (m).
+        side: f64,
+    },
+}
+
+/// The deepest plane, in sides of the scan: deeper, the stresses are those
+/// of one point load (Boussinesq's, falling as 1/z^2) and the distances of
+/// the cell formulas lose their digits before they overflow.
+pub const DEEPEST_IN_SCANS: f64 = 1000.0;
+
+/// Refuses a depth (m) that is not positive, or deeper than
+/// [`DEEPEST_IN_SCANS`] sides of the scan on `grid`.
+fn check_depth(depth: f64, grid: Grid) -> Result<(), StressError> {
+    if !(depth.is_finite() && depth > 0.0) {
+        return Err(StressError::Depth(depth));
+    }
+    let (lx, ly) = grid.size();
+    let side = lx.max(ly);
+    if depth > DEEPEST_IN_SCANS * side {
+        return Err(StressError::TooDeep { depth, side });
+    }
+    Ok(())
+}
+
+/// Whether the stresses that `depths` ask for can be computed on `grid`:
+/// not on a profile ([`check_grid`]), and not at depths that
+/// [`HalfSpaceStress::plane`] refuses. Clients call it before they solve,
+/// so that a request they cannot serve is refused before the work.
+pub fn check_request(depths: &Depths, grid: Grid) -> Result<(), StressError> {
+    check_grid(grid)?;
+    if let Depths::Given(depths) = depths {
+        for &d in depths {
+            check_depth(d, grid)?;
+        }
+    }
+    Ok(())
 }
 
 /// Whether the stresses below the surface can be computed on `grid`: not on
@@ -219,9 +266,7 @@ impl HalfSpaceStress {
 
     /// The six components on the plane at depth `depth` (m, > 0).
     pub fn plane(&mut self, depth: f64) -> Result<StressPlane, StressError> {
-        if !(depth.is_finite() && depth > 0.0) {
-            return Err(StressError::Depth(depth));
-        }
+        check_depth(depth, self.grid)?;
         let shape = (self.grid.ny, self.grid.nx);
         let mut plane = StressPlane {
             depth,

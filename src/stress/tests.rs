@@ -200,6 +200,11 @@ fn bad_numbers_are_refused_with_what_is_wrong() {
     ));
     let mut s = HalfSpaceStress::new(p.view(), g, Boundary::Periodic, 0.3).unwrap();
     assert_eq!(s.plane(0.0).err(), Some(StressError::Depth(0.0)));
+    // Deeper than a thousand scans (of 4 um here): refused, not NaN.
+    assert_eq!(s.plane(1e300).err(), Some(StressError::TooDeep { depth: 1e300, side: 4e-6 }));
+    assert!(s.plane(4e-3).is_ok());
+    assert!(check_request(&Depths::Given(vec![1e-6, 5e-3]), g).is_err());
+    assert!(check_request(&Depths::Given(vec![1e-6, 3e-3]), g).is_ok() && check_request(&Depths::Auto, g).is_ok());
     let line = Array2::zeros((1, 8));
     assert_eq!(
         HalfSpaceStress::new(line.view(), grid(8, 1, 1e-6), Boundary::Periodic, 0.3).err(),

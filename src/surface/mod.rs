@@ -36,6 +36,20 @@ pub enum SurfaceError {
         /// Column (x index, from 0).
         col: usize,
     },
+    /// A height so large that the sums of squares of the heights (Sq, the
+    /// levelling, the solve's energy) would overflow a double.
+    #[error(
+        "height at row {row}, column {col} is {value:e}, beyond +-{LARGEST_HEIGHT:e} in any unit: the sums of \
+         squares of such heights overflow a double (if the value marks an undefined point, give it as NaN)"
+    )]
+    TooLarge {
+        /// Row (y index, from 0).
+        row: usize,
+        /// Column (x index, from 0).
+        col: usize,
+        /// The height.
+        value: f64,
+    },
     /// No point of the surface is defined.
     #[error("no point of the surface is defined (all {0} points are missing)")]
     NoData(usize),
@@ -72,6 +86,10 @@ pub enum SurfaceError {
         reason: String,
     },
 }
+
+/// The largest height a surface may hold (in any unit): `2^28` points of
+/// twice this range still have a sum of squares below 1e300.
+pub const LARGEST_HEIGHT: f64 = 1e140;
 
 /// A height map: heights (m) on a regular grid, indexed `[row, col] = [y, x]`,
 /// with pixel sizes `dx` along the columns and `dy` along the rows (m).
@@ -138,6 +156,9 @@ impl Surface {
         }
         if let Some(((row, col), _)) = heights.indexed_iter().find(|(_, v)| v.is_infinite()) {
             return Err(SurfaceError::Infinite { row, col });
+        }
+        if let Some(((row, col), &value)) = heights.indexed_iter().find(|(_, v)| v.abs() > LARGEST_HEIGHT) {
+            return Err(SurfaceError::TooLarge { row, col, value });
         }
         if heights.iter().all(|v| v.is_nan()) {
             return Err(SurfaceError::NoData(heights.len()));
@@ -256,6 +277,15 @@ mod tests {
         assert_eq!(Surface::new(Array2::from_elem((2, 2), f64::NAN), 1.0, 1.0).unwrap_err(), SurfaceError::NoData(4));
         assert_eq!(Surface::new(Array2::zeros((2, 2)), 0.0, 1.0).unwrap_err(), SurfaceError::BadPixelSize(0.0));
         assert_eq!(Surface::new(Array2::zeros((2, 2)), 1.0, -1.0).unwrap_err(), SurfaceError::BadPixelSize(-1.0));
+        // Heights whose squares overflow the sums: refused, naming the point.
+        for value in [-f64::MAX, 1e200, -1.5e140] {
+            let mut h = Array2::zeros((3, 3));
+            h[[2, 0]] = value;
+            assert_eq!(Surface::new(h, 1.0, 1.0).unwrap_err(), SurfaceError::TooLarge { row: 2, col: 0, value });
+        }
+        let mut h = Array2::zeros((3, 3));
+        h[[0, 0]] = LARGEST_HEIGHT;
+        assert!(Surface::new(h, 1.0, 1.0).unwrap().rms_height().is_finite());
     }
 
     #[test]

@@ -71,8 +71,9 @@ impl SelfAffine {
 /// Fourier space by `sqrt(C(q))`.
 pub fn self_affine(params: &SelfAffine) -> Array2<f64> {
     let SelfAffine { nx, ny, hurst, rolloff_waves, cutoff_waves, seed } = *params;
+    let points = nx.checked_mul(ny).expect("SelfAffine: nx * ny points must fit in a usize");
     let mut rng = SplitMix64::new(seed);
-    let mut field: Vec<Complex64> = (0..nx * ny).map(|_| Complex64::new(rng.normal(), 0.0)).collect();
+    let mut field: Vec<Complex64> = (0..points).map(|_| Complex64::new(rng.normal(), 0.0)).collect();
     fft2(&mut field, nx, ny, false);
     let width = nx.max(ny) as f64;
     for l in 0..ny {

@@ -680,3 +680,56 @@ fn no_byte_of_an_input_file_reaches_the_terminal_raw() {
     assert!(!raw(&o), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("\\x1b[31mred"));
 }
+
+#[test]
+fn grids_whose_number_of_points_overflows_are_refused_never_an_abort() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.tiff");
+    for grid in ["4294967296", "3074457345618258603x6", "18446744073709551615", "65536x65536"] {
+        let o = run(&["generate", "-o", out.to_str().unwrap(), "--grid", grid]);
+        refused(&o, 2, &["--grid", "at most 2^28 points"]);
+    }
+    for shape in [["--shape", "sphere", "--radius", "1mm"], ["--shape", "punch", "--flat-radius", "10um"]] {
+        let mut args = vec!["generate", "-o", out.to_str().unwrap(), "--grid", "4294967296x4294967297"];
+        args.extend(shape);
+        refused(&run(&args), 2, &["at most 2^28 points"]);
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn absurd_numbers_are_refused_or_answered_finitely_never_converged_on_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, value) in [("lowest", "-1.797e308"), ("huge", "1e200"), ("minus", "-1e200")] {
+        let path = dir.path().join(format!("{name}.txt"));
+        std::fs::write(&path, format!("# Value units: m\n0 1e-7 2e-7\n1e-7 {value} 0\n0 1e-7 3e-8\n")).unwrap();
+        refused(&solve(&path, &[]), 1, &[&format!("{name}.txt"), "row 1, column 1", "overflow"]);
+        refused(&run(&["stats", path.to_str().unwrap(), "--pixel-size", "1um"]), 1, &["overflow"]);
+    }
+    let s = dir.path().join("s.tiff");
+    generate(&s, 32, 9);
+    let approach = |w: &str, extra: &[&str]| {
+        let mut args =
+            vec!["solve", s.to_str().unwrap(), "--pixel-size", "1um", "--modulus", "100GPa", "--approach", w];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    refused(&approach("1e300m", &[]), 2, &["--approach", "overflow a double"]);
+    refused(&solve(&s, &["--pressure", "1e300Pa"]), 2, &["--pressure", "overflow a double"]);
+    refused(&solve(&s, &["--stress", "1e300m", "--nu", "0.3"]), 2, &["--stress", "1000 times the larger side"]);
+    // Large but within a double: an answer whose every number is finite.
+    for extra in [vec!["--approach", "1e100m"], vec!["--stress", "10mm", "--nu", "0.3", "--periodic"]] {
+        let mut args = extra.clone();
+        args.push("--json");
+        let o = if extra[0] == "--approach" { approach(extra[1], &["--json"]) } else { solve(&s, &args) };
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        let case = &v["cases"][0];
+        for field in ["mean_pressure_pa", "load_n", "approach_m", "area_fraction", "error", "residual", "mean_gap_m"] {
+            assert!(case[field].as_f64().is_some_and(f64::is_finite), "{extra:?}: {field} = {}", case[field]);
+        }
+        if extra[0] == "--stress" {
+            assert!(case["max_von_mises_pa"].as_f64().is_some_and(f64::is_finite), "{case}");
+        }
+    }
+}
