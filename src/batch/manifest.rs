@@ -31,6 +31,7 @@ use md5::{Digest, Md5};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 
+use super::patterns::{self, is_pattern};
 use crate::elastic::Boundary;
 use crate::io::Overrides;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
@@ -374,8 +375,19 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
 }
 
-fn is_glob(s: &str) -> bool {
-    s.contains(['*', '?', '['])
+/// True for a path, below a results folder, that a batch writes: its maps,
+/// curves and plots, its records and its lock.
+fn written_by_a_batch(inside: &Path) -> bool {
+    let mut parts = inside.components();
+    let first = parts.next().map(|c| c.as_os_str().to_string_lossy().to_string()).unwrap_or_default();
+    let in_folder = parts.next().is_some();
+    if in_folder {
+        return matches!(first.as_str(), "maps" | "curves" | "plots");
+    }
+    matches!(
+        first.as_str(),
+        "results.jsonl" | "results.csv" | "failed.csv" | super::sink::DAMAGED_LINES | ".asperity-lock"
+    )
 }
 
 /// MD5 of a regular file's bytes, read in pieces (a FIFO or a device is
@@ -533,9 +545,15 @@ impl Plan {
         }
         let mut surfaces = Vec::new();
         let mut seen: HashMap<String, usize> = HashMap::new();
+        // Patterns never pick up what a batch writes into its results
+        // folder (its maps, curves, plots and records), even when that
+        // folder is the manifest's own (`-o .` beside the scans).
         let skipped = results.and_then(|r| r.canonicalize().ok());
         let outside_results = |p: &Path| match (&skipped, p.canonicalize()) {
-            (Some(r), Ok(p)) => !p.starts_with(r),
+            (Some(r), Ok(p)) => match p.strip_prefix(r) {
+                Ok(inside) => !written_by_a_batch(inside),
+                Err(_) => true,
+            },
             _ => true,
         };
         for entry in &raw.surface {
@@ -560,18 +578,12 @@ impl Plan {
                 height_scale: s.height_scale.map(|q| q.0),
                 height_unit,
             };
-            let paths: Vec<(String, PathBuf)> = if is_glob(&s.path) {
-                let pattern = base.join(&s.path);
-                let mut found: Vec<PathBuf> = glob::glob(&pattern.to_string_lossy())
-                    .map_err(|e| at(format!("bad pattern '{}': {e}", s.path)))?
-                    .filter_map(Result::ok)
-                    .filter(|p| p.is_file() && outside_results(p))
-                    .collect();
-                found.sort();
-                found
-                    .into_iter()
-                    .map(|p| (p.strip_prefix(&base).unwrap_or(&p).to_string_lossy().to_string(), p))
-                    .collect()
+            let mut unlisted = Vec::new();
+            let paths: Vec<(String, PathBuf)> = if is_pattern(&s.path) {
+                let found = patterns::expand(&base, &s.path, &|p| !outside_results(p))
+                    .map_err(|e| at(format!("bad pattern '{}': {e}", s.path)))?;
+                unlisted = found.unlisted;
+                found.files.into_iter().map(|p| (patterns::file_name(&p, &base), p)).collect()
             } else {
                 vec![(s.path.clone(), base.join(&s.path))]
             };
@@ -617,6 +629,35 @@ impl Plan {
                         None => content_a,
                     },
                     problem,
+                    line,
+                });
+            }
+            // A folder the pattern reaches into but cannot list fails as a
+            // surface of its own, so that no file under it goes unsaid.
+            for (dir, why) in unlisted {
+                let name = format!("{}/", patterns::file_name(&dir, &base));
+                if seen.insert(name.clone(), line).is_some() {
+                    continue;
+                }
+                surfaces.push(PlannedSurface {
+                    name,
+                    second_name: None,
+                    spec: SurfaceSpec {
+                        path: dir.clone(),
+                        second: None,
+                        overrides,
+                        page: 0,
+                        channel: None,
+                        level,
+                        holes,
+                        force: false,
+                    },
+                    content: String::new(),
+                    problem: Some(format!(
+                        "pattern '{}' (line {line}): the folder {} cannot be listed: {why}",
+                        s.path,
+                        dir.display()
+                    )),
                     line,
                 });
             }

@@ -5,6 +5,7 @@
 //! `prepare`'s, and the results folder is `sink`'s.
 
 mod manifest;
+mod patterns;
 mod run;
 mod sink;
 

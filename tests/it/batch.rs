@@ -660,3 +660,29 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
     }
     found
 }
+
+#[test]
+fn a_pattern_finds_names_that_are_not_utf8_and_results_beside_the_scans_skip_nothing() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 2, 24);
+    let odd = dir.path().join(std::ffi::OsStr::from_bytes(b"s\xff.tiff"));
+    std::fs::copy(dir.path().join("s1.tiff"), &odd).unwrap();
+    std::fs::rename(dir.path().join("s1.tiff"), dir.path().join("t1.tiff")).unwrap();
+    let m = manifest(dir.path(), "[\"10MPa\"]", "");
+    // The results in the manifest's own folder, twice: the second run
+    // finds the same surfaces and solves nothing again.
+    for run_number in 0..2 {
+        let out = ok(&crate::common::asperity()
+            .current_dir(dir.path())
+            .args(["batch", m.to_str().unwrap(), "-o", ".", "--quiet"])
+            .output()
+            .unwrap());
+        let done = if run_number == 0 { "2 solved, 0 already done" } else { "0 solved, 2 already done" };
+        assert!(out.contains("2 cases in this run") && out.contains(done), "{out}");
+        assert!(out.contains("s\\xff.tiff"), "{out}");
+    }
+    let rows = jsonl(dir.path());
+    let names: HashSet<&str> = rows.iter().map(|r| r["surface"].as_str().unwrap()).collect();
+    assert_eq!(names, HashSet::from(["s0.tiff", "s\\xff.tiff"]));
+}
