@@ -92,10 +92,9 @@ impl Walk<'_> {
             let rel = shown.join("/");
             let options = MatchOptions { case_sensitive: true, require_literal_separator: true, ..Default::default() };
             if path.is_file() {
-                if below.len() <= self.depth.max(1) || self.deep {
-                    if self.matcher.matches_with(&rel, options) && !(self.skip)(&path) {
-                        self.found.files.push(path);
-                    }
+                let within = below.len() <= self.depth.max(1) || self.deep;
+                if within && self.matcher.matches_with(&rel, options) && !(self.skip)(&path) {
+                    self.found.files.push(path);
                 }
             } else if path.is_dir() && (below.len() < self.depth || self.deep) {
                 // Under `**` a link to a folder is not followed: it could
