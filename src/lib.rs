@@ -40,7 +40,7 @@
 //!     assert!(case.converged && case.area_fraction > 0.0);
 //!     // pressure.png, contact.png, gap.png, pressure.tiff, gap.tiff in maps/<load>/, drawn at
 //!     // their default size (None; Some(n): the longer side n pixels)
-//!     let label = CaseLabel { surface: "scan".into(), mean_pressure: s.mean_pressure, load: case.load_n, pmax: Some(3e9) };
+//!     let label = CaseLabel { surface: "scan".into(), mean_pressure: s.mean_pressure, load: case.load_n, pmax: Some(3e9), key: None };
 //!     write_case_maps(&maps.join(load_folder(s.mean_pressure)), &s, map.surface.grid(), &label, None)?;
 //! }
 //! # assert!(maps.join("10MPa/pressure.png").is_file() && maps.join("1GPa/gap.tiff").is_file());

@@ -11,8 +11,8 @@ use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
 use crate::elastic::Boundary;
 use crate::export::{
-    CaseLabel, StressMaps, StressMapsError, case_folders, case_maps_exist, imposed_text, stress_maps_exist,
-    stresses_below, write_case_maps,
+    CaseLabel, MapsAsked, StressMaps, StressMapsError, case_folders, case_maps_done, imposed_text, stresses_below,
+    write_case_maps, write_case_record,
 };
 use crate::memory::{Extras, TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
@@ -262,12 +262,10 @@ fn run_task(
     let maps_of =
         |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
     // A case is done when its row is in the folder and, with maps asked
-    // for, its maps (and stress maps) are too (else it is solved again to
-    // draw them).
-    let drawn = |k: usize| {
-        let dir = results.join(maps_of(k));
-        case_maps_exist(&dir) && (plan.stress.is_none() || stress_maps_exist(&dir))
-    };
+    // for, its maps (and stress maps) are too, each recording the case's
+    // key (else it is solved again to draw them).
+    let asked = MapsAsked { stresses: plan.stress.is_some() };
+    let drawn = |k: usize| case_maps_done(&results.join(maps_of(k)), &keys[k], asked);
     let todo: Vec<bool> = {
         let s = sink.lock().expect("sink lock");
         keys.iter().enumerate().map(|(k, key)| !s.contains(key) || (plan.maps && !drawn(k))).collect()
@@ -363,7 +361,10 @@ fn run_task(
                 mean_pressure: pressure,
                 load: case.load_n,
                 pmax: plan.material.pmax,
+                key: plan.maps.then(|| key.clone()),
             };
+            // Every map of the case written: then its record says so.
+            let mut maps_drawn = plan.maps;
             if let Some(request) = &plan.stress {
                 let below = |maps: Option<&StressMaps>| stresses_below(request, &solution, grid, boundary, maps);
                 let folder =
@@ -384,6 +385,7 @@ fn run_task(
                             describe(value)
                         ));
                         summary.lock().expect("lock").maps_failed += 1;
+                        maps_drawn = false;
                         below(None).map_err(fail)?.0
                     }
                     Err(e) => return Err(fail(e)),
@@ -410,10 +412,12 @@ fn run_task(
             };
             // Maps first: the row is the record that the case is done.
             if plan.maps {
-                let written =
-                    crate::files::create_folder_within(&results, &maps_of(k)).map_err(|e| e.to_string()).and_then(
-                        |dir| write_case_maps(&dir, &solution, grid, &label, plan.map_size).map_err(|e| e.to_string()),
-                    );
+                let written = crate::files::create_folder_within(&results, &maps_of(k))
+                    .map_err(|e| e.to_string())
+                    .and_then(|dir| {
+                        write_case_maps(&dir, &solution, grid, &label, plan.map_size).map_err(|e| e.to_string())?;
+                        if maps_drawn { write_case_record(&dir, key).map_err(|e| e.to_string()) } else { Ok(()) }
+                    });
                 if let Err(e) = written {
                     observer.warning(&format!(
                         "maps of {} at {} not written: {e}; they are drawn on the next run",

@@ -398,7 +398,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     let folders = case_folders(control, imposed);
     let summarise = |contact: &Contact, k: usize, s: ContactSolution| -> anyhow::Result<()> {
         let mut case = contact.summary(&s);
-        let label = CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax };
+        let label =
+            CaseLabel { surface: name.clone(), mean_pressure: s.mean_pressure, load: case.load_n, pmax, key: None };
         if let Some(dir) = &args.maps {
             write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
         }

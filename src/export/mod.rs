@@ -5,6 +5,7 @@
 pub mod canvas;
 pub mod maps;
 pub mod plots;
+mod record;
 pub mod scale;
 
 use std::path::{Path, PathBuf};
@@ -17,6 +18,8 @@ use crate::stress::{Section, SectionVisitor, StressError, StressPlane, StressReq
 use maps::{FieldStyle, contact_map, field_map};
 use plots::{Axis, Panel, Plot, Series, Unit, palette};
 use scale::{Colormap, si};
+
+pub use record::{CASE_RECORD, MapsAsked, case_maps_done, map_key, write_case_record};
 
 /// An error writing pictures or maps, naming the file.
 #[derive(Debug, thiserror::Error)]
@@ -36,13 +39,28 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     write_atomically(path, bytes).map_err(|problem| ExportError { path: path.to_path_buf(), problem })
 }
 
-fn tiff_bytes(values: &ndarray::Array2<f64>, grid: Grid, quantity: Quantity, s: &ContactSolution) -> Vec<u8> {
-    let notes = [
+/// Writes the PNG `png` of a case's map, with the case's key when it has one.
+fn write_png(path: &Path, png: Vec<u8>, label: &CaseLabel) -> Result<(), ExportError> {
+    match &label.key {
+        Some(key) => write(path, &record::png_with_key(png, key)),
+        None => write(path, &png),
+    }
+}
+
+fn tiff_bytes(
+    values: &ndarray::Array2<f64>,
+    grid: Grid,
+    quantity: Quantity,
+    s: &ContactSolution,
+    label: &CaseLabel,
+) -> Vec<u8> {
+    let mut notes = vec![
         ("asperity_converged", s.converged.to_string()),
         ("asperity_iterations", s.iterations.to_string()),
         ("asperity_error", format!("{:e}", s.error)),
         ("asperity_residual", format!("{:e}", s.residuals.max())),
     ];
+    notes.extend(label.key.as_deref().map(record::tiff_note));
     let mut buf = std::io::Cursor::new(Vec::new());
     write_float_tiff_annotated(&mut buf, values, Some((grid.dx, grid.dy)), quantity, &notes).expect("TIFF into memory");
     buf.into_inner()
@@ -82,6 +100,9 @@ pub struct CaseLabel {
     pub load: f64,
     /// Yield pressure (Pa), if capped.
     pub pmax: Option<f64>,
+    /// The case key of a batch's case, recorded in every map drawn for it
+    /// (see [`case_maps_done`]); `None` for maps of no batch.
+    pub key: Option<String>,
 }
 
 impl CaseLabel {
@@ -180,12 +201,6 @@ pub const CASE_MAP_FILES: [&str; 6] =
 /// The files [`write_case_maps`] writes for a profile.
 pub const PROFILE_FILES: [&str; 4] = ["profile.png", "profile.svg", "pressure.tiff", "gap.tiff"];
 
-/// True when every map of a case, or every file of a profile's case, is in
-/// `dir`.
-pub fn case_maps_exist(dir: &Path) -> bool {
-    CASE_MAP_FILES.iter().all(|f| dir.join(f).is_file()) || PROFILE_FILES.iter().all(|f| dir.join(f).is_file())
-}
-
 /// Writes the maps of one case into `dir` (created if needed):
 /// `pressure.png`, `contact.png`, `gap.png` and the data `pressure.tiff`
 /// (Pa), `gap.tiff` (m; negative on plastic nodes, NaN on points kept out of
@@ -216,12 +231,12 @@ pub fn write_case_maps(
             map_size,
         },
     );
-    write(&dir.join("pressure.png"), &pressure.png())?;
+    write_png(&dir.join("pressure.png"), pressure.png(), label)?;
     let mut contact_title = titles("contact", label, s);
     contact_title
         .insert(2, format!("area {:.4}, plastic {:.4} of the contact", s.area_fraction(), s.plastic_fraction()));
     let contact = contact_map(&s.pressure, s.pmax, Some(&undefined), grid.dx, &contact_title, map_size);
-    write(&dir.join("contact.png"), &contact.png())?;
+    write_png(&dir.join("contact.png"), contact.png(), label)?;
     let open = s.gap.mapv(|g| if g.is_nan() { g } else { g.max(0.0) });
     let gap = field_map(
         &open,
@@ -235,10 +250,10 @@ pub fn write_case_maps(
             map_size,
         },
     );
-    write(&dir.join("gap.png"), &gap.png())?;
-    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
-    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))?;
-    write(&dir.join("displacement.tiff"), &tiff_bytes(&s.deflection, grid, Quantity::Displacement, s))?;
+    write_png(&dir.join("gap.png"), gap.png(), label)?;
+    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s, label))?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s, label))?;
+    write(&dir.join("displacement.tiff"), &tiff_bytes(&s.deflection, grid, Quantity::Displacement, s, label))?;
     Ok(())
 }
 
@@ -287,10 +302,15 @@ fn write_profile_plots(dir: &Path, s: &ContactSolution, grid: Grid, label: &Case
             },
         ],
     };
-    write(&dir.join("profile.svg"), plots::to_svg(&plot).as_bytes())?;
-    write(&dir.join("profile.png"), &plots::to_canvas(&plot).png())?;
-    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s))?;
-    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s))
+    let svg = plots::to_svg(&plot);
+    let svg = match &label.key {
+        Some(key) => record::svg_with_key(svg, key),
+        None => svg,
+    };
+    write(&dir.join("profile.svg"), svg.as_bytes())?;
+    write_png(&dir.join("profile.png"), plots::to_canvas(&plot).png(), label)?;
+    write(&dir.join("pressure.tiff"), &tiff_bytes(&s.pressure, grid, Quantity::Pressure, s, label))?;
+    write(&dir.join("gap.tiff"), &tiff_bytes(&s.gap, grid, Quantity::Gap, s, label))
 }
 
 /// A von Mises stress field (Pa) on square cells of `cell` (m), coloured
@@ -352,8 +372,8 @@ pub fn write_von_mises_map(
     );
     let picture = von_mises_picture(von_mises, grid.dx, largest, title, map_size);
     let stem = von_mises_stem(depth);
-    write(&dir.join(format!("{stem}.png")), &picture.png())?;
-    write(&dir.join(format!("{stem}.tiff")), &tiff_bytes(von_mises, grid, Quantity::Pressure, s))
+    write_png(&dir.join(format!("{stem}.png")), picture.png(), label)?;
+    write(&dir.join(format!("{stem}.tiff")), &tiff_bytes(von_mises, grid, Quantity::Pressure, s, label))
 }
 
 /// The most cells along each side of a vertical section's picture values.
@@ -411,7 +431,7 @@ pub fn write_von_mises_section(
         ),
     );
     let picture = von_mises_picture(&picture_values, cell, largest, title, map_size);
-    write(&dir.join("von-mises-section.png"), &picture.png())
+    write_png(&dir.join("von-mises-section.png"), picture.png(), label)
 }
 
 /// An error computing or drawing the stresses below a case.
@@ -423,12 +443,6 @@ pub enum StressMapsError {
     /// A map could not be written.
     #[error(transparent)]
     Export(#[from] ExportError),
-}
-
-/// True when the stress maps of a case are in `dir`: its vertical section,
-/// which [`stresses_below`] draws after every plane's map.
-pub fn stress_maps_exist(dir: &Path) -> bool {
-    dir.join("von-mises-section.png").is_file()
 }
 
 /// Where and how the stress maps of a case are drawn.
@@ -662,7 +676,7 @@ mod tests {
         let grid = Grid { nx: 64, ny: 1, dx: 1e-6, dy: 1e-6 };
         let h = ndarray::Array2::from_shape_fn((1, 64), |(_, j)| -((j as f64 - 31.5) * 1e-6).powi(2) / 2e-4);
         let mut solver = Solver::new(h.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
-        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 0.0, pmax: None };
+        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 0.0, pmax: None, key: None };
         let dir = tempfile::tempdir().unwrap();
         for (max_iter, flagged) in [(1, true), (5000, false)] {
             let options = SolverOptions { max_iter, ..Default::default() };
@@ -682,7 +696,7 @@ mod tests {
         let grid = Grid { nx: 16, ny: 16, dx: 1e-6, dy: 1e-6 };
         let h = crate::surface::synthetic::paraboloid(16, 16, 1e-6, 1e-6, 1e-4);
         let mut solver = Solver::new(h.view(), grid, 1e11, Boundary::NonPeriodic).unwrap();
-        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 1e7 * 2.56e-10, pmax: None };
+        let label = CaseLabel { surface: "s".into(), mean_pressure: 1e7, load: 1e7 * 2.56e-10, pmax: None, key: None };
         for (max_iter, flagged) in [(1, true), (5000, false)] {
             let options = SolverOptions { max_iter, ..Default::default() };
             let s = solver.solve(1e7, None, &options, InitialPressure::Uniform).unwrap();

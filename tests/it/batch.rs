@@ -686,3 +686,68 @@ fn a_pattern_finds_names_that_are_not_utf8_and_results_beside_the_scans_skip_not
     let names: HashSet<&str> = rows.iter().map(|r| r["surface"].as_str().unwrap()).collect();
     assert_eq!(names, HashSet::from(["s0.tiff", "s\\xff.tiff"]));
 }
+
+/// The mean pressure recorded in a float TIFF map (Pa): the mean of its values.
+fn map_mean(path: &Path) -> f64 {
+    let map = asperity::io::read_height_map(path, &Default::default()).unwrap();
+    map.values.mean().unwrap()
+}
+
+#[test]
+fn maps_are_tied_to_their_case_by_its_key() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 1, 32);
+    let write = |modulus: &str, stress: bool| {
+        let stress = if stress { "stress = [\"0.5um\", \"1um\"]\n" } else { "" };
+        let text = format!(
+            "maps = true\n{stress}[material]\nmodulus = \"{modulus}\"\nnu = 0.3\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"s0.tiff\"\n"
+        );
+        let text = if stress.is_empty() { text.replace("nu = 0.3\n", "") } else { text };
+        std::fs::write(dir.path().join("batch.toml"), text).unwrap();
+    };
+    let m = dir.path().join("batch.toml");
+    let out = dir.path().join("out");
+    let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    let case = out.join("maps/s0.tiff/10MPa");
+    // 100 -> 200 -> 100 GPa: the last run draws the 100 GPa maps again.
+    for (modulus, solved) in [("100GPa", "1 solved"), ("200GPa", "1 solved"), ("100GPa", "1 solved")] {
+        write(modulus, false);
+        let (stdout, _) = batch(&args, 0);
+        assert!(stdout.contains(solved), "{modulus}: {stdout}");
+    }
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("0 solved, 1 already done"), "{stdout}");
+    let record: Value = serde_json::from_slice(&std::fs::read(case.join("case.json")).unwrap()).unwrap();
+    let key = jsonl(&out).iter().find(|r| r["modulus_pa"] == 1e11).unwrap()["key"].clone();
+    assert_eq!(record["key"], key);
+    assert_eq!(record["maps"].as_array().unwrap().len(), 6, "{record}");
+    // Every map is the 100 GPa case's, and so is what it holds: the mean
+    // of the pressure map is the load.
+    for name in record["maps"].as_array().unwrap() {
+        let path = case.join(name.as_str().unwrap());
+        assert_eq!(asperity::export::map_key(&path).as_deref(), key.as_str(), "{}", path.display());
+    }
+    assert!((map_mean(&case.join("pressure.tiff")) / 1e7 - 1.0).abs() < 1e-6);
+    // A map replaced by a link, or by another case's map, is not the case's.
+    std::fs::remove_file(case.join("gap.tiff")).unwrap();
+    std::os::unix::fs::symlink(case.join("pressure.tiff"), case.join("gap.tiff")).unwrap();
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("1 solved"), "{stdout}");
+    assert!(!std::fs::symlink_metadata(case.join("gap.tiff")).unwrap().file_type().is_symlink());
+    // With stresses, every plane is part of done, not only the section.
+    write("100GPa", true);
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("1 solved"), "{stdout}");
+    let planes: Vec<String> = std::fs::read_dir(&case)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("von-mises-") && n.ends_with(".tiff"))
+        .collect();
+    assert_eq!(planes.len(), 2, "{planes:?}");
+    std::fs::remove_file(case.join(&planes[0])).unwrap();
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("1 solved"), "a plane removed: {stdout}");
+    assert!(case.join(&planes[0]).is_file());
+    let (stdout, _) = batch(&args, 0);
+    assert!(stdout.contains("0 solved, 1 already done"), "{stdout}");
+}
