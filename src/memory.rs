@@ -196,11 +196,28 @@ pub fn check_contact(grid: Grid, boundary: Boundary, extras: Extras) -> Result<(
     check(contact_bytes(grid, boundary, extras), || format!("a solve of {} x {} nodes{with}", grid.nx, grid.ny))
 }
 
+/// Memory the stresses below a solved case of `grid` take (bytes): the
+/// half-space's transforms and planes ([`HalfSpaceStress::bytes`]), the von
+/// Mises map being computed, and `kept` von Mises maps its caller holds
+/// (8 bytes a node each).
+pub fn stress_bytes(grid: Grid, boundary: Boundary, kept: usize) -> u64 {
+    let map = 8 * grid.len() as u64;
+    HalfSpaceStress::bytes(grid, boundary) + map.saturating_mul(kept as u64 + 1)
+}
+
+/// Refuses stresses of `grid` that need more than the available memory
+/// ([`stress_bytes`]), `kept` planes held by the caller.
+pub fn check_stresses(grid: Grid, boundary: Boundary, kept: usize) -> Result<(), TooLarge> {
+    check(stress_bytes(grid, boundary, kept), || {
+        format!("the stresses of {} x {} nodes on {kept} planes", grid.nx, grid.ny)
+    })
+}
+
 /// Bytes to decode and prepare a map of `points` points for the statistics
 /// or a picture: the decoded map, its scaled and levelled copies, the hole
 /// filling's work arrays (an estimate on the large side, 48 bytes a point).
 pub fn map_bytes(points: usize) -> u64 {
-    points as u64 * 48
+    (points as u64).saturating_mul(48)
 }
 
 #[cfg(test)]

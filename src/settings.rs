@@ -32,6 +32,8 @@ pub enum Setting {
     Pressure,
     /// A rigid approach.
     Approach,
+    /// The threads a batch or a contact solves on.
+    Threads,
 }
 
 impl Setting {
@@ -42,6 +44,7 @@ impl Setting {
             Setting::MaxIter => "max_iter",
             Setting::Pressure => "pressure",
             Setting::Approach => "approach",
+            Setting::Threads => "threads",
         }
     }
 }
@@ -135,6 +138,28 @@ pub fn check_approaches(approaches: &[f64]) -> Result<(), SettingError> {
         )),
         None => Ok(()),
     }
+}
+
+/// The most threads a batch or a contact may be given on this machine, and
+/// its cores: 64, and at most four a core (more only slows the solves down
+/// and costs memory).
+pub fn most_threads() -> (usize, usize) {
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    (64.min(4 * cores), cores)
+}
+
+/// Refuses more threads than [`most_threads`] (0, every core, is allowed);
+/// the problem is worded to follow the number given (`100 threads: at most
+/// 8 on this machine ...`).
+pub fn check_threads(threads: usize) -> Result<(), SettingError> {
+    let (most, cores) = most_threads();
+    if threads > most {
+        return Err(SettingError::new(
+            Setting::Threads,
+            format!("at most {most} on this machine ({cores} cores; 0 uses every core)"),
+        ));
+    }
+    Ok(())
 }
 
 /// The levelling of a measured scan when none is asked for: the

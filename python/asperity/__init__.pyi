@@ -212,11 +212,15 @@ class Solution:
         depths: Union[str, Sequence[Union[float, str]]],
         nu: float,
         yield_strength: Optional[float] = None,
+        *,
+        force: bool = False,
     ) -> Dict[str, Any]:
-        """The stresses below the surface at depths (m, or "auto") in the body of Poisson's ratio nu."""
+        """The stresses below the surface at depths (m, or "auto") in the body of Poisson's ratio nu;
+        MemoryError when they would not fit (force=True tries anyway)."""
 
 class Contact:
-    """The contact of a surface against a flat: set up once, solve loads one after another."""
+    """The contact of a surface against a flat: set up once, solve loads one after another.
+    Calls from several threads run one after another (a call waits for the solve under way)."""
 
     def __init__(
         self,

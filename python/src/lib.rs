@@ -6,8 +6,8 @@
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard, TryLockError};
 use std::time::Duration;
 
 use ndarray::{Array1, Array2};
@@ -22,7 +22,7 @@ use asperity::batch::{BatchError, Observer, RunOptions, Shard, run_manifest};
 use asperity::contact::{Contact as LibContact, ContactError};
 use asperity::elastic::{Boundary, Grid};
 use asperity::io::{Overrides, ReadOptions, ReadProblem};
-use asperity::material::{Stiffness, Yield};
+use asperity::material::{Material, Stiffness, Yield};
 use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
 use asperity::stress::{Depths, StressError, StressRequest};
@@ -107,13 +107,16 @@ fn optional_quantity(obj: Option<&Bound<'_, PyAny>>, dimension: Dimension, name:
 
 /// One length or a pair `(x, y)` of lengths.
 fn length_pair(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(f64, f64)> {
+    // The length of a sequence first: its items are taken only when there
+    // are two.
     if obj.cast::<PyString>().is_err()
-        && let Ok(items) = obj.extract::<Vec<Bound<'_, PyAny>>>()
+        && let Ok(len) = obj.len()
     {
-        if items.len() != 2 {
-            return Err(PyValueError::new_err(format!("{name} must be one length or two (x, y), got {}", items.len())));
+        if len != 2 {
+            return Err(PyValueError::new_err(format!("{name} must be one length or two (x, y), got {len}")));
         }
-        return Ok((quantity(&items[0], Dimension::Length, name)?, quantity(&items[1], Dimension::Length, name)?));
+        let pair = items(obj, name, 2)?;
+        return Ok((quantity(&pair[0], Dimension::Length, name)?, quantity(&pair[1], Dimension::Length, name)?));
     }
     let d = quantity(obj, Dimension::Length, name)?;
     Ok((d, d))
@@ -136,6 +139,48 @@ fn float_array<'py>(py: Python<'py>, heights: &Bound<'py, PyAny>, ndim: usize) -
     }
     Ok(array)
 }
+
+/// An owned copy of the heights in `view`, asked of the memory guard first:
+/// a MemoryError, never an abort, when it (and the scaled, levelled and
+/// filled copies a surface's preparation makes, as for a file) would not fit.
+/// A broadcast view (`np.broadcast_to(0.0, (100000, 100000))`) costs numpy
+/// nothing and its copy 80 GB, so the copy is what is checked.
+fn owned_heights<D: ndarray::Dimension>(view: ndarray::ArrayView<'_, f64, D>) -> PyResult<ndarray::Array<f64, D>> {
+    let shape = view.shape().to_vec();
+    let shown = shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(" x ");
+    let points = shape
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        .ok_or_else(|| PyMemoryError::new_err(format!("heights of {shown} points: more points than a number holds")))?;
+    asperity::memory::check(asperity::memory::map_bytes(points), || format!("heights of {shown} points"))
+        .map_err(|e| PyMemoryError::new_err(format!("{e}; use a smaller array")))?;
+    let mut values = Vec::new();
+    values
+        .try_reserve_exact(points)
+        .map_err(|_| PyMemoryError::new_err(format!("heights of {shown} points: their copy cannot be allocated")))?;
+    values.extend(view.iter().copied());
+    Ok(ndarray::Array::from_shape_vec(view.raw_dim(), values).expect("the view's own shape"))
+}
+
+/// The items of a sequence argument (`loads`, `approaches`), at most `most`
+/// of them: its length is read before anything is taken from it, so that a
+/// broadcast array of 10^10 items is refused instead of reserved.
+fn items<'py>(obj: &Bound<'py, PyAny>, name: &str, most: usize) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    if obj.cast::<PyString>().is_ok() {
+        return Err(PyTypeError::new_err(format!("{name} must be a sequence of numbers, got a string")));
+    }
+    let len = obj.len().map_err(|_| PyTypeError::new_err(format!("{name} must be a sequence (a list or an array)")))?;
+    if len > most {
+        return Err(PyValueError::new_err(format!("{name}: {len} items, at most {most}")));
+    }
+    obj.try_iter()?.collect()
+}
+
+/// The most loads or approaches one call takes (as a manifest's `[loads]`).
+const MOST_LOADS: usize = 100_000;
+
+/// The most depths one call of `Solution.stresses` takes.
+const MOST_DEPTHS: usize = 10_000;
 
 /// A library report (a serde struct) as Python objects, through its JSON:
 /// the keys, their order and the values `--json` prints.
@@ -183,7 +228,7 @@ impl Surface {
         size: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let array = float_array(py, heights, 2)?;
-        let h: Array2<f64> = array.cast::<PyArray2<f64>>()?.to_owned_array();
+        let h: Array2<f64> = owned_heights(array.cast::<PyArray2<f64>>()?.try_readonly()?.as_array())?;
         let (ny, nx) = h.dim();
         let (dx, dy) = match (pixel_size.filter(|p| !p.is_none()), size.filter(|s| !s.is_none())) {
             (Some(p), None) => length_pair(p, "pixel_size")?,
@@ -312,7 +357,7 @@ impl Profile {
     #[new]
     fn new(py: Python<'_>, heights: &Bound<'_, PyAny>, pixel_size: &Bound<'_, PyAny>) -> PyResult<Self> {
         let array = float_array(py, heights, 1)?;
-        let h: Array1<f64> = array.cast::<PyArray1<f64>>()?.to_owned_array();
+        let h: Array1<f64> = owned_heights(array.cast::<PyArray1<f64>>()?.try_readonly()?.as_array())?;
         let dx = quantity(pixel_size, Dimension::Length, "pixel_size")?;
         Ok(Profile { inner: LibProfile::new(h, dx).map_err(value_error)?, origin: None })
     }
@@ -580,10 +625,17 @@ impl Drop for Finished<'_> {
 ///
 /// Raises ValueError for bad arguments (with the library's message), TypeError
 /// for arguments of the wrong type and MemoryError when the solve would not
-/// fit in the memory.
-#[pyclass(module = "asperity", name = "Contact")]
+/// fit in the memory. Calls on one contact from several threads run one
+/// after another: a call waits (the GIL released) for the solve under way.
+#[pyclass(module = "asperity", name = "Contact", frozen)]
 struct Contact {
-    inner: LibContact,
+    /// The library's contact, solving one load at a time: a call from
+    /// another thread waits for the solve under way ([`Contact::lock`]).
+    state: Mutex<LibContact>,
+    /// What the getters read without waiting for a solve.
+    material: Material,
+    options: SolverOptions,
+    boundary: Boundary,
     pool: Option<rayon::ThreadPool>,
     threads: Option<usize>,
     grid: Grid,
@@ -676,6 +728,11 @@ impl Contact {
             )
             .map_err(|e| PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway")))?;
         }
+        if let Some(n) = threads
+            && let Err(e) = asperity::settings::check_threads(n)
+        {
+            return Err(PyValueError::new_err(format!("threads={n}: {}", e.problem)));
+        }
         let pool = match threads {
             None => None,
             Some(0) => return Err(PyValueError::new_err("threads must be at least 1 (None: one per core)")),
@@ -709,7 +766,8 @@ impl Contact {
             None => build(),
         })?;
         warn(py, inner.warnings())?;
-        Ok(Contact { inner, pool, threads, grid, level, holes })
+        let (material, options) = (*inner.material(), *inner.options());
+        Ok(Contact { state: Mutex::new(inner), material, options, boundary, pool, threads, grid, level, holes })
     }
 
     /// solve(mean_pressure=None, *, load=None) -> Solution
@@ -720,18 +778,13 @@ impl Contact {
     /// released; Ctrl-C stops the solve within one iteration and raises
     /// KeyboardInterrupt, leaving the contact usable.
     #[pyo3(signature = (mean_pressure=None, *, load=None))]
-    fn solve(
-        &mut self,
-        py: Python<'_>,
-        mean_pressure: Option<&Bound<'_, PyAny>>,
-        load: Option<f64>,
-    ) -> PyResult<Solution> {
+    fn solve(&self, py: Python<'_>, mean_pressure: Option<&Bound<'_, PyAny>>, load: Option<f64>) -> PyResult<Solution> {
         let p = self.pressure_of(mean_pressure, load)?;
-        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
-        let solution =
-            interruptible(py, pool, |check| inner.solve_observed(p, &mut |_, _| check()))?.map_err(contact_error)?;
-        let summary = self.inner.summary(&solution);
-        Ok(Solution { inner: solution, grid: self.grid, boundary: self.inner.solver().boundary(), summary })
+        let mut state = self.lock(py)?;
+        let contact: &mut LibContact = &mut state;
+        let solution = interruptible(py, self.pool.as_ref(), |check| contact.solve_observed(p, &mut |_, _| check()))?
+            .map_err(contact_error)?;
+        Ok(self.solution(contact, solution))
     }
 
     /// curve(mean_pressures=None, *, loads=None) -> list[Solution]
@@ -742,27 +795,28 @@ impl Contact {
     /// stops the curve within one iteration and raises KeyboardInterrupt.
     #[pyo3(signature = (mean_pressures=None, *, loads=None))]
     fn curve(
-        &mut self,
+        &self,
         py: Python<'_>,
-        mean_pressures: Option<Vec<Bound<'_, PyAny>>>,
-        loads: Option<Vec<f64>>,
+        mean_pressures: Option<&Bound<'_, PyAny>>,
+        loads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Vec<Solution>> {
-        let pressures: Vec<f64> = match (mean_pressures, loads) {
-            (Some(ps), None) => {
-                ps.iter().map(|p| quantity(p, Dimension::Pressure, "mean pressure")).collect::<PyResult<_>>()?
-            }
-            (None, Some(ws)) => ws.iter().map(|&w| self.pressure_of(None, Some(w))).collect::<PyResult<_>>()?,
+        let pressures: Vec<f64> = match (mean_pressures.filter(|p| !p.is_none()), loads.filter(|w| !w.is_none())) {
+            (Some(ps), None) => items(ps, "mean_pressures", MOST_LOADS)?
+                .iter()
+                .map(|p| quantity(p, Dimension::Pressure, "mean pressure"))
+                .collect::<PyResult<_>>()?,
+            (None, Some(ws)) => items(ws, "loads", MOST_LOADS)?
+                .iter()
+                .map(|w| self.pressure_of(None, Some(w.extract::<f64>()?)))
+                .collect::<PyResult<_>>()?,
             _ => return Err(PyValueError::new_err("give the mean pressures (Pa) or the loads (N): one of them")),
         };
-        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
-        let solutions = interruptible(py, pool, |check| inner.curve_observed(&pressures, &mut |_, _, _| check()))?
-            .map_err(contact_error)?;
-        let (grid, contact) = (self.grid, &self.inner);
-        let boundary = contact.solver().boundary();
-        Ok(solutions
-            .into_iter()
-            .map(|inner| Solution { summary: contact.summary(&inner), inner, grid, boundary })
-            .collect())
+        let mut state = self.lock(py)?;
+        let contact: &mut LibContact = &mut state;
+        let solutions =
+            interruptible(py, self.pool.as_ref(), |check| contact.curve_observed(&pressures, &mut |_, _, _| check()))?
+                .map_err(contact_error)?;
+        Ok(solutions.into_iter().map(|s| self.solution(contact, s)).collect())
     }
 
     /// solve_approach(approach) -> Solution
@@ -773,13 +827,14 @@ impl Contact {
     /// point of the surface as solved (levelled, holes filled); periodic,
     /// with the elastic deflection of zero mean. Starts from the previous
     /// solution; releases the GIL and stops on Ctrl-C as solve does.
-    fn solve_approach(&mut self, py: Python<'_>, approach: &Bound<'_, PyAny>) -> PyResult<Solution> {
+    fn solve_approach(&self, py: Python<'_>, approach: &Bound<'_, PyAny>) -> PyResult<Solution> {
         let w = quantity(approach, Dimension::Length, "approach")?;
-        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
-        let solution = interruptible(py, pool, |check| inner.solve_approach_observed(w, &mut |_, _| check()))?
-            .map_err(contact_error)?;
-        let summary = self.inner.summary(&solution);
-        Ok(Solution { inner: solution, grid: self.grid, boundary: self.inner.solver().boundary(), summary })
+        let mut state = self.lock(py)?;
+        let contact: &mut LibContact = &mut state;
+        let solution =
+            interruptible(py, self.pool.as_ref(), |check| contact.solve_approach_observed(w, &mut |_, _| check()))?
+                .map_err(contact_error)?;
+        Ok(self.solution(contact, solution))
     }
 
     /// approach_curve(approaches) -> list[Solution]
@@ -787,44 +842,44 @@ impl Contact {
     /// Solves every rigid approach (m; floats or strings with a unit) in
     /// increasing order, each from the previous one, and returns the
     /// solutions in the order given.
-    fn approach_curve(&mut self, py: Python<'_>, approaches: Vec<Bound<'_, PyAny>>) -> PyResult<Vec<Solution>> {
-        let values: Vec<f64> =
-            approaches.iter().map(|w| quantity(w, Dimension::Length, "approach")).collect::<PyResult<_>>()?;
-        let (pool, inner) = (self.pool.as_ref(), &mut self.inner);
-        let solutions =
-            interruptible(py, pool, |check| inner.approach_curve_observed(&values, &mut |_, _, _| check()))?
-                .map_err(contact_error)?;
-        let (grid, contact) = (self.grid, &self.inner);
-        let boundary = contact.solver().boundary();
-        Ok(solutions
-            .into_iter()
-            .map(|inner| Solution { summary: contact.summary(&inner), inner, grid, boundary })
-            .collect())
+    fn approach_curve(&self, py: Python<'_>, approaches: &Bound<'_, PyAny>) -> PyResult<Vec<Solution>> {
+        let values: Vec<f64> = items(approaches, "approaches", MOST_LOADS)?
+            .iter()
+            .map(|w| quantity(w, Dimension::Length, "approach"))
+            .collect::<PyResult<_>>()?;
+        let mut state = self.lock(py)?;
+        let contact: &mut LibContact = &mut state;
+        let solutions = interruptible(py, self.pool.as_ref(), |check| {
+            contact.approach_curve_observed(&values, &mut |_, _, _| check())
+        })?
+        .map_err(contact_error)?;
+        Ok(solutions.into_iter().map(|s| self.solution(contact, s)).collect())
     }
 
     /// forget() -> None
     ///
     /// Forgets the previous solution: the next solve starts afresh.
-    fn forget(&mut self) {
-        self.inner.forget();
+    fn forget(&self, py: Python<'_>) -> PyResult<()> {
+        self.lock(py)?.forget();
+        Ok(())
     }
 
     /// The composite contact modulus E* (Pa).
     #[getter]
     fn modulus(&self) -> f64 {
-        self.inner.material().modulus
+        self.material.modulus
     }
 
     /// The yield pressure (Pa); None for an elastic contact.
     #[getter]
     fn pmax(&self) -> Option<f64> {
-        self.inner.material().pmax
+        self.material.pmax
     }
 
     /// True for the periodic half-space, False for an isolated surface (DC-FFT).
     #[getter]
     fn periodic(&self) -> bool {
-        self.inner.solver().boundary() == Boundary::Periodic
+        self.boundary == Boundary::Periodic
     }
 
     /// The levelling applied to the surface: "none", "mean", "plane" or "quadratic".
@@ -842,19 +897,19 @@ impl Contact {
     /// The tolerance on the relative pressure change per iteration.
     #[getter]
     fn tol(&self) -> f64 {
-        self.inner.options().tol
+        self.options.tol
     }
 
     /// The most iterations of one solve.
     #[getter]
     fn max_iter(&self) -> usize {
-        self.inner.options().max_iter
+        self.options.max_iter
     }
 
     /// When the conjugate direction restarts: "never" or "entry".
     #[getter]
     fn restart(&self) -> &'static str {
-        self.inner.options().restart.name()
+        self.options.restart.name()
     }
 
     /// The threads of this contact's own pool; None for the shared pool.
@@ -882,7 +937,7 @@ impl Contact {
     }
 
     fn __repr__(&self) -> String {
-        let m = self.inner.material();
+        let m = &self.material;
         let pmax = m.pmax.map_or("None".to_string(), |c| format!("{c:e} Pa"));
         format!(
             "Contact(shape=({}, {}), modulus={:e} Pa, pmax={pmax}, periodic={}, level={:?})",
@@ -896,6 +951,33 @@ impl Contact {
 }
 
 impl Contact {
+    /// The library's contact, once no other thread is solving with it. The
+    /// wait releases the GIL (the solve under way needs it to look for
+    /// Ctrl-C) and ends on Ctrl-C with KeyboardInterrupt. A contact whose
+    /// solve ended in a panic is handed over with its warm start forgotten.
+    fn lock<'a>(&'a self, py: Python<'_>) -> PyResult<MutexGuard<'a, LibContact>> {
+        loop {
+            match self.state.try_lock() {
+                Ok(state) => return Ok(state),
+                Err(TryLockError::Poisoned(poisoned)) => {
+                    let mut state = poisoned.into_inner();
+                    state.forget();
+                    self.state.clear_poison();
+                    return Ok(state);
+                }
+                Err(TryLockError::WouldBlock) => {
+                    py.detach(|| std::thread::sleep(Duration::from_millis(2)));
+                    py.check_signals()?;
+                }
+            }
+        }
+    }
+
+    /// The Python solution of a solution of `contact`.
+    fn solution(&self, contact: &LibContact, solution: ContactSolution) -> Solution {
+        Solution { summary: contact.summary(&solution), inner: solution, grid: self.grid, boundary: self.boundary }
+    }
+
     /// The mean pressure (Pa) of a mean pressure or of a load (N).
     fn pressure_of(&self, mean_pressure: Option<&Bound<'_, PyAny>>, load: Option<f64>) -> PyResult<f64> {
         match (mean_pressure.filter(|p| !p.is_none()), load) {
@@ -1126,7 +1208,7 @@ impl Solution {
         report(py, &self.summary)
     }
 
-    /// stresses(depths, nu, yield_strength=None) -> dict
+    /// stresses(depths, nu, yield_strength=None, *, force=False) -> dict
     ///
     /// The elastic stresses of this solution's pressure below the surface, in
     /// the body of Poisson's ratio nu, on the planes at depths (m: a list of
@@ -1137,26 +1219,44 @@ impl Solution {
     /// yielded_volume_fraction (the share of the sampled points above
     /// yield_strength, Pa; None without it), depths_m, and von_mises: one
     /// numpy array (Pa) of shape (ny, nx) per depth. The GIL is released.
-    #[pyo3(signature = (depths, nu, yield_strength=None))]
+    /// MemoryError when the stresses and their maps would not fit in the
+    /// memory (force=True tries anyway).
+    #[pyo3(signature = (depths, nu, yield_strength=None, *, force=false))]
     fn stresses<'py>(
         &self,
         py: Python<'py>,
         depths: &Bound<'py, PyAny>,
         nu: f64,
         yield_strength: Option<f64>,
+        force: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let depths = match depths.extract::<String>() {
             Ok(text) if text == "auto" => Depths::Auto,
             Ok(text) => return Err(PyValueError::new_err(format!("depths: '{text}' is not \"auto\" or a list"))),
             Err(_) => Depths::Given(
-                depths
-                    .try_iter()?
-                    .map(|d| quantity(&d?, Dimension::Length, "depth"))
+                items(depths, "depths", MOST_DEPTHS)?
+                    .iter()
+                    .map(|d| quantity(d, Dimension::Length, "depth"))
                     .collect::<PyResult<Vec<f64>>>()?,
             ),
         };
+        let (grid, boundary) = (self.grid, self.boundary);
+        // Every plane's von Mises map is kept for the caller: the memory
+        // guard counts them, as the command line counts the stresses.
+        let planes = match &depths {
+            Depths::Given(d) => d.len(),
+            Depths::Auto => asperity::stress::AUTO_DEPTHS.len(),
+        };
+        if !force {
+            asperity::memory::check_stresses(grid, boundary, planes).map_err(|e| {
+                PyMemoryError::new_err(format!(
+                    "{e}; use fewer depths or a smaller surface, or force=True to try anyway"
+                ))
+            })?;
+        }
+        asperity::stress::check_request(&depths, grid).map_err(value_error)?;
         let request = StressRequest { depths, nu, yield_strength };
-        let (s, grid, boundary) = (&self.inner, self.grid, self.boundary);
+        let s = &self.inner;
         let mut planes = Vec::new();
         let result = py.detach(|| {
             asperity::stress::below_case(
@@ -1174,7 +1274,8 @@ impl Solution {
         let (summary, depths) = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
         let out = report(py, &StressFields::of(&summary))?.cast_into::<PyDict>()?;
         out.set_item("depths_m", depths)?;
-        let maps: Vec<Bound<'py, PyArray2<f64>>> = planes.iter().map(|v| PyArray2::from_array(py, v)).collect();
+        // Moved into numpy, not copied: the planes are held once.
+        let maps: Vec<Bound<'py, PyArray2<f64>>> = planes.into_iter().map(|v| v.into_pyarray(py)).collect();
         out.set_item("von_mises", maps)?;
         Ok(out)
     }
@@ -1241,6 +1342,8 @@ fn batch<'py>(
         }
         None => Shard::ALL,
     };
+    asperity::settings::check_threads(jobs)
+        .map_err(|e| PyValueError::new_err(format!("jobs={jobs}: {}", e.problem)))?;
     let memory_budget = match memory_gib {
         Some(g) if g.is_finite() && g > 0.0 => Some((g * (1u64 << 30) as f64) as u64),
         Some(g) => return Err(PyValueError::new_err(format!("memory_gib must be positive, got {g}"))),

@@ -104,5 +104,7 @@ def test_channels_by_name_and_index(samples):
 def test_a_read_surface_is_levelled_by_plane_for_the_contact(samples):
     s = asperity.read(samples / "ST__matrix-3.txt")
     assert asperity.Contact(s, modulus=1e11).level == "plane"
-    assert asperity.Contact(s, modulus=1e11, periodic=True).level == "mean"
+    # A measured scan is not one period: solved periodic, it is warned of.
+    with pytest.warns(UserWarning, match="opposite edges do not match"):
+        assert asperity.Contact(s, modulus=1e11, periodic=True).level == "mean"
     assert asperity.Contact(asperity.Surface(s.heights, pixel_size=s.pixel_size), modulus=1e11).level == "none"

@@ -52,15 +52,11 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-/// clap value parser for `--jobs`: 0 (every core) to 64, and at most four
-/// threads a core (more only slows the solves down and costs memory).
+/// clap value parser for `--jobs`: 0 (every core) up to the library's bound
+/// (`settings::check_threads`).
 fn jobs(text: &str) -> Result<usize, String> {
     let n: usize = text.parse().map_err(|_| format!("'{text}' is not a number of threads"))?;
-    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    let most = 64.min(4 * cores);
-    if n > most {
-        return Err(format!("{n} threads: at most {most} on this machine ({cores} cores; 0 uses every core)"));
-    }
+    asperity::settings::check_threads(n).map_err(|e| format!("{n} threads: {}", e.problem))?;
     Ok(n)
 }
 

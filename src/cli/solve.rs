@@ -246,6 +246,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             Setting::MaxIter => "--max-iter",
             Setting::Pressure => "--pressure",
             Setting::Approach => "--approach",
+            Setting::Threads => "threads",
         };
         usage(e.named(flag))
     })?;
