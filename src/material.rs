@@ -10,6 +10,14 @@ pub enum MaterialError {
     /// A Poisson's ratio outside `[-1, 0.5]`.
     #[error("{0} must lie in [-1, 0.5], got {1}")]
     Poisson(&'static str, f64),
+    /// Two bodies whose composite compliance `1/E*` (1/Pa) is zero: both
+    /// rigid, or a rigid one against one of Poisson's ratio -1.
+    #[error(
+        "the composite compliance 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 is {0:e} 1/Pa: the contact would be \
+         infinitely stiff (both bodies rigid, or a Poisson's ratio of -1 against a rigid body); give at least one \
+         body a finite modulus and a Poisson's ratio above -1"
+    )]
+    NoCompliance(f64),
 }
 
 /// How stiff the contact is: the composite modulus `E*` (Pa) given, or the
@@ -114,7 +122,7 @@ pub fn contact_modulus(e1: f64, nu1: f64, e2: f64, nu2: f64) -> Result<f64, Mate
     }
     let compliance = (1.0 - nu1 * nu1) / e1 + (1.0 - nu2 * nu2) / e2;
     if compliance.is_nan() || compliance <= 0.0 {
-        return Err(MaterialError::NotPositive("1/E*", compliance));
+        return Err(MaterialError::NoCompliance(compliance));
     }
     Ok(1.0 / compliance)
 }
@@ -140,6 +148,15 @@ mod tests {
         assert_eq!(material(Yield::Strength(1e9)).pmax, Some(3e9));
         assert_eq!(material(Yield::Pmax(3e9)).yield_strength(), Some(1e9));
         assert_eq!(material(Yield::Elastic).yield_strength(), None);
+    }
+
+    #[test]
+    fn two_bodies_without_compliance_are_refused_in_the_units_of_a_compliance() {
+        let e = contact_modulus(f64::INFINITY, 0.3, f64::INFINITY, 0.3).unwrap_err();
+        assert_eq!(e, MaterialError::NoCompliance(0.0));
+        let message = e.to_string();
+        assert!(message.contains("1/Pa") && !message.contains(" Pa,") && message.contains("infinitely stiff"));
+        assert_eq!(contact_modulus(100e9, -1.0, f64::INFINITY, 0.3), Err(MaterialError::NoCompliance(0.0)));
     }
 
     #[test]

@@ -552,7 +552,9 @@ fn write_all(
             (surface.to_string(), curve_file_name(surface))
         };
         let mut text = format!(
-            "# load-area curve of {surface}: {}\n{}\n",
+            "# load-area curve of {}: {}\n{}\n",
+            // One line, whatever the name holds.
+            crate::printable::escaped(surface),
             members[0].curve_parameters(),
             ResultRow::curve_header()
         );

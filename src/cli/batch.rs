@@ -60,6 +60,18 @@ fn jobs(text: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// A surface's failure in one line: the library's error, which names the
+/// file, after the surface's name only where the error does not already
+/// name it: it starts with the file's path, which ends with the name, or it
+/// quotes the name (`nope.tiff: No such file ...`, not `nope.tiff:
+/// nope.tiff: ...`).
+fn failure(surface: &str, error: &str) -> String {
+    let (surface, error) = (escaped(surface), escaped(error));
+    let file = error.split(": ").next().unwrap_or_default();
+    let named = file.ends_with(surface.as_ref()) || error.contains(&format!("'{surface}'"));
+    if named { error.into_owned() } else { format!("{surface}: {error}") }
+}
+
 /// Progress on stderr: hidden when stderr is not a terminal, or with --quiet.
 struct Progress {
     bar: ProgressBar,
@@ -84,8 +96,8 @@ impl Observer for Progress {
         }
     }
     fn task_failed(&self, surface: &str, error: &str) {
-        let (surface, error) = (escaped(surface), escaped(error));
-        self.bar.suspend(|| eprintln!("asperity: error: {surface}: {error}; going on with the other surfaces"));
+        let failure = failure(surface, error);
+        self.bar.suspend(|| eprintln!("asperity: error: {failure}; going on with the other surfaces"));
     }
     fn warning(&self, message: &str) {
         self.bar.suspend(|| eprintln!("asperity: warning: {}", escaped(message)));
@@ -139,7 +151,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
         count(summary.failed_surfaces, "failed surface", "failed surfaces")
     );
     for (surface, reason) in &summary.failures {
-        println!("failed: {}: {}", escaped(surface), escaped(reason));
+        println!("failed: {}", failure(surface, reason));
     }
     if !summary.failures.is_empty() {
         println!("(the failed surfaces are listed in {})", out.join("failed.csv").display());

@@ -55,6 +55,29 @@ fn picture_file(text: &str) -> Result<PathBuf, String> {
     Ok(path)
 }
 
+/// `--range MIN:MAX` read by `parse` (each end): finite, MIN below MAX, and
+/// MIN above 0 with `--log`. Every way it can be wrong is a wrong flag
+/// value, one exit code (2): a text that is not MIN:MAX, an end that does
+/// not parse or is not finite (`nan:1`), ends in the wrong order (`5:1`).
+fn colour_range(text: &str, log: bool, parse: impl Fn(&str) -> Result<f64>) -> Result<(f64, f64)> {
+    let (lo, hi) = text.split_once(':').ok_or_else(|| usage(format!("--range '{text}' is not MIN:MAX")))?;
+    let end = |which: &str, t: &str| -> Result<f64> {
+        match parse(t) {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(v) => Err(usage(format!("--range {which} '{t}' is {v}, not a finite number"))),
+            Err(e) => Err(usage(format!("--range {which} '{t}': {e:#}"))),
+        }
+    };
+    let (lo, hi) = (end("minimum", lo)?, end("maximum", hi)?);
+    if hi <= lo || (log && lo <= 0.0) {
+        return Err(usage(format!(
+            "--range {text}: need MIN < MAX{}",
+            if log { ", and MIN > 0 with --log" } else { "" }
+        )));
+    }
+    Ok((lo, hi))
+}
+
 /// The format of `--out`, which its parser checked.
 fn format_of(args: &RenderArgs) -> PictureFormat {
     PictureFormat::of(&args.out).expect("--out is checked by its parser")
@@ -77,21 +100,7 @@ pub fn run(args: RenderArgs) -> Result<Outcome> {
             None => text.trim().parse::<f64>().with_context(|| format!("'{text}' is not a number")),
         }
     };
-    let range = match &args.range {
-        None => None,
-        Some(text) => {
-            let (lo, hi) = text.split_once(':').with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
-            let lo = parse(lo).with_context(|| format!("--range minimum '{lo}'"))?;
-            let hi = parse(hi).with_context(|| format!("--range maximum '{hi}'"))?;
-            if hi <= lo || (args.log && lo <= 0.0) {
-                return Err(usage(format!(
-                    "--range {text}: need MIN < MAX{}",
-                    if args.log { ", and MIN > 0 with --log" } else { "" }
-                )));
-            }
-            Some((lo, hi))
-        }
-    };
+    let range = args.range.as_deref().map(|text| colour_range(text, args.log, parse)).transpose()?;
     let surface = &loaded.surface;
     let g = surface.grid();
     let what = match loaded.quantity {
@@ -151,24 +160,14 @@ fn render_profile(args: &RenderArgs, loaded: LoadedProfile) -> Result<Outcome> {
         }
         (false, _) => Axis { quantity: loaded.channel.clone(), unit: Unit::None, log: false, range },
     };
-    let range = match &args.range {
-        None => None,
-        Some(text) => {
-            let (lo, hi) = text.split_once(':').with_context(|| format!("--range '{text}' is not MIN:MAX"))?;
-            let parse = |t: &str| -> Result<f64> {
-                if heights {
-                    Ok(parse_quantity(t, Dimension::Length)?)
-                } else {
-                    t.trim().parse::<f64>().with_context(|| format!("'{t}' is not a number"))
-                }
-            };
-            let (lo, hi) = (parse(lo)?, parse(hi)?);
-            if hi <= lo {
-                return Err(usage(format!("--range {text}: need MIN < MAX")));
-            }
-            Some((lo, hi))
+    let parse = |t: &str| -> Result<f64> {
+        if heights {
+            Ok(parse_quantity(t, Dimension::Length)?)
+        } else {
+            t.trim().parse::<f64>().with_context(|| format!("'{t}' is not a number"))
         }
     };
+    let range = args.range.as_deref().map(|text| colour_range(text, false, parse)).transpose()?;
     let name =
         args.file.file_name().map_or_else(|| args.file.display().to_string(), |n| n.to_string_lossy().to_string());
     let plot = Plot::single(

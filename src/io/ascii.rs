@@ -57,6 +57,15 @@ struct Header {
     matrix_keys: bool,
 }
 
+/// Why a header value is not taken.
+enum HeaderValue {
+    /// It does not read as the key's kind of value: ignored, with a warning
+    /// (headers are free text).
+    Unreadable(ReadProblem),
+    /// It reads, and is wrong (a size of zero): an error.
+    Wrong(ReadProblem),
+}
+
 /// A length in a header: metres when it had a unit, else the bare number.
 #[derive(Clone, Copy, Debug)]
 enum Length {
@@ -70,24 +79,40 @@ fn normalise(key: &str) -> String {
 
 impl Header {
     /// Reads one header line. A known key whose value does not parse is
-    /// ignored with a warning (headers are free text).
-    fn read(&mut self, line: usize, text: &str, warnings: &mut Vec<String>) {
+    /// ignored with a warning (headers are free text); a size that parses
+    /// and is zero or negative is an error (the file is wrong, and no pixel
+    /// size could come of it).
+    fn read(&mut self, line: usize, text: &str, warnings: &mut Vec<String>) -> Result<(), ReadProblem> {
         for (key, value) in pairs(text) {
-            if let Err(e) = self.read_pair(line, key, value) {
-                warnings.push(format!("{e}; ignored"));
+            match self.read_pair(line, key, value) {
+                Ok(()) => {}
+                Err(HeaderValue::Unreadable(e)) => warnings.push(format!("{e}; ignored")),
+                Err(HeaderValue::Wrong(e)) => return Err(e),
             }
         }
+        Ok(())
     }
 
-    fn read_pair(&mut self, line: usize, key: &str, value: &str) -> Result<(), ReadProblem> {
+    fn read_pair(&mut self, line: usize, key: &str, value: &str) -> Result<(), HeaderValue> {
         let value = value.trim();
-        let bad = |what: &str| ReadProblem::Line { line, message: format!("header {what}: '{value}'") };
-        let length = |v: &str| -> Result<Length, ReadProblem> {
+        let bad = |what: &str| {
+            HeaderValue::Unreadable(ReadProblem::Line { line, message: format!("header {what}: '{value}'") })
+        };
+        let length = |v: &str| -> Result<Length, HeaderValue> {
             let has_unit = v.chars().last().is_some_and(|c| !(c.is_ascii_digit() || c == '.'));
             match parse_quantity(v, Dimension::Length) {
                 Ok(m) if m > 0.0 && has_unit => Ok(Length::Metres(m)),
                 Ok(m) if m > 0.0 => Ok(Length::Bare(m)),
-                _ => Err(bad("is not a positive length")),
+                Ok(m) => Err(HeaderValue::Wrong(ReadProblem::Line {
+                    line,
+                    message: format!(
+                        "header {}: '{value}': the {} is {}, where a scan has a positive size",
+                        key.trim(),
+                        key.trim().to_lowercase(),
+                        if m == 0.0 { "zero" } else { "negative" }
+                    ),
+                })),
+                Err(_) => Err(bad("is not a positive length")),
             }
         };
         let unit = |v: &str| length_unit_factor(v).ok_or_else(|| bad("is not a length unit"));
@@ -284,7 +309,7 @@ pub(super) fn parse_text(text: &str) -> Result<Scan, ReadProblem> {
         }
         if let Some(comment) = trimmed.strip_prefix('#').or_else(|| trimmed.strip_prefix('%')) {
             if nrows == 0 {
-                header.read(number, comment.trim(), &mut warnings);
+                header.read(number, comment.trim(), &mut warnings)?;
                 push_last(&mut last_lines, comment.trim());
             }
             continue;
@@ -301,7 +326,7 @@ pub(super) fn parse_text(text: &str) -> Result<Scan, ReadProblem> {
                     token.is_empty() && fields.iter().all(|f| f.is_empty() || token_value(f, comma).is_ok());
                 if nrows == 0 && !data_like {
                     // Text before the data is header.
-                    header.read(number, trimmed, &mut warnings);
+                    header.read(number, trimmed, &mut warnings)?;
                     push_last(&mut last_lines, trimmed);
                     continue;
                 }
@@ -607,6 +632,16 @@ mod tests {
         let m = matrix("# Width: 4 um\n1 2\n3 4\n").unwrap();
         assert_eq!(m.pixel_size, Some((2e-6, 2e-6)));
         assert!(warnings("# Width: 4 um\n1 2\n3 4\n")[0].contains("square"));
+    }
+
+    #[test]
+    fn a_size_of_zero_or_less_in_the_header_says_so() {
+        let e = matrix("# Width: 0\n# Height: 5 um\n1 2\n3 4\n").unwrap_err().to_string();
+        assert_eq!(e, "line 1: header Width: '0': the width is zero, where a scan has a positive size");
+        let e = matrix("# Width: 4 um\n# Height: -2 um\n1 2\n3 4\n").unwrap_err().to_string();
+        assert!(e.starts_with("line 2: ") && e.contains("the height is negative"), "{e}");
+        let e = matrix("# Pixel size: 0 nm\n1 2\n3 4\n").unwrap_err().to_string();
+        assert!(e.contains("is zero"), "{e}");
     }
 
     #[test]

@@ -733,3 +733,58 @@ fn absurd_numbers_are_refused_or_answered_finitely_never_converged_on_nan() {
         }
     }
 }
+
+#[test]
+fn messages_say_what_is_wrong_once_and_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    // A zero width is said, not taken for a missing pixel size.
+    let zero = dir.path().join("zero.txt");
+    std::fs::write(&zero, "# Width: 0 um\n# Height: 5 um\n# Value units: nm\n1 2 3\n4 5 6\n").unwrap();
+    refused(
+        &run(&["stats", zero.to_str().unwrap()]),
+        1,
+        &["zero.txt: line 1: header Width: '0 um': the width is zero"],
+    );
+    // Every wrong --range is a wrong flag value: one exit code.
+    let s = dir.path().join("s.tiff");
+    generate(&s, 16, 2);
+    let out = dir.path().join("r.png");
+    for range in ["nan:1", "5:1", "1:inf", "x", "1um:5Pa", "a:b"] {
+        let o = run(&["render", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "--range", range]);
+        assert_eq!(o.status.code(), Some(2), "--range {range}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    // Bodies without compliance: no unit of Pa on 1/E*.
+    let o = run(&[
+        "solve",
+        s.to_str().unwrap(),
+        "--e1",
+        "100GPa",
+        "--nu1",
+        "-1",
+        "--e2",
+        "inf",
+        "--nu2",
+        "0.3",
+        "--pressure",
+        "1MPa",
+    ]);
+    refused(&o, 2, &["1/E*", "1/Pa", "infinitely stiff"]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("got 0 Pa"));
+    // A batch names a failed surface's path once; a newline in a surface's
+    // name keeps the comment of its curve on one line.
+    let m = dir.path().join("m.toml");
+    let text = "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = [\"10MPa\"]\n[[surface]]\npath = \"nope.tiff\"\n\
+                [[surface]]\npath = \"s.tiff\"\nname = \"two\\nlines\"\n";
+    std::fs::write(&m, text).unwrap();
+    let results = dir.path().join("out");
+    let o = run(&["batch", m.to_str().unwrap(), "-o", results.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(1));
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    for line in stdout.lines().chain(stderr.lines()).filter(|l| l.contains("No such file")) {
+        assert_eq!(line.matches("nope.tiff").count(), 1, "{line}");
+    }
+    let curve = std::fs::read_dir(results.join("curves")).unwrap().next().unwrap().unwrap().path();
+    let text = std::fs::read_to_string(curve).unwrap();
+    assert!(text.starts_with("# load-area curve of two\\x0alines: E* = "), "{text}");
+    assert!(text.lines().nth(1).unwrap().starts_with("mean_pressure_pa,"), "{text}");
+}
