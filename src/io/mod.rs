@@ -229,50 +229,24 @@ pub enum ReadProblem {
 impl ReadProblem {
     /// The problem with the file's text it quotes made printable
     /// ([`crate::printable::escaped`]).
-    pub fn printable(self) -> Self {
-        use crate::printable::escape_in_place as escape;
-        match self {
+    pub fn printable(mut self) -> Self {
+        match &mut self {
             ReadProblem::Io(e) => {
-                let text = e.to_string();
-                match crate::printable::escaped(&text) {
-                    std::borrow::Cow::Borrowed(_) => ReadProblem::Io(e),
-                    std::borrow::Cow::Owned(safe) => ReadProblem::Io(std::io::Error::new(e.kind(), safe)),
+                if let std::borrow::Cow::Owned(safe) = crate::printable::escaped(&e.to_string()) {
+                    *e = std::io::Error::new(e.kind(), safe);
                 }
             }
-            ReadProblem::Line { line, mut message } => {
-                escape(&mut message);
-                ReadProblem::Line { line, message }
-            }
-            ReadProblem::Malformed { format, mut message } => {
-                escape(&mut message);
-                ReadProblem::Malformed { format, message }
-            }
-            ReadProblem::NoData(mut m) => {
-                escape(&mut m);
-                ReadProblem::NoData(m)
-            }
-            ReadProblem::Tiff(mut m) => {
-                escape(&mut m);
-                ReadProblem::Tiff(m)
-            }
-            ReadProblem::Gsf(mut m) => {
-                escape(&mut m);
-                ReadProblem::Gsf(m)
-            }
-            ReadProblem::X3p(mut m) => {
-                escape(&mut m);
-                ReadProblem::X3p(m)
-            }
-            ReadProblem::NoChannel(mut m) => {
-                escape(&mut m);
-                ReadProblem::NoChannel(m)
-            }
-            ReadProblem::Unsupported(mut m) => {
-                escape(&mut m);
-                ReadProblem::Unsupported(m)
-            }
-            other @ (ReadProblem::Empty | ReadProblem::TooLarge(_)) => other,
+            ReadProblem::Line { message: text, .. }
+            | ReadProblem::Malformed { message: text, .. }
+            | ReadProblem::NoData(text)
+            | ReadProblem::Tiff(text)
+            | ReadProblem::Gsf(text)
+            | ReadProblem::X3p(text)
+            | ReadProblem::NoChannel(text)
+            | ReadProblem::Unsupported(text) => crate::printable::escape_in_place(text),
+            ReadProblem::Empty | ReadProblem::TooLarge(_) => {}
         }
+        self
     }
 }
 

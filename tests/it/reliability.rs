@@ -431,6 +431,25 @@ fn a_full_disk_loses_nothing_already_written_and_the_batch_resumes() {
     assert_eq!(keys.len(), 24);
 }
 
+/// `count` generated surfaces `s0.tiff`... of `n x n` points (seeds from
+/// `seed`) in `dir`, and a manifest `m.toml` over `s*.tiff` of E* = 100 GPa
+/// with `top` above its tables, `solver` in its `[solver]` table and `loads`
+/// as its `[loads] pressures`.
+fn surfaces_and_manifest(dir: &Path, count: u64, n: usize, seed: u64, top: &str, solver: &str, loads: &str) -> PathBuf {
+    for k in 0..count {
+        generate(&dir.join(format!("s{k}.tiff")), n, seed + k);
+    }
+    let m = dir.join("m.toml");
+    std::fs::write(
+        &m,
+        format!(
+            "{top}[material]\nmodulus = \"100GPa\"\n[solver]\n{solver}[loads]\npressures = {loads}\n[[surface]]\npath = \"s*.tiff\"\n"
+        ),
+    )
+    .unwrap();
+    m
+}
+
 /// The complete rows of a `results.jsonl`, after checking that every line
 /// of it is one: no torn or damaged line anywhere.
 fn complete_rows(path: &Path) -> Vec<Value> {
@@ -443,15 +462,8 @@ fn complete_rows(path: &Path) -> Vec<Value> {
 fn a_disk_full_for_a_moment_under_two_workers_stops_the_batch_with_complete_rows_and_it_resumes() {
     let Some(disk) = SmallDisk::mount("256k") else { return };
     let work = tempfile::tempdir().unwrap();
-    for k in 0..4 {
-        generate(&work.path().join(format!("s{k}.tiff")), 40, k + 20);
-    }
-    let m = work.path().join("m.toml");
-    std::fs::write(
-        &m,
-        "[material]\nmodulus = \"100GPa\"\n[loads]\npressures = { from = \"10MPa\", to = \"1GPa\", count = 12 }\n[[surface]]\npath = \"s*.tiff\"\n",
-    )
-    .unwrap();
+    let loads = "{ from = \"10MPa\", to = \"1GPa\", count = 12 }";
+    let m = surfaces_and_manifest(work.path(), 4, 40, 20, "", "", loads);
     let out = disk.dir.path().join("out");
     let args = ["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--jobs", "2"];
     // Room for the folder and a few rows.
@@ -490,15 +502,8 @@ fn a_disk_full_for_a_moment_under_two_workers_stops_the_batch_with_complete_rows
 #[test]
 fn a_batch_past_the_file_size_limit_stops_with_a_message_leaves_no_temporary_and_resumes() {
     let work = tempfile::tempdir().unwrap();
-    for k in 0..2 {
-        generate(&work.path().join(format!("s{k}.tiff")), 48, k + 30);
-    }
-    let m = work.path().join("m.toml");
-    std::fs::write(
-        &m,
-        "maps = true\n[material]\nmodulus = \"100GPa\"\n[loads]\npressures = { from = \"10MPa\", to = \"1GPa\", count = 6 }\n[[surface]]\npath = \"s*.tiff\"\n",
-    )
-    .unwrap();
+    let loads = "{ from = \"10MPa\", to = \"1GPa\", count = 6 }";
+    let m = surfaces_and_manifest(work.path(), 2, 48, 30, "maps = true\n", "", loads);
     let out = work.path().join("out");
     let batch = format!(
         "{} batch {} -o {} --quiet --jobs 2",
@@ -566,15 +571,7 @@ fn a_solve_larger_than_the_memory_is_refused_unless_forced() {
 #[test]
 fn a_case_that_does_not_converge_is_flagged_everywhere_and_the_batch_goes_on() {
     let dir = tempfile::tempdir().unwrap();
-    for k in 0..2 {
-        generate(&dir.path().join(format!("s{k}.tiff")), 32, k + 20);
-    }
-    let m = dir.path().join("m.toml");
-    std::fs::write(
-        &m,
-        "maps = true\n[material]\nmodulus = \"100GPa\"\n[solver]\nmax_iter = 2\n[loads]\npressures = [\"10MPa\", \"100MPa\"]\n[[surface]]\npath = \"s*.tiff\"\n",
-    )
-    .unwrap();
+    let m = surfaces_and_manifest(dir.path(), 2, 32, 20, "maps = true\n", "max_iter = 2\n", "[\"10MPa\", \"100MPa\"]");
     let out = dir.path().join("out");
     let o = run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
