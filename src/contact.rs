@@ -24,6 +24,7 @@ use std::ops::ControlFlow;
 
 use crate::elastic::Boundary;
 use crate::material::{Material, MaterialError, Stiffness, Yield};
+use crate::setup::CaseSetup;
 use crate::solver::{
     ContactSolution, Control, HalfResolution, InitialPressure, Restart, Solver, SolverError, SolverOptions, Termination,
 };
@@ -61,6 +62,18 @@ pub struct ContactBuilder<'s> {
 }
 
 impl<'s> ContactBuilder<'s> {
+    /// Everything a case set-up gives ([`CaseSetup`]): the material, the
+    /// half-space, the solver options, the warm start and the resolution
+    /// check.
+    pub fn setup(self, setup: &CaseSetup) -> Self {
+        self.stiffness(setup.material.stiffness)
+            .yielding(setup.material.yield_)
+            .boundary(setup.boundary)
+            .options(setup.options)
+            .warm_start(setup.warm_start)
+            .check_resolution(setup.check_resolution)
+    }
+
     /// The composite contact modulus `E*` (Pa).
     pub fn modulus(mut self, modulus: f64) -> Self {
         self.stiffness = Some(Stiffness::Modulus(modulus));

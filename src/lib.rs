@@ -67,6 +67,7 @@ pub mod prepare;
 pub mod printable;
 pub mod reference;
 pub mod settings;
+pub mod setup;
 pub mod solver;
 pub mod stress;
 pub mod summary;

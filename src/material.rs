@@ -2,7 +2,7 @@
 //! pressure of the simplified elastic-perfectly plastic model.
 
 /// Errors in material parameters.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum MaterialError {
     /// A Young's modulus or a strength that is not positive and finite.
     #[error("{0} must be positive and finite, got {1}")]

@@ -34,10 +34,31 @@ pub enum Setting {
     Approach,
     /// The threads a batch or a contact solves on.
     Threads,
+    /// The composite contact modulus E*.
+    Modulus,
+    /// Young's modulus of body 1.
+    E1,
+    /// Poisson's ratio of body 1.
+    Nu1,
+    /// Young's modulus of body 2.
+    E2,
+    /// Poisson's ratio of body 2.
+    Nu2,
+    /// The yield pressure p_max.
+    Pmax,
+    /// The yield strength of the softer body.
+    YieldStrength,
+    /// The depths of the stresses below the surface.
+    Stress,
+    /// The Poisson's ratio of the body of the stresses, with E*.
+    Nu,
+    /// The body of the stresses, 1 or 2.
+    StressBody,
 }
 
 impl Setting {
-    /// `tol`, `max_iter`, `pressure`, `approach`.
+    /// The canonical name: the manifest's key and Python's keyword (`tol`,
+    /// `max_iter`, `pressure`, `yield_strength`, `stress_body`...).
     pub fn name(self) -> &'static str {
         match self {
             Setting::Tol => "tol",
@@ -45,6 +66,16 @@ impl Setting {
             Setting::Pressure => "pressure",
             Setting::Approach => "approach",
             Setting::Threads => "threads",
+            Setting::Modulus => "modulus",
+            Setting::E1 => "e1",
+            Setting::Nu1 => "nu1",
+            Setting::E2 => "e2",
+            Setting::Nu2 => "nu2",
+            Setting::Pmax => "pmax",
+            Setting::YieldStrength => "yield_strength",
+            Setting::Stress => "stress",
+            Setting::Nu => "nu",
+            Setting::StressBody => "stress_body",
         }
     }
 }
@@ -61,7 +92,8 @@ pub struct SettingError {
 }
 
 impl SettingError {
-    fn new(setting: Setting, problem: String) -> Self {
+    /// The refusal of `setting`, for `problem` (worded to follow its name).
+    pub fn new(setting: Setting, problem: String) -> Self {
         SettingError { setting, problem }
     }
 

@@ -22,8 +22,9 @@ use asperity::batch::{BatchError, Observer, RunOptions, Shard, run_manifest};
 use asperity::contact::{Contact as LibContact, ContactError};
 use asperity::elastic::{Boundary, Grid};
 use asperity::io::{Overrides, ReadOptions, ReadProblem};
-use asperity::material::{Material, Stiffness, Yield};
+use asperity::material::Material;
 use asperity::prepare::{LoadedAny, PrepareError, load_any, not_heights};
+use asperity::setup::{CaseSetup, Given};
 use asperity::solver::{ContactSolution, Restart, SolverOptions};
 use asperity::stress::{Depths, StressError, StressRequest};
 use asperity::summary::{CaseSummary, StressFields};
@@ -692,41 +693,39 @@ impl Contact {
             Some(e) if e.extract::<String>().is_ok_and(|t| t == "inf" || t == "rigid") => Some(f64::INFINITY),
             other => optional_quantity(other, Dimension::Pressure, "e2")?,
         };
-        let stiffness = match (modulus, e1, nu1, e2, nu2) {
-            (Some(m), None, None, None, None) => Some(Stiffness::Modulus(m)),
-            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Some(Stiffness::Bodies { e1, nu1, e2, nu2 }),
-            (None, None, None, None, None) => None,
-            (Some(_), ..) => {
-                return Err(PyValueError::new_err("give modulus, or e1, nu1, e2 and nu2: not both"));
-            }
-            _ => return Err(PyValueError::new_err("give all of e1, nu1, e2 and nu2 (or modulus)")),
-        };
-        let yielding = match (
-            optional_quantity(pmax, Dimension::Pressure, "pmax")?,
-            optional_quantity(yield_strength, Dimension::Pressure, "yield_strength")?,
-        ) {
-            (Some(_), Some(_)) => return Err(PyValueError::new_err("give pmax or yield_strength, not both")),
-            (Some(c), None) => Yield::Pmax(c),
-            (None, Some(s)) => Yield::Strength(s),
-            (None, None) => Yield::Elastic,
-        };
         let restart = restart.parse::<Restart>().map_err(PyValueError::new_err)?;
+        // Checked as the command line and a manifest check it; the errors
+        // name the keywords.
+        let setup = CaseSetup::new(Given {
+            modulus,
+            e1,
+            nu1,
+            e2,
+            nu2,
+            pmax: optional_quantity(pmax, Dimension::Pressure, "pmax")?,
+            yield_strength: optional_quantity(yield_strength, Dimension::Pressure, "yield_strength")?,
+            periodic,
+            tol: Some(tol),
+            max_iter: Some(max_iter),
+            restart: Some(restart),
+            warm_start,
+            check_resolution,
+            ..Given::default()
+        })
+        .map_err(value_error)?;
         let holes = holes.parse::<HolePolicy>().map_err(PyValueError::new_err)?;
-        let boundary = if periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
+        let boundary = setup.boundary;
         // Arrays are taken as given; a measured scan is levelled as the CLI levels it.
         let level = match level {
             Some(l) => parse_level(l)?,
             None if surface.origin.is_none() => Level::None,
-            None => asperity::settings::default_level(boundary),
+            None => setup.level(None),
         };
         let grid = surface.inner.grid();
         if !force {
-            asperity::memory::check_contact(
-                grid,
-                boundary,
-                asperity::memory::Extras { check_resolution, stresses: false },
-            )
-            .map_err(|e| PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway")))?;
+            asperity::memory::check_contact(grid, boundary, setup.extras()).map_err(|e| {
+                PyMemoryError::new_err(format!("{e}; use a smaller surface, or force=True to try anyway"))
+            })?;
         }
         if let Some(n) = threads
             && let Err(e) = asperity::settings::check_threads(n)
@@ -743,30 +742,19 @@ impl Contact {
                     .map_err(|e| PyRuntimeError::new_err(format!("thread pool: {e}")))?,
             ),
         };
-        let options = SolverOptions { tol, max_iter, restart };
         let source = &surface.inner;
         // Levelling, hole filling and the FFT plans, without the GIL and in
         // the pool the solves will run in (the operator sizes its work to it).
         let build = || -> Result<LibContact, PyErr> {
             let levelled = source.level(level).map_err(value_error)?;
-            let mut builder = LibContact::new(&levelled.surface)
-                .yielding(yielding)
-                .boundary(boundary)
-                .options(options)
-                .holes(holes)
-                .warm_start(warm_start)
-                .check_resolution(check_resolution);
-            if let Some(s) = stiffness {
-                builder = builder.stiffness(s);
-            }
-            builder.build().map_err(contact_error)
+            LibContact::new(&levelled.surface).setup(&setup).holes(holes).build().map_err(contact_error)
         };
         let inner = py.detach(|| match &pool {
             Some(p) => p.install(build),
             None => build(),
         })?;
         warn(py, inner.warnings())?;
-        let (material, options) = (*inner.material(), *inner.options());
+        let (material, options) = (setup.material, setup.options);
         Ok(Contact { state: Mutex::new(inner), material, options, boundary, pool, threads, grid, level, holes })
     }
 

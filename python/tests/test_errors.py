@@ -55,11 +55,11 @@ def test_bad_units_are_value_errors_with_the_library_message(surface):
 
 
 def test_bad_materials_and_loads_are_value_errors(surface):
-    with pytest.raises(ValueError, match="modulus must be positive and finite, got -1"):
+    with pytest.raises(ValueError, match="modulus must be positive, got -1000000000 Pa"):
         asperity.Contact(surface, modulus=-1e9)
-    with pytest.raises(ValueError, match="the contact modulus is not given"):
+    with pytest.raises(ValueError, match="give modulus, or all of e1, nu1, e2 and nu2"):
         asperity.Contact(surface)
-    with pytest.raises(ValueError, match="p_max must be positive"):
+    with pytest.raises(ValueError, match="pmax must be positive, got 0 Pa"):
         asperity.Contact(surface, modulus=1e11, pmax=0.0)
     with pytest.raises(ValueError, match="nu1 must lie in"):
         asperity.Contact(surface, e1=1e11, nu1=0.7, e2=1e11, nu2=0.3)
@@ -67,8 +67,11 @@ def test_bad_materials_and_loads_are_value_errors(surface):
         asperity.Contact(surface, e1=1e11, nu1=0.3)
     with pytest.raises(ValueError, match="not both"):
         asperity.Contact(surface, modulus=1e11, pmax=1e9, yield_strength=1e9)
-    with pytest.raises(ValueError, match="tolerance must be positive"):
+    with pytest.raises(ValueError, match="tol must be positive, got 0"):
         asperity.Contact(surface, modulus=1e11, tol=0.0)
+    # The command line's rule: a tolerance of 10 % stops before the contact is found.
+    with pytest.raises(ValueError, match="tol 0.5: a relative change of 10 %"):
+        asperity.Contact(surface, modulus=1e11, tol=0.5)
     with pytest.raises(ValueError, match="unknown levelling 'tilt'"):
         asperity.Contact(surface, modulus=1e11, level="tilt")
     with pytest.raises(ValueError, match="unknown hole policy"):

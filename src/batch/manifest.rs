@@ -32,13 +32,13 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 
 use super::patterns::{self, is_pattern};
-use crate::elastic::Boundary;
 use crate::io::Overrides;
-use crate::material::{Material, MaterialError, Stiffness, Yield};
 use crate::prepare::SurfaceSpec;
 use crate::settings;
-use crate::solver::{Control, Restart, SolverOptions};
-use crate::stress::{Depths, StressRequest};
+use crate::settings::Setting;
+use crate::setup::{CaseSetup, Given, SetupError};
+use crate::solver::{Control, Restart};
+use crate::stress::Depths;
 use crate::surface::{HolePolicy, Level};
 use crate::units::{Dimension, Meaning, UnitError, length_unit_factor, parse_plausible};
 
@@ -341,20 +341,10 @@ pub struct PlannedSurface {
 pub struct Plan {
     /// The manifest file.
     pub manifest: PathBuf,
-    /// The material.
-    pub material: Material,
-    /// Periodic half-space.
-    pub periodic: bool,
-    /// Tolerance and iteration limit.
-    pub options: SolverOptions,
-    /// Start each load from the previous load's solution.
-    pub warm_start: bool,
-    /// What the cases impose: the mean pressure (load control) or the rigid
-    /// approach (displacement control).
-    pub control: Control,
-    /// Mean pressures (Pa) under load control, rigid approaches (m) under
-    /// displacement control; increasing.
-    pub pressures: Vec<f64>,
+    /// How every case is solved: the material, the half-space, the solver
+    /// options, the stresses, the loads (increasing, each once) or
+    /// approaches.
+    pub setup: CaseSetup,
     /// Surfaces in manifest order (globs expanded and sorted).
     pub surfaces: Vec<PlannedSurface>,
     /// Write the maps of every case.
@@ -362,17 +352,41 @@ pub struct Plan {
     /// Longer side of each map (px); `None`: the grid scaled by a whole
     /// factor.
     pub map_size: Option<u32>,
-    /// Solve every case again on every second point of its surface and
-    /// report the fractions there (`ContactBuilder::check_resolution`).
-    pub check_resolution: bool,
-    /// The stresses below the surface of every case, if asked for.
-    pub stress: Option<StressRequest>,
-    /// Whose stresses they are (1 or 2; 1 with a contact modulus).
-    pub stress_body: u8,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+/// A set-up's error in a manifest's words: a setting named by its table and
+/// key (`[material] pmax`, `[solver] tol`, `[loads] pressure`), an error of
+/// the material's table under `[material]`.
+fn setup_message(e: &SetupError) -> String {
+    let keyed = |s: Setting| {
+        let table = match s {
+            Setting::Modulus
+            | Setting::E1
+            | Setting::Nu1
+            | Setting::E2
+            | Setting::Nu2
+            | Setting::Pmax
+            | Setting::YieldStrength
+            | Setting::Nu => "[material] ",
+            Setting::Tol | Setting::MaxIter => "[solver] ",
+            Setting::Pressure | Setting::Approach => "[loads] ",
+            Setting::Stress | Setting::StressBody | Setting::Threads => "",
+        };
+        format!("{table}{}", s.name())
+    };
+    match e {
+        SetupError::Stiffness | SetupError::BothYields | SetupError::Material(_) => {
+            format!("[material]: {}", e.words(&|s| s.name().to_string()))
+        }
+        SetupError::Value(v) => v.named(keyed(v.setting)),
+        // Several settings: by their keys, `nu` with its table (alone it
+        // would not say whose).
+        other => other.words(&|s| if s == Setting::Nu { keyed(s) } else { s.name().to_string() }),
+    }
 }
 
 /// True for a path, below a results folder, that a batch writes: its maps,
@@ -453,32 +467,6 @@ impl Plan {
         let raw: RawManifest = toml::from_str(text).map_err(|e| invalid(toml_message(text, &e)))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
 
-        let m = &raw.material;
-        let stiffness = match (m.modulus, m.e1, m.nu1, m.e2, m.nu2) {
-            (Some(e), None, None, None, None) => Stiffness::Modulus(e.0),
-            (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Stiffness::Bodies { e1: e1.0, nu1, e2: e2.0, nu2 },
-            _ => {
-                return Err(invalid("[material] needs modulus, or all of e1, nu1, e2, nu2 (not both)".into()));
-            }
-        };
-        let yielding = match (m.pmax, m.yield_strength) {
-            (Some(p), None) => Yield::Pmax(p.0),
-            (None, Some(s)) => Yield::Strength(s.0),
-            (None, None) => Yield::Elastic,
-            (Some(_), Some(_)) => return Err(invalid("[material] has both pmax and yield_strength: give one".into())),
-        };
-        let material = Material::new(stiffness, yielding).map_err(|e| match e {
-            MaterialError::NotPositive(name, v) => {
-                let key = match name {
-                    "p_max" => "pmax",
-                    "yield strength" => "yield_strength",
-                    other => other,
-                };
-                invalid(format!("[material] {key} must be positive, got {v} Pa"))
-            }
-            other => invalid(format!("[material]: {other}")),
-        })?;
-        let pmax = material.pmax;
         let map_size = match raw.map_size {
             Some(n) => Some(crate::export::maps::check_map_size(n).map_err(|e| invalid(format!("map_size {e}")))?),
             None => None,
@@ -488,9 +476,6 @@ impl Plan {
             Some(r) => Some(r.parse::<Restart>().map_err(|e| invalid(format!("[solver] restart: {e}")))?),
             None => None,
         };
-        let options = settings::solver_options(raw.solver.tol, raw.solver.max_iter, restart)
-            .map_err(|e| invalid(e.named(format!("[solver] {}", e.setting.name()))))?;
-        let boundary = if raw.solver.periodic.unwrap_or(false) { Boundary::Periodic } else { Boundary::NonPeriodic };
 
         let range = |from: f64, to: f64, count: usize| -> Result<Vec<f64>, ManifestError> {
             if count > MAX_LOADS {
@@ -506,7 +491,7 @@ impl Plan {
                 .collect())
         };
         let l = &raw.loads;
-        let (control, mut pressures) = match (&l.pressures, l.from, l.to, l.count, &l.approaches) {
+        let (control, pressures) = match (&l.pressures, l.from, l.to, l.count, &l.approaches) {
             (Some(RawPressures::List(v)), None, None, None, None) => (Control::Load, v.iter().map(|q| q.0).collect()),
             (Some(RawPressures::Range(r)), None, None, None, None) => {
                 (Control::Load, range(r.from.0, r.to.0, r.count)?)
@@ -529,16 +514,42 @@ impl Plan {
         if pressures.len() > MAX_LOADS {
             return Err(invalid(format!("[loads] lists {} {what} values: at most {MAX_LOADS}", pressures.len())));
         }
-        match control {
-            Control::Load => {
-                settings::check_pressures(&pressures, pmax).map_err(|e| invalid(e.named("[loads] pressure")))?
+        let depths = match &raw.stress {
+            None => None,
+            Some(RawDepths::Auto) => Some(Depths::Auto),
+            Some(RawDepths::Given(list)) if list.is_empty() => return Err(invalid("stress lists no depth".into())),
+            Some(RawDepths::Given(list)) => {
+                if let Some(d) = list.iter().find(|d| d.0 <= 0.0) {
+                    return Err(invalid(format!("stress: the depth {} m is not below the surface", d.0)));
+                }
+                Some(Depths::Given(list.iter().map(|d| d.0).collect()))
             }
-            Control::Approach => {
-                settings::check_approaches(&pressures).map_err(|e| invalid(e.named("[loads] approach")))?
-            }
-        }
-        pressures.sort_by(f64::total_cmp);
-        pressures.dedup();
+        };
+        let m = &raw.material;
+        let mut setup = CaseSetup::new(Given {
+            modulus: m.modulus.map(|q| q.0),
+            e1: m.e1.map(|q| q.0),
+            nu1: m.nu1,
+            e2: m.e2.map(|q| q.0),
+            nu2: m.nu2,
+            pmax: m.pmax.map(|q| q.0),
+            yield_strength: m.yield_strength.map(|q| q.0),
+            stress: depths,
+            nu: m.nu,
+            stress_body: raw.stress_body,
+            periodic: raw.solver.periodic.unwrap_or(false),
+            tol: raw.solver.tol,
+            max_iter: raw.solver.max_iter,
+            restart,
+            control,
+            values: pressures,
+            warm_start: raw.solver.warm_start.unwrap_or(true),
+            check_resolution: raw.check_resolution.unwrap_or(false),
+        })
+        .map_err(|e| invalid(setup_message(&e)))?;
+        setup.values.sort_by(f64::total_cmp);
+        setup.values.dedup();
+        let boundary = setup.boundary;
 
         if raw.surface.is_empty() {
             return Err(invalid("no [[surface]] entry".into()));
@@ -662,73 +673,12 @@ impl Plan {
                 });
             }
         }
-        let stress_body = raw.stress_body.unwrap_or(1);
-        let stress = match &raw.stress {
-            None => {
-                if raw.stress_body.is_some() || raw.material.nu.is_some() {
-                    return Err(invalid("stress_body and [material] nu go with stress = [...] or \"auto\"".into()));
-                }
-                None
-            }
-            Some(depths) => {
-                let depths = match depths {
-                    RawDepths::Auto => Depths::Auto,
-                    RawDepths::Given(list) if list.is_empty() => {
-                        return Err(invalid("stress lists no depth".into()));
-                    }
-                    RawDepths::Given(list) => {
-                        if let Some(d) = list.iter().find(|d| d.0 <= 0.0) {
-                            return Err(invalid(format!("stress: the depth {} m is not below the surface", d.0)));
-                        }
-                        Depths::Given(list.iter().map(|d| d.0).collect())
-                    }
-                };
-                let m = &raw.material;
-                let nu = match (m.nu, m.nu1, m.nu2, stress_body) {
-                    (Some(nu), None, None, 1) => nu,
-                    (None, Some(nu1), Some(_), 1) => nu1,
-                    (None, Some(_), Some(nu2), 2) => nu2,
-                    (_, _, _, b) if b != 1 && b != 2 => {
-                        return Err(invalid(format!("stress_body = {b}: the bodies are 1 and 2")));
-                    }
-                    (Some(_), ..) => {
-                        return Err(invalid(
-                            "[material] nu goes with modulus; with e1, nu1, e2, nu2 stress_body picks the body".into(),
-                        ));
-                    }
-                    _ => {
-                        return Err(invalid(
-                            "stress needs the body's Poisson's ratio: [material] nu with modulus, or e1, nu1, e2, nu2"
-                                .into(),
-                        ));
-                    }
-                };
-                if !(nu > -1.0 && nu <= 0.5) {
-                    return Err(invalid(format!("stress: Poisson's ratio {nu} is outside (-1, 0.5]")));
-                }
-                Some(StressRequest { depths, nu, yield_strength: material.yield_strength() })
-            }
-        };
-        Ok(Plan {
-            manifest: path.to_path_buf(),
-            material,
-            periodic: raw.solver.periodic.unwrap_or(false),
-            options,
-            warm_start: raw.solver.warm_start.unwrap_or(true),
-            control,
-            pressures,
-            surfaces,
-            maps: raw.maps.unwrap_or(false),
-            map_size,
-            check_resolution: raw.check_resolution.unwrap_or(false),
-            stress,
-            stress_body,
-        })
+        Ok(Plan { manifest: path.to_path_buf(), setup, surfaces, maps: raw.maps.unwrap_or(false), map_size })
     }
 
     /// The keys of every case of the plan.
     pub fn case_keys(&self) -> std::collections::HashSet<String> {
-        self.surfaces.iter().flat_map(|s| self.pressures.iter().map(|&p| self.case_key(s, p))).collect()
+        self.surfaces.iter().flat_map(|s| self.setup.values.iter().map(|&p| self.case_key(s, p))).collect()
     }
 
     /// The key of the case (surface `s`, pressure or approach): MD5 of the surface's
@@ -736,7 +686,7 @@ impl Plan {
     /// answer, so that two names for the same bytes are two cases, and a
     /// renamed surface is a new one.
     pub fn case_key(&self, s: &PlannedSurface, pressure: f64) -> String {
-        let o = &s.spec.overrides;
+        let (setup, o) = (&self.setup, &s.spec.overrides);
         let bits = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:016x}", x.to_bits()));
         let text = format!(
             "asperity-case-2\n{}\n{}\n{} {} {} {} {}\n{} {} {}\n{} {} {} {} {}\n{}",
@@ -750,23 +700,23 @@ impl Plan {
             s.spec.page,
             s.spec.level.name(),
             s.spec.holes.name(),
-            bits(Some(self.material.modulus)),
-            bits(self.material.pmax),
-            self.periodic,
-            bits(Some(self.options.tol)),
-            self.options.max_iter,
+            bits(Some(setup.material.modulus)),
+            bits(setup.material.pmax),
+            setup.periodic(),
+            bits(Some(setup.options.tol)),
+            setup.options.max_iter,
             bits(Some(pressure))
         );
         // The default restart, channel and control add nothing, so keys of
         // earlier runs stay valid.
-        let text = match self.control {
+        let text = match setup.control {
             Control::Load => text,
             Control::Approach => format!("{text}\ncontrol approach"),
         };
         // A row with the resolution check holds more than one without.
-        let text = if self.check_resolution { format!("{text}\ncheck resolution") } else { text };
+        let text = if setup.check_resolution { format!("{text}\ncheck resolution") } else { text };
         // So does a row with stresses, which depend on their depths and body.
-        let text = match &self.stress {
+        let text = match &setup.stress {
             None => text,
             Some(r) => {
                 let depths = match &r.depths {
@@ -776,7 +726,7 @@ impl Plan {
                 format!("{text}\nstress {depths} nu {} yield {}", bits(Some(r.nu)), bits(r.yield_strength))
             }
         };
-        let text = match self.options.restart {
+        let text = match setup.options.restart {
             Restart::Never => text,
             other => format!("{text}\nrestart {}", other.name()),
         };
@@ -816,10 +766,10 @@ mod tests {
             format!("[material]\nmodulus = \"100GPa\"\n[loads]\n{loads}\n[[surface]]\npath = \"a.txt\"\n")
         };
         let p = plan(d.path(), &text("approaches = [\"0.2um\", 5e-8]")).unwrap();
-        assert_eq!((p.control, p.pressures.clone()), (Control::Approach, vec![5e-8, 2e-7]));
+        assert_eq!((p.setup.control, p.setup.values.clone()), (Control::Approach, vec![5e-8, 2e-7]));
         // The same number as a load and as an approach: two cases.
         let load = plan(d.path(), &text("pressures = [\"1MPa\"]")).unwrap();
-        assert_eq!(load.control, Control::Load);
+        assert_eq!(load.setup.control, Control::Load);
         assert_ne!(load.case_key(&load.surfaces[0], 5e-8), p.case_key(&p.surfaces[0], 5e-8));
         for (loads, needle) in [
             ("approaches = [0.1]", "0.1 m is not a plausible approach; write \"0.1um\""),
@@ -842,22 +792,22 @@ mod tests {
         };
         let given =
             plan(d.path(), &text("stress = [\"0.5um\", \"1um\"]\n", "modulus = \"100GPa\"\nnu = 0.3\n")).unwrap();
-        let request = given.stress.clone().unwrap();
+        let request = given.setup.stress.clone().unwrap();
         assert_eq!(request.depths, Depths::Given(vec![0.5e-6, 1e-6]));
         assert_eq!((request.nu, request.yield_strength), (0.3, Some(1e9)));
         let bodies = "e1 = \"200GPa\"\nnu1 = 0.3\ne2 = \"70GPa\"\nnu2 = 0.22\n";
         let second = plan(d.path(), &text("stress = \"auto\"\nstress_body = 2\n", bodies)).unwrap();
-        assert_eq!(second.stress.as_ref().map(|r| (&r.depths, r.nu)), Some((&Depths::Auto, 0.22)));
+        assert_eq!(second.setup.stress.as_ref().map(|r| (&r.depths, r.nu)), Some((&Depths::Auto, 0.22)));
         let plain = plan(d.path(), &text("", "modulus = \"100GPa\"\n")).unwrap();
         let key = |p: &Plan| p.case_key(&p.surfaces[0], 1e7);
         assert_ne!(key(&given), key(&plain));
-        assert!(plain.stress.is_none());
+        assert!(plain.setup.stress.is_none());
         for (top, material, expected) in [
-            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\n", "needs the body's Poisson's ratio"),
+            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\n", "needs the Poisson's ratio of the body: [material] nu"),
             ("stress = [\"0um\"]\n", "modulus = \"100GPa\"\nnu = 0.3\n", "not below the surface"),
             ("stress = []\n", "modulus = \"100GPa\"\nnu = 0.3\n", "no depth"),
             ("stress = \"deep\"\n", "modulus = \"100GPa\"\nnu = 0.3\n", "\"auto\" or a list of depths"),
-            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\nnu = 0.6\n", "outside (-1, 0.5]"),
+            ("stress = [\"1um\"]\n", "modulus = \"100GPa\"\nnu = 0.6\n", "must lie in (-1, 0.5], got 0.6"),
             ("stress = [\"1um\"]\nstress_body = 3\n", bodies, "the bodies are 1 and 2"),
             ("", "modulus = \"100GPa\"\nnu = 0.3\n", "go with stress"),
         ] {
@@ -872,7 +822,7 @@ mod tests {
         let body = format!("{BASE}[[surface]]\npath = \"a.txt\"\n");
         let checked = plan(d.path(), &format!("check_resolution = true\n{body}")).unwrap();
         let plain = plan(d.path(), &body).unwrap();
-        assert!(checked.check_resolution && !plain.check_resolution);
+        assert!(checked.setup.check_resolution && !plain.setup.check_resolution);
         assert_ne!(checked.case_key(&checked.surfaces[0], 1e9), plain.case_key(&plain.surfaces[0], 1e9));
         let e = plan(d.path(), &format!("check_resolution = \"yes\"\n{body}")).unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("expected a boolean"), "{e}");
@@ -882,15 +832,15 @@ mod tests {
     fn manifest_expands_to_a_plan() {
         let d = with_files(&["scans/a.txt", "scans/b.txt", "c.txt"]);
         let p = plan(d.path(), &format!("{BASE}[[surface]]\npath = \"scans/*.txt\"\npixel_size = \"0.5um\"\n[[surface]]\npath = \"c.txt\"\nlevel = \"none\"\n")).unwrap();
-        assert_eq!((p.material.modulus, p.material.pmax), (100e9, Some(3e9)));
-        assert_eq!(p.pressures, vec![10e6, 1e9]);
+        assert_eq!((p.setup.material.modulus, p.setup.material.pmax), (100e9, Some(3e9)));
+        assert_eq!(p.setup.values, vec![10e6, 1e9]);
         let names: Vec<&str> = p.surfaces.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, vec!["scans/a.txt", "scans/b.txt", "c.txt"]);
         assert_eq!(p.surfaces[0].spec.overrides.pixel_size, Some(0.5e-6));
         assert_eq!(p.surfaces[0].spec.level, Level::Plane);
         assert_eq!(p.surfaces[2].spec.level, Level::None);
         assert_eq!(p.surfaces[2].line, 9);
-        assert!(p.warm_start && !p.periodic);
+        assert!(p.setup.warm_start && !p.setup.periodic());
     }
 
     #[test]
@@ -899,12 +849,12 @@ mod tests {
         let text = "[material]\ne1 = \"210GPa\"\nnu1 = 0.3\ne2 = \"210GPa\"\nnu2 = 0.3\nyield_strength = \"1GPa\"\n\
                     [loads]\nfrom = \"1MPa\"\nto = \"1GPa\"\ncount = 4\n[[surface]]\npath = \"a.txt\"\n";
         let p = plan(d.path(), text).unwrap();
-        assert!((p.material.modulus / (210e9 / 1.82) - 1.0).abs() < 1e-15);
-        assert_eq!(p.material.pmax, Some(3e9));
+        assert!((p.setup.material.modulus / (210e9 / 1.82) - 1.0).abs() < 1e-15);
+        assert_eq!(p.setup.material.pmax, Some(3e9));
         let expect = [1e6, 1e7, 1e8, 1e9];
-        assert!(p.pressures.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12), "{:?}", p.pressures);
+        assert!(p.setup.values.iter().zip(expect).all(|(a, b)| (a / b - 1.0).abs() < 1e-12), "{:?}", p.setup.values);
         let inline = "[material]\nmodulus = 1e11\n[loads]\npressures = { from = \"1MPa\", to = \"1GPa\", count = 4 }\n[[surface]]\npath = \"a.txt\"\n";
-        assert_eq!(plan(d.path(), inline).unwrap().pressures.len(), 4);
+        assert_eq!(plan(d.path(), inline).unwrap().setup.values.len(), 4);
     }
 
     #[test]
@@ -992,7 +942,7 @@ mod tests {
         let e = plan(d.path(), "[material]\n[loads]\npressures = [1e6]\n[[surface]]\npath = \"a.txt\"\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("[material] needs"), "{e}");
+        assert!(e.contains("[material]: give modulus, or all of e1, nu1, e2 and nu2"), "{e}");
     }
 
     #[test]
@@ -1021,7 +971,7 @@ mod tests {
             &manifest("modulus = 1e11\npmax = \"20kPa\"", "pressures = [1e3, \"5Pa\"]", "pixel_size = 1e-6"),
         )
         .unwrap();
-        assert_eq!(p.pressures, vec![5.0, 1e3]);
+        assert_eq!(p.setup.values, vec![5.0, 1e3]);
     }
 
     #[test]
@@ -1034,10 +984,10 @@ mod tests {
         assert_ne!(p.case_key(a, 10e6), p.case_key(a, 1e9));
         assert_eq!(p.case_key(a, 10e6), p.case_key(a, 10e6));
         let mut q = p.clone();
-        q.material.pmax = None;
+        q.setup.material.pmax = None;
         assert_ne!(q.case_key(a, 10e6), p.case_key(a, 10e6));
         let mut r = p.clone();
-        r.options.restart = crate::solver::Restart::OnEntry;
+        r.setup.options.restart = crate::solver::Restart::OnEntry;
         assert_ne!(r.case_key(a, 10e6), p.case_key(a, 10e6));
     }
 
@@ -1046,7 +996,7 @@ mod tests {
         let d = with_files(&["a.txt"]);
         let p =
             plan(d.path(), &format!("[solver]\nrestart = \"entry\"\n{BASE}[[surface]]\npath = \"a.txt\"\n")).unwrap();
-        assert_eq!(p.options.restart, crate::solver::Restart::OnEntry);
+        assert_eq!(p.setup.options.restart, crate::solver::Restart::OnEntry);
         let e = plan(d.path(), &format!("[solver]\nrestart = \"sometimes\"\n{BASE}[[surface]]\npath = \"a.txt\"\n"))
             .unwrap_err()
             .to_string();

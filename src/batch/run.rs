@@ -9,12 +9,11 @@ use rayon::prelude::*;
 use super::manifest::{Plan, PlannedSurface};
 use super::sink::{ResultRow, ResultsDir, SinkError};
 use crate::contact::{Contact, ContactError};
-use crate::elastic::Boundary;
 use crate::export::{
     CaseLabel, MapsAsked, StressMaps, StressMapsError, case_folders, case_maps_done, imposed_text, stresses_below,
     write_case_maps, write_case_record,
 };
-use crate::memory::{Extras, TooLarge, available_bytes, contact_bytes};
+use crate::memory::{TooLarge, available_bytes, contact_bytes};
 use crate::prepare::prepare;
 use crate::solver::Control;
 use crate::stress::check_request;
@@ -178,7 +177,7 @@ pub fn run(
     let budget = Budget { free: Mutex::new(total), released: Condvar::new(), total };
     let tasks: Vec<(usize, &PlannedSurface)> =
         plan.surfaces.iter().enumerate().filter(|(i, _)| options.shard.owns(*i)).collect();
-    let summary = Mutex::new(RunSummary { cases: tasks.len() * plan.pressures.len(), ..Default::default() });
+    let summary = Mutex::new(RunSummary { cases: tasks.len() * plan.setup.values.len(), ..Default::default() });
     let first_error: Mutex<Option<SinkError>> = Mutex::new(None);
     pool.install(|| {
         tasks.par_iter().with_max_len(1).for_each(|&(_, surface)| {
@@ -255,16 +254,16 @@ fn run_task(
     summary: &Mutex<RunSummary>,
     force: bool,
 ) -> Result<(), TaskError> {
-    let keys: Vec<String> = plan.pressures.iter().map(|&p| plan.case_key(surface, p)).collect();
-    let load_names = case_folders(plan.control, &plan.pressures);
-    let describe = |value: f64| imposed_text(plan.control, value);
+    let keys: Vec<String> = plan.setup.values.iter().map(|&p| plan.case_key(surface, p)).collect();
+    let load_names = case_folders(plan.setup.control, &plan.setup.values);
+    let describe = |value: f64| imposed_text(plan.setup.control, value);
     let results = sink.lock().expect("sink lock").dir().to_path_buf();
     let maps_of =
         |k: usize| std::path::Path::new("maps").join(super::sink::surface_folder(&surface.name)).join(&load_names[k]);
     // A case is done when its row is in the folder and, with maps asked
     // for, its maps (and stress maps) are too, each recording the case's
     // key (else it is solved again to draw them).
-    let asked = MapsAsked { stresses: plan.stress.is_some() };
+    let asked = MapsAsked { stresses: plan.setup.stress.is_some() };
     let drawn = |k: usize| case_maps_done(&results.join(maps_of(k)), &keys[k], asked);
     let todo: Vec<bool> = {
         let s = sink.lock().expect("sink lock");
@@ -295,13 +294,12 @@ fn run_task(
         observer.warning(w);
     }
     let grid = prepared.grid;
-    if let Some(request) = &plan.stress {
+    if let Some(request) = &plan.setup.stress {
         check_request(&request.depths, grid)
             .map_err(|e| TaskError::Case(format!("{}: stress: {e}", surface.spec.path.display()), lost(0)))?;
     }
-    let boundary = if plan.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let extras = Extras { check_resolution: plan.check_resolution, stresses: plan.stress.is_some() };
-    let needed = contact_bytes(grid, boundary, extras);
+    let boundary = plan.setup.boundary;
+    let needed = contact_bytes(grid, boundary, plan.setup.extras());
     // More than the machine has: refused unless forced. More than the budget
     // (but not the machine): runs alone.
     if let Some(available) = available_bytes().filter(|&a| !force && needed > a) {
@@ -311,30 +309,21 @@ fn run_task(
     let got = budget.acquire(needed);
     let result = (|| {
         let heights = prepared.surface;
-        let mut contact = Contact::new(&heights)
-            .stiffness(plan.material.stiffness)
-            .yielding(plan.material.yield_)
-            .boundary(boundary)
-            .options(plan.options)
-            .holes(prepared.holes)
-            .warm_start(plan.warm_start)
-            .check_resolution(plan.check_resolution)
-            .build()
-            .map_err(|e| {
-                let hint = match &e {
-                    ContactError::Surface(SurfaceError::Holes { .. }) => {
-                        " (holes = \"fill\" or \"low\" in its [[surface]])"
-                    }
-                    _ => "",
-                };
-                TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
-            })?;
+        let mut contact = Contact::new(&heights).setup(&plan.setup).holes(prepared.holes).build().map_err(|e| {
+            let hint = match &e {
+                ContactError::Surface(SurfaceError::Holes { .. }) => {
+                    " (holes = \"fill\" or \"low\" in its [[surface]])"
+                }
+                _ => "",
+            };
+            TaskError::Case(format!("{}: {e}{hint}", surface.spec.path.display()), lost(0))
+        })?;
         // The contact keeps what it needs of the surface: the heights go.
         drop(heights);
         for w in contact.warnings() {
             observer.warning(&format!("{}: {w}", surface.name));
         }
-        for (k, (&value, key)) in plan.pressures.iter().zip(&keys).enumerate() {
+        for (k, (&value, key)) in plan.setup.values.iter().zip(&keys).enumerate() {
             stop_if_a_write_failed(sink)?;
             if !todo[k] {
                 // A load done before: the next starts afresh, as it did then.
@@ -346,7 +335,7 @@ fn run_task(
                 observer.iteration(&surface.name, &at, it);
                 std::ops::ControlFlow::Continue(())
             };
-            let solved = match plan.control {
+            let solved = match plan.setup.control {
                 Control::Load => contact.solve_observed(value, &mut observe),
                 Control::Approach => contact.solve_approach_observed(value, &mut observe),
             };
@@ -360,12 +349,12 @@ fn run_task(
                 surface: surface.name.clone(),
                 mean_pressure: pressure,
                 load: case.load_n,
-                pmax: plan.material.pmax,
+                pmax: plan.setup.material.pmax,
                 key: plan.maps.then(|| key.clone()),
             };
             // Every map of the case written: then its record says so.
             let mut maps_drawn = plan.maps;
-            if let Some(request) = &plan.stress {
+            if let Some(request) = &plan.setup.stress {
                 let below = |maps: Option<&StressMaps>| stresses_below(request, &solution, grid, boundary, maps);
                 let folder =
                     if plan.maps { crate::files::create_folder_within(&results, &maps_of(k)).ok() } else { None };
@@ -398,9 +387,9 @@ fn run_task(
                 nx: grid.nx,
                 ny: grid.ny,
                 pixel_size_m: [grid.dx, grid.dy],
-                modulus_pa: plan.material.modulus,
-                pmax_pa: plan.material.pmax,
-                periodic: plan.periodic,
+                modulus_pa: plan.setup.material.modulus,
+                pmax_pa: plan.setup.material.pmax,
+                periodic: plan.setup.periodic(),
                 case,
                 levelling: surface.spec.level.name().to_string(),
                 holes: surface.spec.holes.name().to_string(),

@@ -118,7 +118,7 @@ pub fn run_batch(args: BatchArgs) -> Result<Outcome> {
     let out = args.out.clone().unwrap_or_else(|| default_results_folder(&args.manifest));
     let plan = Plan::from_file_skipping(&args.manifest, Some(&out))?;
     let owned = plan.surfaces.iter().enumerate().filter(|(i, _)| shard.owns(*i)).count();
-    let total = (owned * plan.pressures.len()) as u64;
+    let total = (owned * plan.setup.values.len()) as u64;
     let bar = ProgressBar::with_draw_target(
         Some(total),
         if args.quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() },

@@ -9,17 +9,17 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use asperity::contact::Contact;
-use asperity::elastic::Boundary;
-use asperity::material::{Material, MaterialError, Stiffness, Yield};
-use asperity::memory::{Extras, check_contact};
-use asperity::settings::{self, Setting};
+use asperity::material::Stiffness;
+use asperity::memory::check_contact;
+use asperity::settings::Setting;
+use asperity::setup::{CaseSetup, Given};
 use asperity::solver::{ContactSolution, Control, Restart, SolverOptions};
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length};
 
 use asperity::export::{CaseLabel, StressMaps, case_folders, imposed_text, stresses_below, write_case_maps};
 use asperity::prepare::{SurfaceSpec, prepare};
-use asperity::stress::{Depths, StressRequest, check_request};
+use asperity::stress::{Depths, check_request};
 
 use super::input::{InputArgs, warn};
 use super::solve_report::{Materials, Printer, Report, StressReport, Style};
@@ -157,101 +157,59 @@ fn stress_depths(text: &str) -> Result<Depths, String> {
     Ok(Depths::Given(depths))
 }
 
-/// What `--stress` asks for, and of which body.
-struct StressFlags {
-    physics: StressRequest,
-    body: u8,
-}
-
-/// The stresses asked for, if any, with the Poisson's ratio of the body
-/// they are for; the yield strength is `--yield-strength` or p_max / 3.
-fn stress_request(args: &SolveArgs, material: &Material) -> Result<Option<StressFlags>> {
-    let Some(depths) = args.stress.clone() else { return Ok(None) };
-    let (body, nu) = match (args.nu, args.nu1, args.nu2) {
-        (Some(nu), ..) => (1, nu),
-        (None, Some(nu1), Some(nu2)) => match args.stress_body.unwrap_or(1) {
-            1 => (1, nu1),
-            _ => (2, nu2),
-        },
-        _ => {
-            return Err(usage(
-                "--stress needs the Poisson's ratio of the body: give --nu with --modulus, or --e1 --nu1 --e2 --nu2 \
-                 (and --stress-body 1|2)",
-            ));
-        }
-    };
-    if !(nu > -1.0 && nu <= 0.5) {
-        return Err(usage(format!("the Poisson's ratio of body {body} for --stress must lie in (-1, 0.5], got {nu}")));
-    }
-    let yield_strength = material.yield_strength();
-    Ok(Some(StressFlags { physics: StressRequest { depths, nu, yield_strength }, body }))
-}
-
 fn modulus_or_inf(text: &str) -> Result<f64, String> {
     if text == "inf" || text == "rigid" { Ok(f64::INFINITY) } else { plausible(Meaning::YOUNGS_MODULUS)(text) }
 }
 
-/// The material the flags give, checked once by the library; its errors
-/// name the flags.
-fn material(args: &SolveArgs) -> Result<Material> {
-    let stiffness = match (args.modulus, args.e1, args.nu1, args.e2, args.nu2) {
-        (Some(m), ..) => Stiffness::Modulus(m),
-        (None, Some(e1), Some(nu1), Some(e2), Some(nu2)) => Stiffness::Bodies { e1, nu1, e2, nu2 },
-        _ => return Err(usage("give --modulus, or all of --e1 --nu1 --e2 --nu2")),
+/// The flag of a setting of the library's (`--yield-strength`).
+fn flag(setting: Setting) -> String {
+    format!("--{}", setting.name().replace('_', "-"))
+}
+
+/// The set-up the flags give, checked once by the library; its errors name
+/// the flags.
+fn setup(args: &SolveArgs) -> Result<CaseSetup> {
+    let (control, values) = if args.approaches.is_empty() {
+        (Control::Load, args.pressures.clone())
+    } else {
+        (Control::Approach, args.approaches.clone())
     };
-    let yielding = match (args.pmax, args.yield_strength) {
-        (Some(c), _) => Yield::Pmax(c),
-        (None, Some(s)) => Yield::Strength(s),
-        (None, None) => Yield::Elastic,
-    };
-    Material::new(stiffness, yielding).map_err(|e| match e {
-        MaterialError::NotPositive(name, v) => {
-            let flag = match name {
-                "modulus" => "--modulus",
-                "p_max" => "--pmax",
-                "yield strength" => "--yield-strength",
-                other => other,
-            };
-            usage(format!("{flag} must be positive, got {v} Pa"))
-        }
-        other => usage(other.to_string()),
+    CaseSetup::new(Given {
+        modulus: args.modulus,
+        e1: args.e1,
+        nu1: args.nu1,
+        e2: args.e2,
+        nu2: args.nu2,
+        pmax: args.pmax,
+        yield_strength: args.yield_strength,
+        stress: args.stress.clone(),
+        nu: args.nu,
+        stress_body: args.stress_body,
+        periodic: args.periodic,
+        tol: Some(args.tol),
+        max_iter: Some(args.max_iter),
+        restart: Some(args.restart),
+        control,
+        values,
+        warm_start: true,
+        check_resolution: args.check_resolution,
     })
+    .map_err(|e| usage(e.words(&flag)))
 }
 
 pub fn run(args: SolveArgs) -> Result<Outcome> {
-    // Materials first: nothing is read before the parameters are known good.
-    let material = material(&args)?;
-    let (modulus, pmax) = (material.modulus, material.pmax);
-    let stress = stress_request(&args, &material)?;
-    let materials = match material.stiffness {
+    // The set-up first: nothing is read before the parameters are known good.
+    let setup = setup(&args)?;
+    let (modulus, pmax, boundary, control) =
+        (setup.material.modulus, setup.material.pmax, setup.boundary, setup.control);
+    let imposed = &setup.values;
+    let materials = match setup.material.stiffness {
         Stiffness::Bodies { e1, nu1, e2, nu2 } => {
             Some(Materials { e1_pa: e1, nu1, e2_pa: e2.is_finite().then_some(e2), nu2 })
         }
         Stiffness::Modulus(_) => None,
     };
-    if args.approaches.is_empty() {
-        settings::check_pressures(&args.pressures, pmax).map_err(|e| usage(e.named("--pressure")))?;
-    } else {
-        settings::check_approaches(&args.approaches).map_err(|e| usage(e.named("--approach")))?;
-    }
-    let control = if args.approaches.is_empty() { Control::Load } else { Control::Approach };
-    let imposed = match control {
-        Control::Load => &args.pressures,
-        Control::Approach => &args.approaches,
-    };
-
-    let options = settings::solver_options(Some(args.tol), Some(args.max_iter), Some(args.restart)).map_err(|e| {
-        let flag = match e.setting {
-            Setting::Tol => "--tol",
-            Setting::MaxIter => "--max-iter",
-            Setting::Pressure => "--pressure",
-            Setting::Approach => "--approach",
-            Setting::Threads => "threads",
-        };
-        usage(e.named(flag))
-    })?;
-    let boundary = if args.periodic { Boundary::Periodic } else { Boundary::NonPeriodic };
-    let level = args.level.unwrap_or(settings::default_level(boundary));
+    let level = setup.level(args.level);
 
     // Reading, levelling and hole filling count in the set-up time.
     let started = Instant::now();
@@ -271,16 +229,15 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     warn(&prepared.warnings);
     let (grid, undefined_points) = (prepared.grid, prepared.undefined_points);
     if !args.force {
-        let extras = Extras { check_resolution: args.check_resolution, stresses: stress.is_some() };
-        check_contact(grid, boundary, extras).map_err(|e| {
+        check_contact(grid, boundary, setup.extras()).map_err(|e| {
             anyhow::anyhow!("{}: {e}; use a smaller scan, or --force to try anyway", args.surface.display())
         })?;
     }
-    if let Some(request) = &stress {
-        check_request(&request.physics.depths, grid)
+    if let Some(request) = &setup.stress {
+        check_request(&request.depths, grid)
             .map_err(|e| usage(format!("{}: --stress: {e}", args.surface.display())))?;
     }
-    if let Some(Depths::Given(depths)) = stress.as_ref().map(|r| &r.physics.depths) {
+    if let Some(Depths::Given(depths)) = setup.stress.as_ref().map(|r| &r.depths) {
         let pixel = grid.dx.max(grid.dy);
         if let Some(&shallow) = depths.iter().find(|&&d| d < 0.5 * pixel) {
             eprintln!(
@@ -293,12 +250,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
     }
     let surface = prepared.surface;
     let mut contact = Contact::new(&surface)
-        .stiffness(material.stiffness)
-        .yielding(material.yield_)
-        .boundary(boundary)
-        .options(options)
+        .setup(&setup)
         .holes(prepared.holes)
-        .check_resolution(args.check_resolution)
         .build()
         .with_context(|| args.surface.display().to_string())?;
     let flag = match control {
@@ -338,11 +291,11 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         restart: args.restart.name(),
         control: control.name(),
         check_resolution: args.check_resolution,
-        stress: stress.as_ref().map(|request| StressReport {
-            body: request.body,
-            poisson_ratio: request.physics.nu,
-            yield_strength_pa: request.physics.yield_strength,
-            depths: match request.physics.depths {
+        stress: setup.stress.as_ref().map(|request| StressReport {
+            body: setup.stress_body,
+            poisson_ratio: request.nu,
+            yield_strength_pa: request.yield_strength,
+            depths: match request.depths {
                 Depths::Auto => "auto",
                 Depths::Given(_) => "given",
             },
@@ -405,10 +358,10 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             write_case_maps(&dir.join(&folders[k]), &s, grid, &label, args.map_size)?;
         }
         let mut depths = Vec::new();
-        if let Some(request) = &stress {
+        if let Some(request) = &setup.stress {
             let folder = args.maps.as_ref().map(|dir| dir.join(&folders[k]));
             let maps = folder.as_deref().map(|dir| StressMaps { dir, label: &label, map_size: args.map_size });
-            let (below, at) = stresses_below(&request.physics, &s, grid, boundary, maps.as_ref())
+            let (below, at) = stresses_below(request, &s, grid, boundary, maps.as_ref())
                 .with_context(|| format!("{}: stresses below the surface", args.surface.display()))?;
             case = case.with_stress(&below);
             depths = at;

@@ -206,7 +206,7 @@ fn zero_negative_nan_and_out_of_range_parameters_are_refused() {
     refused(&solve(&s, &["--tol", "0.5"]), 2, &["--tol 0.5: a relative change of 10 % or more"]);
     refused(&solve(&s, &["--max-iter", "0"]), 2, &["--max-iter must be at least 1"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2=-5GPa", "--nu2", "0.3"];
-    refused(&solve(&s, &pair), 2, &["E2 must be positive"]);
+    refused(&solve(&s, &pair), 2, &["--e2 must be positive, got -5000000000 Pa"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.6", "--e2", "1GPa", "--nu2", "0.3"];
     refused(&solve(&s, &pair), 2, &["nu1 must lie in [-1, 0.5], got 0.6"]);
     let pair = ["--e1", "1GPa", "--nu1", "0.3", "--e2", "1GPa", "--nu2", "NaN"];

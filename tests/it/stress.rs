@@ -122,7 +122,10 @@ fn the_body_s_poisson_ratio_is_needed_and_taken_from_the_body_named() {
     let p = sphere(dir.path());
     let out = run(&["solve", &p, "--modulus", "100GPa", "--pressure", "50MPa", "--stress", "1um"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("give --nu with --modulus"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("--stress needs the Poisson's ratio of the body: --nu with --modulus")
+    );
     let bodies = |body: &str| {
         json(&run(&[
             "solve",
