@@ -65,6 +65,7 @@ pub mod material;
 pub mod memory;
 pub mod prepare;
 pub mod printable;
+pub mod record;
 pub mod reference;
 pub mod settings;
 pub mod setup;

@@ -27,7 +27,6 @@ use std::collections::HashMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use md5::{Digest, Md5};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 
@@ -404,24 +403,6 @@ fn written_by_a_batch(inside: &Path) -> bool {
     )
 }
 
-/// MD5 of a regular file's bytes, read in pieces (a FIFO or a device is
-/// refused before reading).
-fn md5_file(path: &Path) -> std::io::Result<String> {
-    use std::io::Read;
-    crate::files::regular_file(path)?;
-    let mut file = std::fs::File::open(path)?;
-    let mut hasher = Md5::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    loop {
-        let n = file.read(&mut buffer)?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-    }
-    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
-}
-
 /// The most loads a manifest may list or generate.
 const MAX_LOADS: usize = 100_000;
 
@@ -607,7 +588,7 @@ impl Plan {
             let second = s.second.as_ref().map(|p| base.join(p));
             for (shown, file) in paths {
                 let mut problem = nothing.then(|| format!("pattern '{}' (line {line}) matches no file", s.path));
-                let mut content = |f: &Path| match md5_file(f) {
+                let mut content = |f: &Path| match crate::record::md5_file(f) {
                     Ok(sum) => sum,
                     Err(e) => {
                         problem.get_or_insert_with(|| format!("{}: {e}", f.display()));
@@ -681,60 +662,10 @@ impl Plan {
         self.surfaces.iter().flat_map(|s| self.setup.values.iter().map(|&p| self.case_key(s, p))).collect()
     }
 
-    /// The key of the case (surface `s`, pressure or approach): MD5 of the surface's
-    /// name, of its files' content and of every parameter that changes the
-    /// answer, so that two names for the same bytes are two cases, and a
-    /// renamed surface is a new one.
+    /// The key of the case (surface `s`, pressure or approach)
+    /// ([`crate::record::case_key`]).
     pub fn case_key(&self, s: &PlannedSurface, pressure: f64) -> String {
-        let (setup, o) = (&self.setup, &s.spec.overrides);
-        let bits = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:016x}", x.to_bits()));
-        let text = format!(
-            "asperity-case-2\n{}\n{}\n{} {} {} {} {}\n{} {} {}\n{} {} {} {} {}\n{}",
-            s.name,
-            s.content,
-            bits(o.pixel_size),
-            bits(o.size.map(|v| v.0)),
-            bits(o.size.map(|v| v.1)),
-            bits(o.height_scale),
-            bits(o.height_unit),
-            s.spec.page,
-            s.spec.level.name(),
-            s.spec.holes.name(),
-            bits(Some(setup.material.modulus)),
-            bits(setup.material.pmax),
-            setup.periodic(),
-            bits(Some(setup.options.tol)),
-            setup.options.max_iter,
-            bits(Some(pressure))
-        );
-        // The default restart, channel and control add nothing, so keys of
-        // earlier runs stay valid.
-        let text = match setup.control {
-            Control::Load => text,
-            Control::Approach => format!("{text}\ncontrol approach"),
-        };
-        // A row with the resolution check holds more than one without.
-        let text = if setup.check_resolution { format!("{text}\ncheck resolution") } else { text };
-        // So does a row with stresses, which depend on their depths and body.
-        let text = match &setup.stress {
-            None => text,
-            Some(r) => {
-                let depths = match &r.depths {
-                    Depths::Auto => "auto".to_string(),
-                    Depths::Given(d) => d.iter().map(|&z| bits(Some(z))).collect::<Vec<_>>().join(" "),
-                };
-                format!("{text}\nstress {depths} nu {} yield {}", bits(Some(r.nu)), bits(r.yield_strength))
-            }
-        };
-        let text = match setup.options.restart {
-            Restart::Never => text,
-            other => format!("{text}\nrestart {}", other.name()),
-        };
-        let text = match &s.spec.channel {
-            None => text,
-            Some(c) => format!("{text}\nchannel {c}"),
-        };
-        Md5::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+        crate::record::case_key(&self.setup, &s.name, &s.content, &s.spec, pressure)
     }
 }
 

@@ -17,9 +17,8 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-
 use crate::csv::{self, text};
+pub use crate::record::ResultRow;
 use crate::summary::CaseSummary;
 
 /// Errors of the results folder.
@@ -71,71 +70,11 @@ pub enum SinkError {
     },
 }
 
-/// One case of a batch: its inputs and its answer ([`CaseSummary`], the
-/// scalars `asperity solve --json` reports of a case).
-///
-/// `results.jsonl` holds these rows as JSON objects (the summary's fields at
-/// the top level), and `results.csv` the same fields as columns derived from
-/// the serde form (`batch::csv`): a field added here or to the summary is a
-/// column of the same name.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ResultRow {
-    /// Surface name (as in the manifest).
-    pub surface: String,
-    /// Second body's map, if any.
-    pub second: Option<String>,
-    /// Grid.
-    pub nx: usize,
-    /// Grid.
-    pub ny: usize,
-    /// Pixel size `[dx, dy]` (m); columns `pixel_size_m`, `pixel_size_y_m`.
-    pub pixel_size_m: [f64; 2],
-    /// Contact modulus (Pa).
-    pub modulus_pa: f64,
-    /// Yield pressure (Pa), null when elastic.
-    pub pmax_pa: Option<f64>,
-    /// Periodic half-space.
-    pub periodic: bool,
-    /// The answer.
-    #[serde(flatten)]
-    pub case: CaseSummary,
-    /// Levelling applied.
-    pub levelling: String,
-    /// Hole policy.
-    pub holes: String,
-    /// Undefined points of the scan.
-    pub undefined_points: usize,
-    /// Case key (content and parameters).
-    pub key: String,
-    /// The channel of the first map that was solved (empty in rows written
-    /// before channels were reported).
-    #[serde(default)]
-    pub channel: String,
-    /// The version of asperity that solved the case (empty in rows written
-    /// before versions were recorded).
-    #[serde(default)]
-    pub version: String,
-    /// What the case imposed: `load` or `approach` (empty in rows written
-    /// before displacement control).
-    #[serde(default)]
-    pub control: String,
-}
-
 /// The columns of a curve file beyond the case summary's: the parameters
 /// that make the rows of a surface one curve ([`ResultRow::curve_signature`]).
 const CURVE_PARAMETERS: [&str; 6] = ["modulus_pa", "pmax_pa", "periodic", "levelling", "holes", "channel"];
 
 impl ResultRow {
-    /// The header of `results.csv`, derived from the row's fields.
-    pub fn csv_header() -> String {
-        csv::header(&ResultRow::default())
-    }
-
-    /// The row in `results.csv`.
-    pub fn csv_line(&self) -> String {
-        csv::line(self)
-    }
-
     /// The columns of a curve file, names and fields: the case summary's
     /// but its wall times (so that a curve is the same bytes however the
     /// batch was run, sharded or not), then the curve's parameters.

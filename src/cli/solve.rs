@@ -11,9 +11,11 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use asperity::contact::Contact;
 use asperity::material::Stiffness;
 use asperity::memory::check_contact;
+use asperity::record::{ResultRow, case_key, content_of};
 use asperity::settings::Setting;
 use asperity::setup::{CaseSetup, Given};
 use asperity::solver::{ContactSolution, Control, Restart, SolverOptions};
+use asperity::summary::CaseSummary;
 use asperity::surface::{HolePolicy, Level};
 use asperity::units::{Meaning, format_length};
 
@@ -103,8 +105,8 @@ pub struct SolveArgs {
     /// Print one JSON document on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Print the cases as CSV on stdout instead of a table: a header, then one row per load
-    /// (the columns of a batch's results.csv).
+    /// Print the cases as CSV on stdout instead of a table: the header of a batch's
+    /// results.csv, then one row per load, as a batch records it.
     #[arg(long, conflicts_with = "json")]
     pub csv: bool,
     /// Solve even when the estimated memory exceeds what the machine has.
@@ -213,7 +215,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
 
     // Reading, levelling and hole filling count in the set-up time.
     let started = Instant::now();
-    let prepared = prepare(&SurfaceSpec {
+    let spec = SurfaceSpec {
         path: args.surface.clone(),
         second: args.second.clone(),
         overrides: args.input.overrides(),
@@ -222,8 +224,8 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
         level,
         holes: args.holes,
         force: args.force,
-    })
-    .map_err(|e| {
+    };
+    let prepared = prepare(&spec).map_err(|e| {
         if e.is_too_large() { anyhow::anyhow!("{e}; use a smaller scan, or --force to try anyway") } else { e.into() }
     })?;
     warn(&prepared.warnings);
@@ -342,6 +344,28 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             .set_message(format!("at {}: iteration {iteration}, error {error:.1e}", imposed_text(control, imposed[k])));
         std::ops::ControlFlow::Continue(())
     };
+    // What the record holds of the case beside its answer; the key names it
+    // as a batch's row of the same surface, name and settings would.
+    let content =
+        content_of(&args.surface, args.second.as_deref()).with_context(|| args.surface.display().to_string())?;
+    let row = |case: CaseSummary, value: f64| ResultRow {
+        surface: args.surface.display().to_string(),
+        second: args.second.as_ref().map(|p| p.display().to_string()),
+        nx: grid.nx,
+        ny: grid.ny,
+        pixel_size_m: [grid.dx, grid.dy],
+        modulus_pa: modulus,
+        pmax_pa: pmax,
+        periodic: setup.periodic(),
+        case,
+        levelling: level.name().to_string(),
+        holes: args.holes.name().to_string(),
+        undefined_points,
+        key: case_key(&setup, &args.surface.display().to_string(), &content, &spec, value),
+        channel: prepared.channel.clone(),
+        version: asperity::VERSION.to_string(),
+        control: control.name().to_string(),
+    };
     // Increasing loads, each warm-started from the previous solution. Each
     // solution is summarised, its maps written and its row printed as soon
     // as it is solved, then dropped: a curve holds one set of maps at a time.
@@ -366,7 +390,7 @@ pub fn run(args: SolveArgs) -> Result<Outcome> {
             case = case.with_stress(&below);
             depths = at;
         }
-        printer.lock().expect("printer lock").case(k, case, depths);
+        printer.lock().expect("printer lock").case(k, row(case, imposed[k]), depths);
         Ok(())
     };
     contact

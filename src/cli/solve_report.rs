@@ -10,13 +10,15 @@ use std::io::Write;
 use indicatif::ProgressBar;
 use serde::Serialize;
 
+use asperity::record::ResultRow;
 use asperity::summary::CaseSummary;
 use asperity::units::{format_length, format_pressure};
 
 use super::count;
 
 /// The JSON document of `asperity solve --json`: the case's set-up, then
-/// `cases`, every finished case in the order the loads were given.
+/// `cases`, every finished case in the order the loads were given, each the
+/// record a batch writes of it ([`ResultRow`]).
 #[derive(Serialize)]
 pub struct Report {
     /// The version of asperity that solved it.
@@ -53,7 +55,7 @@ pub struct Report {
     /// The signal that stopped the command before every case was solved
     /// (`SIGINT`, `SIGTERM`), else null: `cases` then holds the finished ones.
     pub stopped_by: Option<&'static str>,
-    pub cases: Vec<CaseSummary>,
+    pub cases: Vec<ResultRow>,
 }
 
 /// What `--stress` computed the stresses of.
@@ -94,7 +96,7 @@ pub struct Printer {
     report: Report,
     /// The cases, in the order the loads were given, as they are solved,
     /// with the stress depths of each.
-    cases: Vec<Option<(CaseSummary, Vec<f64>)>>,
+    cases: Vec<Option<(ResultRow, Vec<f64>)>>,
     /// The tolerance, for the warning of a case that fell short of it.
     tol: f64,
     /// The progress line on stderr, suspended while a row is printed.
@@ -112,24 +114,24 @@ impl Printer {
 
     /// Case `k` (in the order given) is solved: prints its row and its
     /// warnings now.
-    pub fn case(&mut self, k: usize, case: CaseSummary, depths: Vec<f64>) {
+    pub fn case(&mut self, k: usize, row: ResultRow, depths: Vec<f64>) {
         let (style, tol, first) = (self.style, self.tol, !self.started);
         self.started = true;
         let report = &self.report;
         self.progress.suspend(|| {
             match style {
-                Style::Table if first => print_table_head(report, &case),
-                Style::Csv if first => println!("{}", asperity::csv::header(&CsvRow::of(report, &case))),
+                Style::Table if first => print_table_head(report, &row.case),
+                Style::Csv if first => println!("{}", ResultRow::csv_header()),
                 _ => {}
             }
             match style {
-                Style::Table => print_table_row(&case),
-                Style::Csv => println!("{}", asperity::csv::line(&CsvRow::of(report, &case))),
+                Style::Table => print_table_row(&row.case),
+                Style::Csv => println!("{}", row.csv_line()),
                 Style::Json => {}
             }
-            warn_case(&case, tol);
+            warn_case(&row.case, tol);
         });
-        self.cases[k] = Some((case, depths));
+        self.cases[k] = Some((row, depths));
     }
 
     /// Prints the end of the output for the cases solved so far (all of
@@ -139,7 +141,7 @@ impl Printer {
             return Ok(());
         }
         self.progress.finish_and_clear();
-        let (cases, depths): (Vec<CaseSummary>, Vec<Vec<f64>>) = self.cases.drain(..).flatten().unzip();
+        let (cases, depths): (Vec<ResultRow>, Vec<Vec<f64>>) = self.cases.drain(..).flatten().unzip();
         self.report.cases = cases;
         self.report.stopped_by = stopped_by;
         if let Some(stress) = &mut self.report.stress {
@@ -159,7 +161,7 @@ impl Printer {
 
     /// True when every case converged.
     pub fn all_converged(&self) -> bool {
-        self.report.cases.iter().all(|c| c.converged)
+        self.report.cases.iter().all(|c| c.case.converged)
     }
 }
 
@@ -171,44 +173,6 @@ fn warn_case(c: &CaseSummary, tol: f64) {
     }
     if let Some(why) = c.shortfall() {
         eprintln!("asperity: warning: at {at} the solve {why} (tolerance {tol:.1e})");
-    }
-}
-
-/// A row of `solve --csv`: the case with what identifies it, named as the
-/// columns of a batch's `results.csv`.
-#[derive(Serialize)]
-struct CsvRow<'a> {
-    version: &'static str,
-    surface: &'a str,
-    channel: &'a str,
-    nx: usize,
-    ny: usize,
-    pixel_size_m: [f64; 2],
-    modulus_pa: f64,
-    pmax_pa: Option<f64>,
-    periodic: bool,
-    levelling: &'a str,
-    holes: &'a str,
-    #[serde(flatten)]
-    case: &'a CaseSummary,
-}
-
-impl<'a> CsvRow<'a> {
-    fn of(r: &'a Report, case: &'a CaseSummary) -> Self {
-        CsvRow {
-            version: r.version,
-            surface: &r.surface,
-            channel: &r.channel,
-            nx: r.nx,
-            ny: r.ny,
-            pixel_size_m: r.pixel_size_m,
-            modulus_pa: r.modulus_pa,
-            pmax_pa: r.pmax_pa,
-            periodic: r.periodic,
-            levelling: &r.levelling,
-            holes: &r.holes,
-            case,
-        }
     }
 }
 
@@ -285,7 +249,7 @@ fn print_table_foot(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
         let strength =
             st.yield_strength_pa.map_or(String::new(), |y| format!(", yield strength {}", format_pressure(y)));
         writeln!(out, "below the surface (body {}, Poisson's ratio {}{strength}):", st.body, st.poisson_ratio)?;
-        for (c, depths) in r.cases.iter().zip(&st.depths_m) {
+        for (c, depths) in r.cases.iter().map(|row| &row.case).zip(&st.depths_m) {
             let depths: Vec<String> = depths.iter().map(|&d| format_length(d)).collect();
             match (
                 c.stress.max_von_mises_pa,
@@ -317,7 +281,7 @@ fn print_table_foot(out: &mut impl Write, r: &Report) -> std::io::Result<()> {
             "at half the resolution (every second point, pixel {}):",
             format_length(2.0 * r.pixel_size_m[0])
         )?;
-        for c in &r.cases {
+        for c in r.cases.iter().map(|row| &row.case) {
             let percent = |change: Option<f64>| change.map_or("-".to_string(), |x| format!("{:+.1} %", 100.0 * x));
             match (c.area_fraction_half, c.plastic_fraction_half) {
                 (Some(area), Some(plastic)) => writeln!(

@@ -751,3 +751,55 @@ fn maps_are_tied_to_their_case_by_its_key() {
     let (stdout, _) = batch(&args, 0);
     assert!(stdout.contains("0 solved, 1 already done"), "{stdout}");
 }
+
+#[test]
+fn solve_records_a_case_as_a_batch_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    surfaces(dir.path(), 1, 32);
+    let m = dir.path().join("batch.toml");
+    let text = "stress = [\"1um\"]\ncheck_resolution = true\n[material]\nmodulus = \"100GPa\"\npmax = \"2GPa\"\nnu = 0.3\n\
+                [loads]\npressures = [\"10MPa\", \"100MPa\"]\n[[surface]]\npath = \"s0.tiff\"\n";
+    std::fs::write(&m, text).unwrap();
+    let out = dir.path().join("out");
+    ok(&run(&["batch", m.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]));
+    let flags = [
+        "s0.tiff",
+        "--modulus",
+        "100GPa",
+        "--pmax",
+        "2GPa",
+        "--stress",
+        "1um",
+        "--nu",
+        "0.3",
+        "--check-resolution",
+        "--pressure",
+        "10MPa",
+        "--pressure",
+        "100MPa",
+    ];
+    let solve = |format: &str| {
+        let mut args = vec!["solve"];
+        args.extend(flags);
+        args.push(format);
+        ok(&crate::common::asperity().current_dir(dir.path()).args(&args).output().unwrap())
+    };
+    // The same header as results.csv, column for column.
+    let csv = solve("--csv");
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().next(), results.lines().next());
+    assert_eq!(csv.lines().next().unwrap(), asperity::batch::ResultRow::csv_header());
+    // The same rows, but for the wall times: the key names the same case.
+    let json: Value = serde_json::from_str(&solve("--json")).unwrap();
+    let timed = |v: &Value| {
+        let mut v = v.clone();
+        v.as_object_mut().unwrap().retain(|k, _| !k.contains("seconds"));
+        v
+    };
+    let rows = jsonl(&out);
+    for case in json["cases"].as_array().unwrap() {
+        let row = rows.iter().find(|r| r["key"] == case["key"]).expect("the batch's row of the same key");
+        assert_eq!(timed(case), timed(row));
+    }
+    assert_eq!(csv.lines().count(), 3);
+}
