@@ -71,13 +71,16 @@ struct Walk<'a> {
 impl Walk<'_> {
     /// Lists `dir`, whose path below the root is `below`.
     fn visit(&mut self, dir: &Path, below: &mut Vec<OsString>) {
-        let entries = match std::fs::read_dir(dir) {
+        // The folder of a manifest named without one (`batch m.toml`) is
+        // the empty path: listed as `.`, its files named without `./`.
+        let listed = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+        let entries = match std::fs::read_dir(listed) {
             Ok(e) => e,
             Err(e) => {
                 // The root of a pattern that names no existing folder
                 // matches nothing, as `glob` has it; a folder found and not
                 // listed is said.
-                if !below.is_empty() || dir.exists() {
+                if !below.is_empty() || listed.exists() {
                     self.found.unlisted.push((dir.to_path_buf(), e.to_string()));
                 }
                 return;

@@ -685,6 +685,14 @@ fn a_pattern_finds_names_that_are_not_utf8_and_results_beside_the_scans_skip_not
     let rows = jsonl(dir.path());
     let names: HashSet<&str> = rows.iter().map(|r| r["surface"].as_str().unwrap()).collect();
     assert_eq!(names, HashSet::from(["s0.tiff", "s\\xff.tiff"]));
+    // The manifest named without its folder, from the folder: the same.
+    let out = ok(&crate::common::asperity()
+        .current_dir(dir.path())
+        .args(["batch", "batch.toml", "-o", "again", "--quiet"])
+        .output()
+        .unwrap());
+    assert!(out.contains("2 solved, 0 already done"), "{out}");
+    assert_eq!(jsonl(&dir.path().join("again")).len(), 2);
 }
 
 /// The mean pressure recorded in a float TIFF map (Pa): the mean of its values.
